@@ -1,0 +1,48 @@
+//! The spatial Laplacian: each channel minus the mean of its neighbours.
+
+/// A sparse Laplacian over frame-major data.
+#[derive(Debug, Clone)]
+pub struct Laplacian {
+    neighbours: Vec<Vec<usize>>,
+    scratch: Vec<f64>,
+}
+
+impl Laplacian {
+    /// From neighbour sets (indices into the same channel list); a channel with none is left as it is.
+    pub fn new(neighbours: Vec<Vec<usize>>) -> Laplacian {
+        let n = neighbours.len();
+        Laplacian { neighbours, scratch: vec![0.0; n] }
+    }
+
+    /// Neighbour sets.
+    pub fn neighbours(&self) -> &[Vec<usize>] {
+        &self.neighbours
+    }
+
+    /// Applies the Laplacian in place.
+    pub fn process(&mut self, frames: &mut [f64]) {
+        let c = self.neighbours.len();
+        for frame in frames.chunks_exact_mut(c) {
+            self.scratch.copy_from_slice(frame);
+            for (i, n) in self.neighbours.iter().enumerate() {
+                if !n.is_empty() {
+                    let mean = n.iter().map(|&j| self.scratch[j]).sum::<f64>() / n.len() as f64;
+                    frame[i] = self.scratch[i] - mean;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn subtracts_the_neighbour_mean_and_removes_common_signals() {
+        let mut l = Laplacian::new(vec![vec![1, 2], vec![0], vec![]]);
+        let mut x = vec![10.0, 4.0, 2.0, 5.0, 5.0, 5.0];
+        l.process(&mut x);
+        assert_eq!(x, vec![7.0, -6.0, 2.0, 0.0, 0.0, 5.0]);
+    }
+}

@@ -1,0 +1,153 @@
+//! Every Zenoh key expression of AI-BMI, with the quality of service of its topic.
+//!
+//! A session's keys all live under `aibmi/<session>/`. Topics are declared here once; actors refer to
+//! them by constant, never by string.
+
+use crate::Kind;
+
+/// How a topic is delivered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Retransmit lost messages (Zenoh reliability `Reliable`) rather than best effort.
+    pub reliable: bool,
+    /// Block the publisher when the network is congested (`true`, nothing lost) or drop (`false`).
+    pub block: bool,
+    /// Send immediately without batching (lowest latency).
+    pub express: bool,
+}
+
+impl Qos {
+    /// EEG, commands, control: nothing may be lost; the publisher waits instead.
+    pub const RELIABLE: Qos = Qos { reliable: true, block: true, express: true };
+    /// Previews and status: newest wins, drop under congestion.
+    pub const BEST_EFFORT: Qos = Qos { reliable: false, block: false, express: false };
+}
+
+/// A topic: its key suffix under the session prefix, the message kind it carries and its delivery.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Topic {
+    /// Key suffix, e.g. `eeg/raw`.
+    pub suffix: &'static str,
+    /// The one message kind published on it.
+    pub kind: Kind,
+    /// Delivery.
+    pub qos: Qos,
+}
+
+/// Raw EEG chunks from the amplifier.
+pub const EEG_RAW: Topic = Topic { suffix: "eeg/raw", kind: Kind::RawChunk, qos: Qos::RELIABLE };
+/// Raw stream description from the amplifier.
+pub const EEG_INFO: Topic = Topic { suffix: "eeg/info", kind: Kind::StreamInfo, qos: Qos::RELIABLE };
+/// End of the raw stream.
+pub const EEG_END: Topic = Topic { suffix: "eeg/end", kind: Kind::EndOfStream, qos: Qos::RELIABLE };
+/// Decoder windows from the DSP.
+pub const DSP_WINDOW: Topic = Topic { suffix: "dsp/window", kind: Kind::EegWindow, qos: Qos::RELIABLE };
+/// Window layout from the DSP.
+pub const DSP_INFO: Topic = Topic { suffix: "dsp/info", kind: Kind::DspInfo, qos: Qos::RELIABLE };
+/// Artefact flags from the DSP.
+pub const DSP_ARTEFACTS: Topic = Topic { suffix: "dsp/artefacts", kind: Kind::Artefacts, qos: Qos::RELIABLE };
+/// Gaps in the DSP output.
+pub const DSP_GAP: Topic = Topic { suffix: "dsp/gap", kind: Kind::StreamGap, qos: Qos::RELIABLE };
+/// Fault injection requests (tests).
+pub const CONTROL_FAULT: Topic =
+    Topic { suffix: "control/fault", kind: Kind::FaultInjection, qos: Qos::RELIABLE };
+/// Rejected-input counts of every actor.
+pub const STATUS_REJECTIONS: Topic =
+    Topic { suffix: "status/rejections", kind: Kind::RejectionReport, qos: Qos::RELIABLE };
+/// Actor lifecycle events from the supervisors.
+pub const STATUS_ACTORS: Topic = Topic { suffix: "status/actors", kind: Kind::ActorEvent, qos: Qos::RELIABLE };
+
+/// Every data topic above (liveliness keys are not topics).
+pub const ALL_TOPICS: [Topic; 10] = [
+    EEG_RAW,
+    EEG_INFO,
+    EEG_END,
+    DSP_WINDOW,
+    DSP_INFO,
+    DSP_ARTEFACTS,
+    DSP_GAP,
+    CONTROL_FAULT,
+    STATUS_REJECTIONS,
+    STATUS_ACTORS,
+];
+
+/// The topic with this key suffix, if any.
+pub fn topic_by_suffix(suffix: &str) -> Option<Topic> {
+    ALL_TOPICS.into_iter().find(|t| t.suffix == suffix)
+}
+
+/// Key expressions of one session (`aibmi/<session>/...`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SessionKeys {
+    session: String,
+}
+
+impl SessionKeys {
+    /// Keys for the named session. The name must be a single key chunk: no `/`, `*`, `$`, `?`, `#` or blanks.
+    pub fn new(session: &str) -> Result<SessionKeys, String> {
+        let bad = |c: char| "/*$?#".contains(c) || c.is_whitespace();
+        if session.is_empty() || session.chars().any(bad) {
+            return Err(format!("session name {session:?} is not a single key chunk"));
+        }
+        Ok(SessionKeys { session: session.to_owned() })
+    }
+
+    /// The session name.
+    pub fn session(&self) -> &str {
+        &self.session
+    }
+
+    /// Full key of a topic: `aibmi/<session>/<suffix>`.
+    pub fn topic(&self, topic: &Topic) -> String {
+        format!("aibmi/{}/{}", self.session, topic.suffix)
+    }
+
+    /// The wildcard matching every topic of the session (what the recorder subscribes to).
+    pub fn all(&self) -> String {
+        format!("aibmi/{}/**", self.session)
+    }
+
+    /// Liveliness token key of an actor: `aibmi/<session>/alive/<actor>`.
+    pub fn alive(&self, actor: &str) -> String {
+        format!("aibmi/{}/alive/{}", self.session, actor)
+    }
+
+    /// Wildcard over every liveliness token of the session.
+    pub fn alive_all(&self) -> String {
+        format!("aibmi/{}/alive/*", self.session)
+    }
+
+    /// The topic suffix of a full key of this session (`aibmi/s/eeg/raw` -> `eeg/raw`), if it is one.
+    pub fn suffix_of<'k>(&self, key: &'k str) -> Option<&'k str> {
+        key.strip_prefix("aibmi/")?.strip_prefix(self.session.as_str())?.strip_prefix('/')
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_are_built_under_the_session_prefix() {
+        let keys = SessionKeys::new("s1").unwrap();
+        assert_eq!(keys.topic(&EEG_RAW), "aibmi/s1/eeg/raw");
+        assert_eq!(keys.all(), "aibmi/s1/**");
+        assert_eq!(keys.alive("dsp"), "aibmi/s1/alive/dsp");
+        assert_eq!(keys.suffix_of("aibmi/s1/dsp/window"), Some("dsp/window"));
+        assert_eq!(keys.suffix_of("aibmi/s2/dsp/window"), None);
+    }
+
+    #[test]
+    fn bad_session_names_are_refused() {
+        for name in ["", "a/b", "a*", "a b", "$x"] {
+            assert!(SessionKeys::new(name).is_err(), "{name:?} accepted");
+        }
+    }
+
+    #[test]
+    fn every_kind_of_topic_is_unique_and_suffixes_resolve() {
+        for t in ALL_TOPICS {
+            assert_eq!(topic_by_suffix(t.suffix), Some(t));
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! Control and status messages: end of stream, fault injection, rejection counts, actor lifecycle.
+
+use crate::{Kind, Message};
+use serde::{Deserialize, Serialize};
+
+/// The source has published its last sample; downstream actors finish and flush.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EndOfStream {
+    /// Sample index one past the last sample published.
+    pub end_sample: u64,
+    /// Who ended the stream (actor name).
+    pub source: String,
+}
+
+impl Message for EndOfStream {
+    const KIND: Kind = Kind::EndOfStream;
+}
+
+/// Asks the named actor to panic when it first handles input at or past `at_sample` (fault-injection tests).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultInjection {
+    /// Actor name as in the manifest.
+    pub actor: String,
+    /// Sample index at which to panic.
+    pub at_sample: u64,
+}
+
+impl Message for FaultInjection {
+    const KIND: Kind = Kind::FaultInjection;
+}
+
+/// Counts of input an actor rejected, by reason label ([`crate::DecodeError::label`]), published when they change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RejectionReport {
+    /// The receiving actor.
+    pub actor: String,
+    /// Per topic key and reason: `(key, reason, count)`, totals since the actor started.
+    pub counts: Vec<(String, String, u64)>,
+}
+
+impl Message for RejectionReport {
+    const KIND: Kind = Kind::RejectionReport;
+}
+
+/// What happened to an actor.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ActorEventKind {
+    /// Started for the first time.
+    Started,
+    /// Failed (panicked or returned an error) with this message.
+    Failed(String),
+    /// Restarted by its supervisor after `downtime_us` microseconds.
+    Restarted {
+        /// Time between the failure and the new actor running, microseconds.
+        downtime_us: u64,
+    },
+    /// Failed too often: the supervisor gave up and escalated.
+    GaveUp,
+    /// Stopped normally.
+    Stopped,
+}
+
+/// Lifecycle event of an actor, published by its supervisor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActorEvent {
+    /// Actor name.
+    pub actor: String,
+    /// Restart epoch of the actor after this event.
+    pub epoch: u32,
+    /// What happened.
+    pub event: ActorEventKind,
+}
+
+impl Message for ActorEvent {
+    const KIND: Kind = Kind::ActorEvent;
+}

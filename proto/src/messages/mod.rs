@@ -1,0 +1,27 @@
+//! Message bodies, grouped by the part of the system that publishes them.
+
+mod control;
+mod dsp;
+mod eeg;
+
+pub use control::{ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport};
+pub use dsp::{Artefacts, DspInfo, EegWindow, GapReason, StreamGap};
+pub use eeg::{ChannelInfo, ChannelKind, RawChunk, StreamInfo};
+
+use serde::{Deserialize, Serialize};
+
+/// Any message body, for receivers that take every kind (the recorder, inspection, export).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub enum AnyMessage {
+    StreamInfo(StreamInfo),
+    RawChunk(RawChunk),
+    DspInfo(DspInfo),
+    EegWindow(EegWindow),
+    Artefacts(Artefacts),
+    StreamGap(StreamGap),
+    EndOfStream(EndOfStream),
+    FaultInjection(FaultInjection),
+    RejectionReport(RejectionReport),
+    ActorEvent(ActorEvent),
+}

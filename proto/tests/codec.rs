@@ -1,0 +1,149 @@
+//! Codec properties: every message round-trips; arbitrary bytes never panic; the format does not drift.
+
+use aibmi_proto::*;
+use proptest::prelude::*;
+
+fn header(sample_index: u64, seq: u64) -> Header {
+    Header { version: PROTOCOL_VERSION, kind: Kind::RawChunk, sample_index, wall_time_ns: 17, seq, epoch: 2 }
+}
+
+fn roundtrip<T: Message + PartialEq + std::fmt::Debug + Clone>(h: Header, body: T) {
+    let bytes = encode(&h, &body).unwrap();
+    let env = decode::<T>(&bytes).unwrap();
+    assert_eq!(env.body, body);
+    assert_eq!(env.header.kind, T::KIND);
+    assert_eq!((env.header.sample_index, env.header.seq, env.header.epoch), (h.sample_index, h.seq, h.epoch));
+    let any = decode_any(&bytes).unwrap();
+    assert_eq!(any.header, env.header);
+}
+
+fn label() -> impl Strategy<Value = String> {
+    "[A-Za-z0-9 _.:-]{0,12}"
+}
+
+fn idx() -> impl Strategy<Value = Vec<u16>> {
+    prop::collection::vec(0u16..8, 0..4)
+}
+
+proptest! {
+    #[test]
+    fn raw_chunks_round_trip(first in any::<u64>(), c in 1u16..70, frames in 0usize..60, seed in any::<u32>()) {
+        let samples = (0..c as usize * frames).map(|i| (i as f32 * 0.37 + seed as f32).sin() * 1e3).collect();
+        roundtrip(header(first, 3), RawChunk { first_sample: first, n_channels: c, samples });
+    }
+
+    #[test]
+    fn stream_info_round_trips(source in label(), rate in 1.0f64..10_000.0, labels in prop::collection::vec(label(), 1..70)) {
+        let channels = labels.into_iter().enumerate().map(|(i, label)| ChannelInfo {
+            label,
+            kind: [ChannelKind::Eeg, ChannelKind::Eog, ChannelKind::Trigger, ChannelKind::Other][i % 4],
+            unit: "uV".into(),
+        }).collect();
+        roundtrip(header(0, 0), StreamInfo { source, rate_hz: rate, channels });
+    }
+
+    #[test]
+    fn windows_round_trip(end in any::<u64>(), c in 1u16..64, t in 1u16..120, bad in idx(), gap in any::<bool>()) {
+        let bad_channels = bad.into_iter().filter(|&b| b < c).collect();
+        let samples = (0..c as usize * t as usize).map(|i| i as f32).collect();
+        roundtrip(header(end, 9), EegWindow { end_sample: end, n_channels: c, n_samples: t, samples, bad_channels, after_gap: gap });
+    }
+
+    #[test]
+    fn small_messages_round_trip(s in any::<u64>(), n in any::<u32>(), a in idx(), b in idx(), d in idx(), name in label(), w in 0u64..1000) {
+        roundtrip(header(s, 1), Artefacts { first_sample: s, n_frames: n, non_finite: a, flat: b, over_threshold: d });
+        roundtrip(header(s, 1), StreamGap { stream: name.clone(), from_sample: s / 2, to_sample: s, reason: GapReason::Restart });
+        roundtrip(header(s, 1), EndOfStream { end_sample: s, source: name.clone() });
+        roundtrip(header(s, 1), FaultInjection { actor: name.clone(), at_sample: s });
+        roundtrip(header(s, 1), RejectionReport { actor: name.clone(), counts: vec![(name.clone(), "garbage".into(), w)] });
+        roundtrip(header(s, 1), DspInfo { channels: vec![name.clone()], rate_hz: 100.0, window_samples: 100, raw_rate_hz: 1000.0 });
+        for event in [ActorEventKind::Started, ActorEventKind::Failed(name.clone()), ActorEventKind::Restarted { downtime_us: w }, ActorEventKind::GaveUp, ActorEventKind::Stopped] {
+            roundtrip(header(s, 1), ActorEvent { actor: name.clone(), epoch: n, event });
+        }
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
+        let _ = decode_any(&bytes);
+        let _ = decode::<RawChunk>(&bytes);
+        let _ = decode::<EegWindow>(&bytes);
+    }
+
+    #[test]
+    fn corrupted_messages_never_panic(flip in 0usize..200, value in any::<u8>(), cut in 0usize..200) {
+        let body = RawChunk { first_sample: 5, n_channels: 3, samples: vec![1.0; 30] };
+        let mut bytes = encode(&header(5, 0), &body).unwrap();
+        let at = flip % bytes.len();
+        bytes[at] = value;
+        bytes.truncate(cut.max(1).min(bytes.len()));
+        let _ = decode_any(&bytes);
+        let _ = decode::<RawChunk>(&bytes);
+    }
+}
+
+#[test]
+fn golden_bytes_of_a_raw_chunk_do_not_drift() {
+    let body = RawChunk { first_sample: 1000, n_channels: 2, samples: vec![1.0, -2.5] };
+    let h = Header { version: PROTOCOL_VERSION, kind: Kind::RawChunk, sample_index: 1000, wall_time_ns: 0x0102, seq: 7, epoch: 1 };
+    let bytes = encode(&h, &body).unwrap();
+    let expected: Vec<u8> = [
+        b"AIBM".as_slice(),
+        &[1, 0],                         // version 1
+        &[2],                            // kind RawChunk
+        &1000u64.to_le_bytes(),          // sample index
+        &0x0102u64.to_le_bytes(),        // wall time
+        &7u64.to_le_bytes(),             // seq
+        &1u32.to_le_bytes(),             // epoch
+        &[251, 0xe8, 0x03],              // first_sample 1000 as bincode varint (251 = u16 follows)
+        &[2],                            // n_channels 2 (varint)
+        &[2],                            // samples length 2 (varint)
+        &1.0f32.to_le_bytes(),
+        &(-2.5f32).to_le_bytes(),
+    ]
+    .concat();
+    assert_eq!(bytes, expected, "wire format changed: bump PROTOCOL_VERSION and update this test");
+}
+
+#[test]
+fn typed_errors_for_bad_input() {
+    let body = EndOfStream { end_sample: 3, source: "amp".into() };
+    let good = encode(&header(3, 0), &body).unwrap();
+
+    assert_eq!(decode::<EndOfStream>(&good[..10]), Err(DecodeError::Truncated { len: 10 }));
+    let mut garbage = good.clone();
+    garbage[0] = b'X';
+    assert_eq!(decode::<EndOfStream>(&garbage), Err(DecodeError::BadMagic));
+    let mut version = good.clone();
+    version[4] = 9;
+    assert_eq!(decode::<EndOfStream>(&version), Err(DecodeError::WrongVersion { found: 9, expected: PROTOCOL_VERSION }));
+    assert_eq!(
+        decode::<RawChunk>(&good),
+        Err(DecodeError::WrongKind { found: Kind::EndOfStream, expected: Kind::RawChunk })
+    );
+    let mut unknown = good.clone();
+    unknown[6] = 200;
+    assert_eq!(decode_any(&unknown).unwrap_err(), DecodeError::UnknownKind(200));
+    let mut trailing = good.clone();
+    trailing.push(0);
+    assert_eq!(decode::<EndOfStream>(&trailing), Err(DecodeError::Trailing(1)));
+    let short_body = &good[..good.len() - 1];
+    assert!(matches!(decode::<EndOfStream>(short_body), Err(DecodeError::Body(_))));
+}
+
+#[test]
+fn invalid_shapes_are_rejected_not_accepted() {
+    let ragged = RawChunk { first_sample: 0, n_channels: 3, samples: vec![0.0; 10] };
+    let bytes = encode(&header(0, 0), &ragged).unwrap();
+    assert!(matches!(decode::<RawChunk>(&bytes), Err(DecodeError::Invalid(_))));
+    let window = EegWindow { end_sample: 0, n_channels: 2, n_samples: 3, samples: vec![0.0; 6], bad_channels: vec![2], after_gap: false };
+    let bytes = encode(&header(0, 0), &window).unwrap();
+    assert!(matches!(decode::<EegWindow>(&bytes), Err(DecodeError::Invalid(_))));
+}
+
+#[test]
+fn huge_declared_lengths_do_not_allocate() {
+    let mut bytes = encode(&header(0, 0), &RawChunk { first_sample: 0, n_channels: 1, samples: vec![] }).unwrap();
+    bytes.truncate(bytes.len() - 1);
+    bytes.extend_from_slice(&[253, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x0f]); // length ~2^60
+    assert!(matches!(decode::<RawChunk>(&bytes), Err(DecodeError::Body(_))));
+}
