@@ -32,37 +32,43 @@ pub struct Topic {
     pub kind: Kind,
     /// Delivery.
     pub qos: Qos,
+    /// One key per publishing actor: the actor's name is appended as the last key chunk
+    /// (`status/rejections/dsp`), so that every publisher has its own key.
+    pub per_actor: bool,
 }
 
 /// Raw EEG chunks from the amplifier.
-pub const EEG_RAW: Topic = Topic { suffix: "eeg/raw", kind: Kind::RawChunk, qos: Qos::RELIABLE };
+pub const EEG_RAW: Topic = Topic { suffix: "eeg/raw", kind: Kind::RawChunk, qos: Qos::RELIABLE, per_actor: false };
 /// Raw stream description from the amplifier.
-pub const EEG_INFO: Topic = Topic { suffix: "eeg/info", kind: Kind::StreamInfo, qos: Qos::RELIABLE };
+pub const EEG_INFO: Topic = Topic { suffix: "eeg/info", kind: Kind::StreamInfo, qos: Qos::RELIABLE, per_actor: false };
 /// End of the raw stream.
-pub const EEG_END: Topic = Topic { suffix: "eeg/end", kind: Kind::EndOfStream, qos: Qos::RELIABLE };
+pub const EEG_END: Topic = Topic { suffix: "eeg/end", kind: Kind::EndOfStream, qos: Qos::RELIABLE, per_actor: false };
 /// Decoder windows from the DSP.
-pub const DSP_WINDOW: Topic = Topic { suffix: "dsp/window", kind: Kind::EegWindow, qos: Qos::RELIABLE };
+pub const DSP_WINDOW: Topic = Topic { suffix: "dsp/window", kind: Kind::EegWindow, qos: Qos::RELIABLE, per_actor: false };
 /// Window layout from the DSP.
-pub const DSP_INFO: Topic = Topic { suffix: "dsp/info", kind: Kind::DspInfo, qos: Qos::RELIABLE };
+pub const DSP_INFO: Topic = Topic { suffix: "dsp/info", kind: Kind::DspInfo, qos: Qos::RELIABLE, per_actor: false };
 /// Artefact flags from the DSP.
-pub const DSP_ARTEFACTS: Topic = Topic { suffix: "dsp/artefacts", kind: Kind::Artefacts, qos: Qos::RELIABLE };
+pub const DSP_ARTEFACTS: Topic = Topic { suffix: "dsp/artefacts", kind: Kind::Artefacts, qos: Qos::RELIABLE, per_actor: false };
 /// Gaps in the DSP output.
-pub const DSP_GAP: Topic = Topic { suffix: "dsp/gap", kind: Kind::StreamGap, qos: Qos::RELIABLE };
+pub const DSP_GAP: Topic = Topic { suffix: "dsp/gap", kind: Kind::StreamGap, qos: Qos::RELIABLE, per_actor: false };
+/// End of the DSP output (after the raw stream ended).
+pub const DSP_END: Topic = Topic { suffix: "dsp/end", kind: Kind::EndOfStream, qos: Qos::RELIABLE, per_actor: false };
 /// Fault injection requests (tests).
 pub const CONTROL_FAULT: Topic =
-    Topic { suffix: "control/fault", kind: Kind::FaultInjection, qos: Qos::RELIABLE };
+    Topic { suffix: "control/fault", kind: Kind::FaultInjection, qos: Qos::RELIABLE, per_actor: false };
 /// Rejected-input counts of every actor.
 pub const STATUS_REJECTIONS: Topic =
-    Topic { suffix: "status/rejections", kind: Kind::RejectionReport, qos: Qos::RELIABLE };
+    Topic { suffix: "status/rejections", kind: Kind::RejectionReport, qos: Qos::RELIABLE, per_actor: true };
 /// Actor lifecycle events from the supervisors.
-pub const STATUS_ACTORS: Topic = Topic { suffix: "status/actors", kind: Kind::ActorEvent, qos: Qos::RELIABLE };
+pub const STATUS_ACTORS: Topic = Topic { suffix: "status/actors", kind: Kind::ActorEvent, qos: Qos::RELIABLE, per_actor: true };
 
 /// Every data topic above (liveliness keys are not topics).
-pub const ALL_TOPICS: [Topic; 10] = [
+pub const ALL_TOPICS: [Topic; 11] = [
     EEG_RAW,
     EEG_INFO,
     EEG_END,
     DSP_WINDOW,
+    DSP_END,
     DSP_INFO,
     DSP_ARTEFACTS,
     DSP_GAP,
@@ -71,9 +77,18 @@ pub const ALL_TOPICS: [Topic; 10] = [
     STATUS_ACTORS,
 ];
 
-/// The topic with this key suffix, if any.
+/// The topic with this key suffix, if any (`status/rejections/dsp` -> the rejections topic).
 pub fn topic_by_suffix(suffix: &str) -> Option<Topic> {
-    ALL_TOPICS.into_iter().find(|t| t.suffix == suffix)
+    ALL_TOPICS.into_iter().find(|t| {
+        if t.per_actor {
+            suffix
+                .strip_prefix(t.suffix)
+                .and_then(|rest| rest.strip_prefix('/'))
+                .is_some_and(|actor| !actor.is_empty() && !actor.contains('/'))
+        } else {
+            t.suffix == suffix
+        }
+    })
 }
 
 /// Key expressions of one session (`aibmi/<session>/...`).
@@ -97,9 +112,23 @@ impl SessionKeys {
         &self.session
     }
 
-    /// Full key of a topic: `aibmi/<session>/<suffix>`.
+    /// Full key of a topic: `aibmi/<session>/<suffix>`. For a per-actor topic this is the wildcard over
+    /// all actors; use [`SessionKeys::topic_of`] to publish.
     pub fn topic(&self, topic: &Topic) -> String {
-        format!("aibmi/{}/{}", self.session, topic.suffix)
+        if topic.per_actor {
+            format!("aibmi/{}/{}/*", self.session, topic.suffix)
+        } else {
+            format!("aibmi/{}/{}", self.session, topic.suffix)
+        }
+    }
+
+    /// Key an actor publishes a topic on: `aibmi/<session>/<suffix>`, plus `/<actor>` for per-actor topics.
+    pub fn topic_of(&self, topic: &Topic, actor: &str) -> String {
+        if topic.per_actor {
+            format!("aibmi/{}/{}/{}", self.session, topic.suffix, actor)
+        } else {
+            format!("aibmi/{}/{}", self.session, topic.suffix)
+        }
     }
 
     /// The wildcard matching every topic of the session (what the recorder subscribes to).
@@ -147,7 +176,12 @@ mod tests {
     #[test]
     fn every_kind_of_topic_is_unique_and_suffixes_resolve() {
         for t in ALL_TOPICS {
-            assert_eq!(topic_by_suffix(t.suffix), Some(t));
+            let keys = SessionKeys::new("s").unwrap();
+            let key = keys.topic_of(&t, "dsp");
+            assert_eq!(topic_by_suffix(keys.suffix_of(&key).unwrap()), Some(t), "{key}");
         }
+        assert_eq!(topic_by_suffix("status/rejections"), None);
+        assert_eq!(topic_by_suffix("status/rejections/a/b"), None);
+        assert_eq!(topic_by_suffix("eeg/raw/x"), None);
     }
 }

@@ -12,6 +12,7 @@ pub mod codec;
 pub mod envelope;
 pub mod keys;
 pub mod messages;
+pub mod montage;
 pub mod schema;
 
 pub use codec::{DecodeError, EncodeError, decode, decode_any, decode_header, encode};

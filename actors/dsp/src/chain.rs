@@ -3,7 +3,8 @@
 
 use crate::design::{FilterDesign, design};
 use crate::laplacian::Laplacian;
-use crate::montage::{laplacian_neighbours, normalize_label, position};
+use crate::montage::laplacian_neighbours;
+use aibmi_proto::montage::{normalize_label, position};
 use crate::normalize::RunningRms;
 use crate::resample::Resampler;
 use crate::sos_bank::SosBank;

@@ -1,1 +1,56 @@
-//! placeholder
+//! The AI-BMI runtime: every actor is a ractor actor whose inputs and outputs are Zenoh subscribers and
+//! publishers, under a supervisor that restarts what fails.
+//!
+//! Actor crates implement [`Node`] (plain, synchronous, no Zenoh or ractor in sight) and hand a
+//! [`NodeSpec`] to [`run_nodes`]. This crate is the only one that depends on Zenoh directly.
+//!
+//! What the runtime guarantees for every node:
+//! - input arrives decoded and checked; garbage, wrong versions and wrong kinds are counted, logged and
+//!   published as [`aibmi_proto::RejectionReport`], never handed to the node;
+//! - input from all of a node's topics reaches it in arrival order, one message at a time, and the
+//!   subscriber waits while the node is busy (backpressure to the publisher, nothing dropped);
+//! - a liveliness token `aibmi/<session>/alive/<name>` exists while the node is alive;
+//! - when the node panics or fails, its supervisor restarts it with backoff, its config and its last
+//!   checkpoint, and publishes an [`aibmi_proto::ActorEvent`]; too many failures in a window escalate.
+#![deny(missing_docs)]
+
+mod liveliness;
+mod node;
+mod node_actor;
+mod rejections;
+mod session;
+mod supervisor;
+
+pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
+pub use node::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Received};
+pub use session::{ZenohConfig, open_session};
+pub use supervisor::{RestartPolicy, RunReport, run_nodes};
+
+/// Re-exported so that tests and tools can publish raw bytes without depending on Zenoh themselves.
+pub use zenoh::Session;
+
+/// Publishes raw bytes on a key (tests, tools). Reliable, blocking.
+pub async fn publish_raw(session: &Session, key: &str, bytes: Vec<u8>) -> Result<(), String> {
+    session
+        .put(key, bytes)
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await
+        .map_err(|e| e.to_string())
+}
+
+/// Subscribes to a key expression and forwards `(key, bytes)` of every sample into a channel (tests, tools).
+/// Keep the returned guard alive as long as samples are wanted.
+pub async fn subscribe_raw(
+    session: &Session,
+    key_expr: &str,
+) -> Result<(impl Send + Sync + 'static, flume::Receiver<(String, Vec<u8>)>), String> {
+    let (tx, rx) = flume::unbounded();
+    let sub = session
+        .declare_subscriber(key_expr.to_owned())
+        .callback(move |s: zenoh::sample::Sample| {
+            let _ = tx.send((s.key_expr().as_str().to_owned(), s.payload().to_bytes().into_owned()));
+        })
+        .await
+        .map_err(|e| e.to_string())?;
+    Ok((sub, rx))
+}

@@ -1,0 +1,153 @@
+//! The amplifier actor shell: a [`Source`] published as raw chunks on `eeg/raw`, its description on
+//! `eeg/info` (before the first chunk and every second), and the end of the stream on `eeg/end`.
+
+use crate::config::{AmplifierConfig, SourceConfig, Speed};
+use crate::edf::EdfSource;
+use crate::lsl::LslSource;
+use crate::sim::Profile;
+use crate::sim_source::SimSource;
+use crate::source::{ReadOutcome, Source};
+use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW};
+use aibmi_proto::{EndOfStream, RawChunk, Topic};
+use aibmi_runtime::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, Outbox, Received};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// How long a live source waits before asking again when nothing was available.
+const LIVE_POLL: Duration = Duration::from_millis(2);
+
+/// Builds the configured source.
+pub fn open_source(config: &SourceConfig) -> Result<Box<dyn Source>, String> {
+    Ok(match config {
+        SourceConfig::Sim { profile, seed, day, line_hz, duration_s } => {
+            let profile = Profile::named(profile).ok_or_else(|| format!("unknown profile {profile:?} (healthy, low-snr)"))?;
+            Box::new(SimSource::new(profile, *seed, *day, *line_hz, *duration_s))
+        }
+        SourceConfig::Edf { path } => Box::new(EdfSource::open(path).map_err(|e| e.to_string())?),
+        SourceConfig::Lsl { name, library, resolve_timeout_s } => {
+            Box::new(LslSource::open(name, library.as_deref(), *resolve_timeout_s).map_err(|e| e.to_string())?)
+        }
+    })
+}
+
+/// The amplifier node.
+pub struct AmplifierNode {
+    name: String,
+    config: AmplifierConfig,
+    source: Box<dyn Source>,
+    chunk_frames: usize,
+    next_sample: u64,
+    next_info: u64,
+    started: Option<(Instant, u64)>,
+    buffer: Vec<f32>,
+}
+
+impl AmplifierNode {
+    /// A node for `config`; after a restart (`resume_at` from the checkpoint) the source is fast-forwarded
+    /// to the sample where the previous life stopped, so the stream continues without repeating samples.
+    pub fn new(ctx: &NodeContext, config: AmplifierConfig, resume_at: Option<u64>) -> Result<AmplifierNode, String> {
+        let mut source = open_source(&config.source)?;
+        let rate = source.info().rate_hz;
+        let chunk_frames = ((config.chunk_ms * rate / 1000.0).round() as usize).max(1);
+        let mut next_sample = 0;
+        if let Some(at) = resume_at {
+            let mut scratch = Vec::new();
+            while next_sample < at {
+                scratch.clear();
+                let want = ((at - next_sample) as usize).min(chunk_frames * 20);
+                match source.read(want, &mut scratch).map_err(|e| e.to_string())? {
+                    ReadOutcome::Frames(n) => next_sample += n as u64,
+                    ReadOutcome::Pending | ReadOutcome::End => break,
+                }
+            }
+            tracing::warn!(actor = %ctx.name, resumed_at = next_sample, "amplifier restarted");
+        }
+        Ok(AmplifierNode {
+            name: ctx.name.clone(),
+            config,
+            source,
+            chunk_frames,
+            next_sample,
+            next_info: next_sample,
+            started: None,
+            buffer: Vec::new(),
+        })
+    }
+
+    /// Factory for the runtime.
+    pub fn factory(config: AmplifierConfig) -> aibmi_runtime::NodeFactory {
+        Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
+            let resume = cp.and_then(|c| c.downcast_ref::<u64>().copied());
+            Ok(Box::new(AmplifierNode::new(ctx, config.clone(), resume)?) as Box<dyn Node>)
+        })
+    }
+}
+
+impl Node for AmplifierNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(Vec::new())
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![EEG_RAW, EEG_INFO, EEG_END]
+    }
+
+    fn wait_for(&self) -> Vec<String> {
+        self.config.wait_for.clone()
+    }
+
+    fn start(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        self.started = Some((Instant::now(), self.next_sample));
+        tracing::info!(actor = %self.name, source = %self.source.info().source, "streaming");
+        Ok(Flow::Continue)
+    }
+
+    fn on_message(&mut self, _input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        Ok(Flow::Wait)
+    }
+
+    fn tick(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
+        let rate = self.source.info().rate_hz;
+        if self.next_sample >= self.next_info {
+            out.publish(&EEG_INFO, self.next_sample, self.source.info());
+            self.next_info = self.next_sample + rate.round() as u64;
+        }
+        self.buffer.clear();
+        let outcome = self.source.read(self.chunk_frames, &mut self.buffer).map_err(|e| NodeError::Fatal(e.to_string()))?;
+        match outcome {
+            ReadOutcome::End => {
+                out.publish(&EEG_END, self.next_sample, &EndOfStream { end_sample: self.next_sample, source: self.name.clone() });
+                tracing::info!(actor = %self.name, samples = self.next_sample, "end of stream");
+                Ok(Flow::Done)
+            }
+            ReadOutcome::Pending => Ok(Flow::After(LIVE_POLL)),
+            ReadOutcome::Frames(n) => {
+                let chunk = RawChunk {
+                    first_sample: self.next_sample,
+                    n_channels: self.source.info().channels.len() as u16,
+                    samples: std::mem::take(&mut self.buffer),
+                };
+                out.publish(&EEG_RAW, self.next_sample, &chunk);
+                self.buffer = chunk.samples;
+                self.next_sample += n as u64;
+                if self.source.is_live() || self.config.speed == Speed::Fast {
+                    return Ok(Flow::Continue);
+                }
+                let (t0, s0) = self.started.unwrap_or((Instant::now(), 0));
+                let due = t0 + Duration::from_secs_f64((self.next_sample - s0) as f64 / rate);
+                Ok(match due.checked_duration_since(Instant::now()) {
+                    Some(wait) if !wait.is_zero() => Flow::After(wait),
+                    _ => Flow::Continue,
+                })
+            }
+        }
+    }
+
+    fn checkpoint(&self) -> Option<Checkpoint> {
+        Some(Arc::new(self.next_sample))
+    }
+
+    fn position(&self) -> Option<u64> {
+        Some(self.next_sample)
+    }
+}

@@ -1,0 +1,10 @@
+//! The simulated participant of SPEC section 10.
+
+pub mod intent;
+pub mod noise;
+pub mod participant;
+pub mod profile;
+
+pub use intent::{CursorPolicy, Intent, MotorClass, OpenLoopSchedule};
+pub use participant::{SIM_RATE_HZ, SimParticipant};
+pub use profile::Profile;

@@ -1,0 +1,99 @@
+//! Named parameter sets of the simulated participant.
+
+use serde::{Deserialize, Serialize};
+
+/// How a simulated participant's EEG and behaviour look. Amplitudes are in microvolts at the source or
+/// electrode as named. The defaults of the two named profiles are documented in the README's calibration
+/// section; any field can be overridden in a manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    /// Profile name.
+    pub name: String,
+    /// Fractional drop of mu/beta amplitude at the active motor site during imagery (0 = none, 1 = all).
+    pub erd_depth: f64,
+    /// Time constant of ERD onset and offset, ms.
+    pub erd_tau_ms: f64,
+    /// RMS of the 1/f background per cortical source, uV.
+    pub background_uv: f64,
+    /// Posterior alpha (~10 Hz) RMS per source at occipital sites, uV.
+    pub alpha_uv: f64,
+    /// Sensorimotor mu (~10-12 Hz) RMS per source at motor sites, uV.
+    pub mu_uv: f64,
+    /// Sensorimotor beta (~20 Hz) RMS per source at motor sites, uV.
+    pub beta_uv: f64,
+    /// White sensor noise per electrode, uV RMS.
+    pub sensor_noise_uv: f64,
+    /// Mains interference amplitude at the fundamental, uV (harmonics at half and a quarter of it).
+    pub line_noise_uv: f64,
+    /// EOG potential at the most frontal sites per a.u. of gaze displacement, uV.
+    pub eog_uv_per_au: f64,
+    /// Blinks per second.
+    pub blink_rate_hz: f64,
+    /// Blink amplitude at Fpz, uV.
+    pub blink_uv: f64,
+    /// Electrode DC offsets, standard deviation, uV.
+    pub offset_uv: f64,
+    /// Slow baseline drift (random walk), uV per sqrt(second).
+    pub drift_uv_per_sqrt_s: f64,
+    /// Channel gain drift within a session (random walk), fraction per sqrt(minute).
+    pub gain_drift_per_sqrt_min: f64,
+    /// Channel gain change from one day to the next, standard deviation (fraction).
+    pub gain_change_per_day: f64,
+    /// Change of ERD depth from one day to the next, standard deviation (fraction of depth).
+    pub erd_change_per_day: f64,
+    /// Reaction delay of the simulated user, ms.
+    pub reaction_ms: f64,
+    /// Probability that a chosen action is a wrong one.
+    pub error_rate: f64,
+}
+
+impl Profile {
+    /// A proficient healthy participant.
+    pub fn healthy() -> Profile {
+        Profile {
+            name: "healthy".into(),
+            erd_depth: 0.6,
+            erd_tau_ms: 300.0,
+            background_uv: 6.0,
+            alpha_uv: 8.0,
+            mu_uv: 6.0,
+            beta_uv: 3.0,
+            sensor_noise_uv: 1.0,
+            line_noise_uv: 15.0,
+            eog_uv_per_au: 120.0,
+            blink_rate_hz: 0.2,
+            blink_uv: 150.0,
+            offset_uv: 5000.0,
+            drift_uv_per_sqrt_s: 2.0,
+            gain_drift_per_sqrt_min: 0.01,
+            gain_change_per_day: 0.1,
+            erd_change_per_day: 0.1,
+            reaction_ms: 350.0,
+            error_rate: 0.05,
+        }
+    }
+
+    /// A low-SNR participant (like the study's paralysed participant): weaker, less stable modulation.
+    pub fn low_snr() -> Profile {
+        Profile {
+            name: "low-snr".into(),
+            erd_depth: 0.3,
+            background_uv: 8.0,
+            sensor_noise_uv: 2.0,
+            reaction_ms: 500.0,
+            error_rate: 0.15,
+            erd_change_per_day: 0.2,
+            ..Profile::healthy()
+        }
+    }
+
+    /// The named profile (`healthy`, `low-snr`).
+    pub fn named(name: &str) -> Option<Profile> {
+        match name {
+            "healthy" => Some(Profile::healthy()),
+            "low-snr" => Some(Profile::low_snr()),
+            _ => None,
+        }
+    }
+}

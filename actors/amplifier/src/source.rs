@@ -1,0 +1,40 @@
+//! The one interface every amplifier source implements.
+
+use aibmi_proto::StreamInfo;
+
+/// What a read gave.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReadOutcome {
+    /// This many frames were appended.
+    Frames(usize),
+    /// Nothing available yet (a live device); ask again shortly.
+    Pending,
+    /// The source has no more samples.
+    End,
+}
+
+/// Why a source failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    /// The file, library or device could not be opened.
+    #[error("cannot open source: {0}")]
+    Open(String),
+    /// Reading failed.
+    #[error("read failed: {0}")]
+    Read(String),
+}
+
+/// A stream of raw multichannel samples.
+pub trait Source: Send {
+    /// The stream's description (channels, rate).
+    fn info(&self) -> &StreamInfo;
+
+    /// Appends up to `max_frames` frames (frame-major, `info().channels.len()` values each) to `out`.
+    fn read(&mut self, max_frames: usize, out: &mut Vec<f32>) -> Result<ReadOutcome, SourceError>;
+
+    /// True for sources that deliver in real time by themselves (a live amplifier); false for those that
+    /// can run as fast as the CPU allows (simulation, file replay).
+    fn is_live(&self) -> bool {
+        false
+    }
+}

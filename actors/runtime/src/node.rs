@@ -1,0 +1,170 @@
+//! The interface an actor crate implements: a synchronous [`Node`] that turns input messages into
+//! output messages, with no Zenoh or ractor in it.
+
+use aibmi_proto::{AnyMessage, Envelope, Message, Topic};
+use std::any::Any;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// State a node leaves behind for its next life after a restart (downcast by its own factory).
+pub type Checkpoint = Arc<dyn Any + Send + Sync>;
+
+/// What a node listens to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Inputs {
+    /// These topics of the session.
+    Topics(Vec<Topic>),
+    /// Every topic of the session (`aibmi/<session>/**`): the recorder.
+    Everything,
+}
+
+/// One received, decoded, checked message.
+#[derive(Debug)]
+pub struct Received<'a> {
+    /// Full key it arrived on.
+    pub key: &'a str,
+    /// Its topic.
+    pub topic: Topic,
+    /// The bytes as they arrived (the recorder stores these).
+    pub bytes: &'a [u8],
+    /// The decoded message.
+    pub message: &'a Envelope<AnyMessage>,
+}
+
+/// What the runtime does next with a node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Call [`Node::tick`] again as soon as pending input has been handled (a source streaming at full speed).
+    Continue,
+    /// Call [`Node::tick`] after this long (a paced source).
+    After(Duration),
+    /// Wait for input.
+    Wait,
+    /// The node has finished its work: stop it normally (it is not restarted).
+    Done,
+}
+
+/// Why a node could not handle something.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// The input was well-formed but unusable (wrong shape for this stream, out of range): counted and
+    /// logged as a rejection; the node keeps running.
+    #[error("rejected input: {0}")]
+    Rejected(String),
+    /// The node cannot go on: the actor fails and its supervisor restarts it.
+    #[error("{0}")]
+    Fatal(String),
+}
+
+/// Messages a node wants published, collected while it runs and sent by the runtime afterwards.
+#[derive(Debug, Default)]
+pub struct Outbox {
+    pub(crate) items: Vec<(Topic, u64, Vec<u8>)>,
+    pub(crate) error: Option<String>,
+}
+
+impl Outbox {
+    /// Queues `body` on `topic`, stamped with `sample_index` (the session clock).
+    pub fn publish<T: Message>(&mut self, topic: &Topic, sample_index: u64, body: &T) {
+        if topic.kind != T::KIND {
+            self.error = Some(format!("{:?} published on {} which carries {:?}", T::KIND, topic.suffix, topic.kind));
+            return;
+        }
+        let header = aibmi_proto::Header {
+            version: aibmi_proto::PROTOCOL_VERSION,
+            kind: T::KIND,
+            sample_index,
+            wall_time_ns: 0,
+            seq: 0,
+            epoch: 0,
+        };
+        match aibmi_proto::encode(&header, body) {
+            Ok(bytes) => self.items.push((*topic, sample_index, bytes)),
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Number of queued messages.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// True when nothing is queued.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+}
+
+/// What a node is told about itself when it is built.
+#[derive(Debug, Clone)]
+pub struct NodeContext {
+    /// Actor name (manifest key).
+    pub name: String,
+    /// Session name.
+    pub session: String,
+    /// 0 on first start, +1 per restart.
+    pub epoch: u32,
+}
+
+/// An actor's algorithm behind the runtime. Implementations are plain synchronous code.
+pub trait Node: Send + 'static {
+    /// Topics to subscribe to.
+    fn inputs(&self) -> Inputs;
+
+    /// Topics this node publishes on (declared up front with their QoS).
+    fn outputs(&self) -> Vec<Topic>;
+
+    /// Actors that must be alive before the node starts ticking, and gone before it is considered finished
+    /// (a source waits for its consumers). Default: none.
+    fn wait_for(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Called once the node is subscribed and its peers in [`Node::wait_for`] are alive.
+    fn start(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        Ok(Flow::Wait)
+    }
+
+    /// Handles one input message.
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError>;
+
+    /// Produces output without input (sources). Called when the last [`Flow`] asked for it.
+    fn tick(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        Ok(Flow::Wait)
+    }
+
+    /// State to hand to the next life of this node if it is restarted (called after every message).
+    fn checkpoint(&self) -> Option<Checkpoint> {
+        None
+    }
+
+    /// The sample index the node has reached, for fault injection on sources (which get no input).
+    fn position(&self) -> Option<u64> {
+        None
+    }
+
+    /// Called when the node stops normally (flush files). Not called after a panic.
+    fn finish(&mut self, _out: &mut Outbox) -> Result<(), NodeError> {
+        Ok(())
+    }
+}
+
+/// Builds a node for one life: the context and the checkpoint of the previous life, if any.
+pub type NodeFactory = Arc<dyn Fn(&NodeContext, Option<Checkpoint>) -> Result<Box<dyn Node>, String> + Send + Sync>;
+
+/// How to run one actor.
+#[derive(Clone)]
+pub struct NodeSpec {
+    /// Actor name, unique in the session.
+    pub name: String,
+    /// Builds the node (on start and on every restart).
+    pub factory: NodeFactory,
+    /// Make the actor panic when it first reaches this sample index (fault-injection tests).
+    pub fault_at_sample: Option<u64>,
+}
+
+impl std::fmt::Debug for NodeSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NodeSpec").field("name", &self.name).field("fault_at_sample", &self.fault_at_sample).finish()
+    }
+}

@@ -1,0 +1,391 @@
+//! The ractor actor that runs one [`Node`]: subscriptions in, publications out, fault injection,
+//! rejection counting, liveliness.
+
+use crate::node::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received};
+use crate::rejections::Rejections;
+use aibmi_proto::keys::{CONTROL_FAULT, STATUS_REJECTIONS, topic_by_suffix};
+use aibmi_proto::{AnyMessage, SessionKeys, Topic, decode_any};
+use ractor::{Actor, ActorProcessingErr, ActorRef, RpcReplyPort};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use zenoh::Wait;
+use zenoh::qos::CongestionControl;
+
+/// Capacity of a node's input queue; a full queue makes Zenoh wait (backpressure, nothing dropped).
+const INPUT_QUEUE: usize = 256;
+/// How long a starting node waits for the actors it needs.
+const WAIT_FOR_PEERS: Duration = Duration::from_secs(60);
+/// How long a finished source waits for its consumers to finish.
+const WAIT_FOR_CONSUMERS: Duration = Duration::from_secs(600);
+/// Least time between two rejection reports of one actor.
+const REPORT_EVERY: Duration = Duration::from_millis(50);
+
+/// What a node's lives share with its supervisor: the newest checkpoint and the fault still to inject.
+#[derive(Default)]
+pub(crate) struct ChildShared {
+    pub checkpoint: Option<Checkpoint>,
+    pub fault_at: Option<u64>,
+}
+
+pub(crate) struct NodeArgs {
+    pub spec: NodeSpec,
+    pub session: zenoh::Session,
+    pub keys: SessionKeys,
+    pub epoch: u32,
+    pub shared: Arc<Mutex<ChildShared>>,
+}
+
+pub(crate) enum NodeMsg {
+    Input { key: String, bytes: Vec<u8>, done: RpcReplyPort<()> },
+    Tick,
+    FlushReport,
+}
+
+pub(crate) struct NodeState {
+    name: String,
+    node: Box<dyn Node>,
+    keys: SessionKeys,
+    publishers: HashMap<String, zenoh::pubsub::Publisher<'static>>,
+    session: zenoh::Session,
+    own_keys: Vec<String>,
+    hears_everything: bool,
+    seq: HashMap<String, u64>,
+    epoch: u32,
+    shared: Arc<Mutex<ChildShared>>,
+    rejections: Rejections,
+    last_report: Option<Instant>,
+    report_scheduled: bool,
+    tick_scheduled: bool,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    _forwarder: AbortOnDrop,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+struct AbortOnDrop(tokio::task::JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
+    }
+}
+
+pub(crate) struct NodeActor;
+
+fn now_ns() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+}
+
+impl NodeState {
+    fn publisher_for(&mut self, topic: &Topic) -> Result<&zenoh::pubsub::Publisher<'static>, ActorProcessingErr> {
+        let key = self.keys.topic_of(topic, &self.name);
+        if !self.publishers.contains_key(&key) {
+            let p = self
+                .session
+                .declare_publisher(key.clone())
+                .congestion_control(if topic.qos.block { CongestionControl::Block } else { CongestionControl::Drop })
+                .express(topic.qos.express)
+                .wait()?;
+            self.publishers.insert(key.clone(), p);
+        }
+        Ok(&self.publishers[&key])
+    }
+
+    /// Stamps and sends everything in the outbox; a node that hears everything also hears itself.
+    fn flush(&mut self, mut out: Outbox) -> Result<Flow, ActorProcessingErr> {
+        if let Some(e) = out.error.take() {
+            return Err(format!("{}: {e}", self.name).into());
+        }
+        let mut flow = Flow::Wait;
+        for (topic, _sample, mut bytes) in std::mem::take(&mut out.items) {
+            let key = self.keys.topic_of(&topic, &self.name);
+            let seq = self.seq.entry(key.clone()).or_insert(0);
+            // header layout: magic 4, version 2, kind 1, sample 8, wall 8, seq 8, epoch 4
+            bytes[15..23].copy_from_slice(&now_ns().to_le_bytes());
+            bytes[23..31].copy_from_slice(&seq.to_le_bytes());
+            bytes[31..35].copy_from_slice(&self.epoch.to_le_bytes());
+            *seq += 1;
+            let publisher = self.publisher_for(&topic)?;
+            // A full local subscriber queue blocks inside put: let Tokio move other tasks off this thread.
+            tokio::task::block_in_place(|| publisher.put(bytes.clone()).wait())?;
+            if self.hears_everything {
+                let message = decode_any(&bytes).map_err(|e| format!("own message does not decode: {e}"))?;
+                let mut echo = Outbox::default();
+                let received = Received { key: &key, topic, bytes: &bytes, message: &message };
+                flow = merge(flow, self.node.on_message(&received, &mut echo).map_err(|e| e.to_string())?);
+                if !echo.items.is_empty() {
+                    return Err(format!("{}: a node that hears everything published while hearing itself", self.name).into());
+                }
+            }
+        }
+        Ok(flow)
+    }
+
+    fn reject(&mut self, key: &str, reason: &str, detail: &str) {
+        let n = self.rejections.count(key, reason);
+        if n.is_power_of_two() || n % 1000 == 0 {
+            tracing::warn!(actor = %self.name, %key, %reason, count = n, "rejected input: {detail}");
+        }
+    }
+
+    fn maybe_report(&mut self, myself: &ActorRef<NodeMsg>) -> Result<(), ActorProcessingErr> {
+        if !self.rejections.is_dirty() {
+            return Ok(());
+        }
+        let due = self.last_report.is_none_or(|t| t.elapsed() >= REPORT_EVERY);
+        if due {
+            let report = self.rejections.take_report(&self.name);
+            let mut out = Outbox::default();
+            out.publish(&STATUS_REJECTIONS, 0, &report);
+            self.last_report = Some(Instant::now());
+            self.flush(out)?;
+        } else if !self.report_scheduled {
+            self.report_scheduled = true;
+            myself.send_after(REPORT_EVERY, || NodeMsg::FlushReport);
+        }
+        Ok(())
+    }
+
+    fn save_checkpoint(&mut self) {
+        if let Some(cp) = self.node.checkpoint() {
+            self.shared.lock().unwrap_or_else(|p| p.into_inner()).checkpoint = Some(cp);
+        }
+    }
+
+    /// Panics (on purpose) when an armed fault's sample index has been reached. A fault fires once: the
+    /// next life of the actor does not inherit it.
+    fn check_fault(&mut self, sample: u64) {
+        let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(at) = shared.fault_at
+            && sample >= at
+        {
+            shared.fault_at = None;
+            drop(shared);
+            panic!("fault injected into {} at sample {sample} (asked for {at})", self.name);
+        }
+    }
+
+    fn schedule(&mut self, myself: &ActorRef<NodeMsg>, flow: Flow) -> Result<(), ActorProcessingErr> {
+        match flow {
+            Flow::Continue if !self.tick_scheduled => {
+                self.tick_scheduled = true;
+                myself.cast(NodeMsg::Tick)?;
+            }
+            Flow::After(d) if !self.tick_scheduled => {
+                self.tick_scheduled = true;
+                myself.send_after(d, || NodeMsg::Tick);
+            }
+            Flow::Done => {
+                let mut out = Outbox::default();
+                self.node.finish(&mut out).map_err(|e| e.to_string())?;
+                self.flush(out)?;
+                self.maybe_report_now()?;
+                let wait = self.node.wait_for();
+                if !wait.is_empty() {
+                    let (session, keys) = (self.session.clone(), self.keys.clone());
+                    if let Err(left) = crate::liveliness::wait_until_gone_blocking(&session, &keys, &wait, WAIT_FOR_CONSUMERS) {
+                        tracing::warn!(actor = %self.name, "consumers still alive after the stream ended: {left:?}");
+                    }
+                }
+                myself.stop(Some("done".into()));
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn maybe_report_now(&mut self) -> Result<(), ActorProcessingErr> {
+        if self.rejections.is_dirty() {
+            let report = self.rejections.take_report(&self.name);
+            let mut out = Outbox::default();
+            out.publish(&STATUS_REJECTIONS, 0, &report);
+            self.flush(out)?;
+        }
+        Ok(())
+    }
+}
+
+fn merge(a: Flow, b: Flow) -> Flow {
+    match (a, b) {
+        (Flow::Done, _) | (_, Flow::Done) => Flow::Done,
+        (Flow::Wait, x) => x,
+        (x, _) => x,
+    }
+}
+
+impl Actor for NodeActor {
+    type Msg = NodeMsg;
+    type State = NodeState;
+    type Arguments = NodeArgs;
+
+    async fn pre_start(&self, myself: ActorRef<NodeMsg>, args: NodeArgs) -> Result<NodeState, ActorProcessingErr> {
+        let NodeArgs { spec, session, keys, epoch, shared } = args;
+        let checkpoint = shared.lock().unwrap_or_else(|p| p.into_inner()).checkpoint.clone();
+        let context = NodeContext { name: spec.name.clone(), session: keys.session().to_owned(), epoch };
+        let node = (spec.factory)(&context, checkpoint).map_err(|e| format!("{}: {e}", spec.name))?;
+
+        let inputs = node.inputs();
+        let hears_everything = inputs == Inputs::Everything;
+        let mut input_keys = match &inputs {
+            Inputs::Everything => vec![keys.all()],
+            Inputs::Topics(topics) => topics.iter().map(|t| keys.topic(t)).collect(),
+        };
+        if !hears_everything {
+            input_keys.push(keys.topic(&CONTROL_FAULT));
+        }
+        let own_keys: Vec<String> = node
+            .outputs()
+            .iter()
+            .chain([STATUS_REJECTIONS].iter())
+            .map(|t| keys.topic_of(t, &spec.name))
+            .collect();
+
+        // One bounded queue for all inputs keeps their arrival order; Zenoh waits when it is full.
+        let (tx, rx) = flume::bounded::<(String, Vec<u8>)>(INPUT_QUEUE);
+        let mut subscribers = Vec::new();
+        for key in input_keys {
+            let tx = tx.clone();
+            let skip = if hears_everything { own_keys.clone() } else { Vec::new() };
+            let sub = session
+                .declare_subscriber(key.clone())
+                .callback(move |s: zenoh::sample::Sample| {
+                    let key = s.key_expr().as_str();
+                    if skip.iter().any(|k| k == key) {
+                        return;
+                    }
+                    let _ = tx.send((key.to_owned(), s.payload().to_bytes().into_owned()));
+                })
+                .wait()?;
+            subscribers.push(sub);
+        }
+        let actor = myself.clone();
+        let forwarder = tokio::spawn(async move {
+            while let Ok((key, bytes)) = rx.recv_async().await {
+                match actor.call(|done| NodeMsg::Input { key, bytes, done }, None).await {
+                    Ok(r) if r.is_success() => {}
+                    _ => break,
+                }
+            }
+        });
+        let token = session.liveliness().declare_token(keys.alive(&spec.name)).wait()?;
+        let mut state = NodeState {
+            name: spec.name.clone(),
+            node,
+            keys,
+            publishers: HashMap::new(),
+            session,
+            own_keys,
+            hears_everything,
+            seq: HashMap::new(),
+            epoch,
+            shared,
+            rejections: Rejections::default(),
+            last_report: None,
+            report_scheduled: false,
+            tick_scheduled: false,
+            _subscribers: subscribers,
+            _forwarder: AbortOnDrop(forwarder),
+            _token: token,
+        };
+        for topic in state.node.outputs() {
+            state.publisher_for(&topic)?;
+        }
+        Ok(state)
+    }
+
+    async fn post_start(&self, myself: ActorRef<NodeMsg>, state: &mut NodeState) -> Result<(), ActorProcessingErr> {
+        let wait = state.node.wait_for();
+        if !wait.is_empty() {
+            tracing::info!(actor = %state.name, "waiting for {wait:?}");
+            crate::liveliness::wait_until_alive(&state.session, &state.keys, &wait, WAIT_FOR_PEERS)
+                .await
+                .map_err(|missing| format!("{}: actors never came alive: {missing:?}", state.name))?;
+        }
+        let mut out = Outbox::default();
+        let flow = state.node.start(&mut out).map_err(|e| format!("{}: {e}", state.name))?;
+        let flow = merge(flow, state.flush(out)?);
+        state.schedule(&myself, flow)
+    }
+
+    async fn handle(&self, myself: ActorRef<NodeMsg>, msg: NodeMsg, state: &mut NodeState) -> Result<(), ActorProcessingErr> {
+        match msg {
+            NodeMsg::Input { key, bytes, done } => {
+                let flow = self.on_input(state, &key, &bytes)?;
+                let _ = done.send(());
+                state.maybe_report(&myself)?;
+                state.schedule(&myself, flow)?;
+            }
+            NodeMsg::Tick => {
+                state.tick_scheduled = false;
+                let mut out = Outbox::default();
+                let flow = state.node.tick(&mut out).map_err(|e| format!("{}: {e}", state.name))?;
+                let flow = merge(flow, state.flush(out)?);
+                state.save_checkpoint();
+                if let Some(position) = state.node.position() {
+                    state.check_fault(position);
+                }
+                state.schedule(&myself, flow)?;
+            }
+            NodeMsg::FlushReport => {
+                state.report_scheduled = false;
+                state.maybe_report(&myself)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl NodeActor {
+    fn on_input(&self, state: &mut NodeState, key: &str, bytes: &[u8]) -> Result<Flow, ActorProcessingErr> {
+        let Some(topic) = state.keys.suffix_of(key).and_then(topic_by_suffix) else {
+            state.reject(key, "unknown_topic", "no such topic");
+            return Ok(Flow::Wait);
+        };
+        let message = match decode_any(bytes) {
+            Ok(m) if m.header.kind == topic.kind => m,
+            Ok(m) => {
+                state.reject(key, "wrong_kind", &format!("{:?} on a {:?} topic", m.header.kind, topic.kind));
+                return Ok(Flow::Wait);
+            }
+            Err(e) => {
+                state.reject(key, e.label(), &e.to_string());
+                return Ok(Flow::Wait);
+            }
+        };
+        if let AnyMessage::FaultInjection(f) = &message.body
+            && f.actor == state.name
+        {
+            tracing::warn!(actor = %state.name, at = f.at_sample, "fault injection armed");
+            state.shared.lock().unwrap_or_else(|p| p.into_inner()).fault_at = Some(f.at_sample);
+            if !state.hears_everything {
+                return Ok(Flow::Wait);
+            }
+        } else if topic == CONTROL_FAULT && !state.hears_everything {
+            return Ok(Flow::Wait);
+        }
+        if topic != CONTROL_FAULT {
+            state.check_fault(message.header.sample_index);
+        }
+        let mut out = Outbox::default();
+        let received = Received { key, topic, bytes, message: &message };
+        let flow = match state.node.on_message(&received, &mut out) {
+            Ok(flow) => flow,
+            Err(NodeError::Rejected(why)) => {
+                state.reject(key, "invalid", &why);
+                Flow::Wait
+            }
+            Err(NodeError::Fatal(why)) => return Err(format!("{}: {why}", state.name).into()),
+        };
+        let flow = merge(flow, state.flush(out)?);
+        state.save_checkpoint();
+        Ok(flow)
+    }
+}
+
+impl NodeState {
+    /// Keys this node publishes on (for tests and logs).
+    #[allow(dead_code)]
+    pub fn own_keys(&self) -> &[String] {
+        &self.own_keys
+    }
+}
