@@ -1,1 +1,174 @@
-fn main() {}
+//! `aibmi`: parses the command line, loads the manifest, starts the runtime. Nothing more.
+
+mod commands;
+mod manifest;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// AI-BMI: EEG brain-machine interface with AI copilots.
+#[derive(Parser, Debug)]
+#[command(name = "aibmi", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run every actor of a manifest in this process.
+    Run {
+        /// The manifest.
+        #[arg(long, default_value = "deploy/single.toml")]
+        manifest: PathBuf,
+        /// Output directory for recordings.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Override the simulated session's length, seconds.
+        #[arg(long)]
+        duration_s: Option<f64>,
+    },
+    /// Run one host's share of a multi-host manifest.
+    Node {
+        /// The manifest.
+        #[arg(long)]
+        manifest: PathBuf,
+        /// The host (a key of [hosts]).
+        #[arg(long)]
+        host: String,
+        /// Output directory for recordings.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Override the simulated session's length, seconds.
+        #[arg(long)]
+        duration_s: Option<f64>,
+    },
+    /// Run the DSP chain offline over an EDF+/BDF+ file and write the signal after a stage as .npy.
+    Dsp {
+        /// Input EDF+/BDF+ file.
+        #[arg(long = "in")]
+        input: PathBuf,
+        /// Output .npy (float64, channels x samples).
+        #[arg(long)]
+        out: PathBuf,
+        /// Last stage to run.
+        #[arg(long, value_enum, default_value = "resample")]
+        until: commands::dsp::Stage,
+        /// Drop EOG, trigger and the configured eye/mastoid channels first (the decoder's input).
+        #[arg(long)]
+        decoding_channels: bool,
+        /// DSP config (TOML with the keys of [actors.dsp.config]); SPEC defaults otherwise.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+    /// Recordings.
+    Record {
+        #[command(subcommand)]
+        command: RecordCommand,
+    },
+    /// Export a recording's raw EEG.
+    Export {
+        #[command(subcommand)]
+        command: ExportCommand,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
+    /// Lab Streaming Layer tools.
+    Lsl {
+        #[command(subcommand)]
+        command: LslCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum RecordCommand {
+    /// Print topics, message counts, time span and completeness of a recording.
+    Inspect {
+        /// The MCAP file.
+        file: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum ExportCommand {
+    /// Write the raw EEG as EDF+ (or BDF+ with --bdf).
+    Edf {
+        /// The MCAP recording.
+        recording: PathBuf,
+        /// The EDF file to write.
+        out: PathBuf,
+        /// 24-bit BDF+ instead of 16-bit EDF+.
+        #[arg(long)]
+        bdf: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// The DSP chain on 64 channels at 1 kHz, one core, beside scipy on the same data.
+    Dsp {
+        /// Seconds of signal.
+        #[arg(long, default_value_t = 120.0)]
+        seconds: f64,
+        /// Skip the scipy reference.
+        #[arg(long)]
+        no_scipy: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum LslCommand {
+    /// Resolve a stream, pull frames and print what arrived.
+    Pull {
+        /// Stream name.
+        #[arg(long)]
+        name: String,
+        /// Frames to pull.
+        #[arg(long, default_value_t = 1000)]
+        frames: usize,
+        /// liblsl path (default: $AIBMI_LIBLSL or the loader's search path).
+        #[arg(long)]
+        library: Option<PathBuf>,
+        /// Seconds to wait for the stream and for the frames.
+        #[arg(long, default_value_t = 10.0)]
+        timeout_s: f64,
+    },
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 4)]
+async fn main() -> std::process::ExitCode {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn,zenoh_transport=warn"));
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { manifest, out, duration_s } => commands::run::run(&manifest, None, &out, duration_s).await,
+        Command::Node { manifest, host, out, duration_s } => {
+            commands::run::run(&manifest, Some(&host), &out, duration_s).await
+        }
+        Command::Dsp { input, out, until, decoding_channels, config } => {
+            commands::dsp::run(&input, &out, until, decoding_channels, config.as_deref())
+        }
+        Command::Record { command: RecordCommand::Inspect { file, json } } => commands::record::inspect(&file, json),
+        Command::Export { command: ExportCommand::Edf { recording, out, bdf } } => {
+            commands::record::export_edf(&recording, &out, bdf)
+        }
+        Command::Bench { command: BenchCommand::Dsp { seconds, no_scipy } } => commands::bench::dsp(seconds, !no_scipy),
+        Command::Lsl { command: LslCommand::Pull { name, frames, library, timeout_s } } => {
+            commands::lsl::pull(&name, frames, library.as_deref(), timeout_s)
+        }
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

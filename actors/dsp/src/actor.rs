@@ -1,1 +1,115 @@
-//! actor placeholder
+//! The DSP actor shell: raw chunks in, decoder windows, artefact flags and gap marks out.
+
+use crate::{Chain, DspConfig};
+use aibmi_proto::keys::{DSP_ARTEFACTS, DSP_END, DSP_GAP, DSP_INFO, DSP_WINDOW, EEG_END, EEG_INFO, EEG_RAW};
+use aibmi_proto::{AnyMessage, EndOfStream, StreamInfo, Topic};
+use aibmi_runtime::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use std::sync::Arc;
+
+/// What a restarted DSP needs: the stream it was processing and where it had got to.
+#[derive(Debug, Clone)]
+struct DspCheckpoint {
+    info: Arc<StreamInfo>,
+    next_sample: Option<u64>,
+}
+
+/// The DSP node.
+pub struct DspNode {
+    name: String,
+    config: DspConfig,
+    info: Option<Arc<StreamInfo>>,
+    chain: Option<Chain>,
+    resume_at: Option<u64>,
+}
+
+impl DspNode {
+    /// Factory for the runtime.
+    pub fn factory(config: DspConfig) -> NodeFactory {
+        Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
+            let mut node = DspNode { name: ctx.name.clone(), config: config.clone(), info: None, chain: None, resume_at: None };
+            if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DspCheckpoint>().cloned()) {
+                node.resume_at = cp.next_sample;
+                node.build(cp.info).map_err(|e| e.to_string())?;
+                tracing::warn!(actor = %ctx.name, resume_at = ?cp.next_sample, "DSP restarted from its checkpoint");
+            }
+            Ok(Box::new(node) as Box<dyn Node>)
+        })
+    }
+
+    fn build(&mut self, info: Arc<StreamInfo>) -> Result<(), NodeError> {
+        let mut chain = Chain::new(&self.config, &info.channels, info.rate_hz, true)
+            .map_err(|e| NodeError::Rejected(format!("stream {} cannot be processed: {e}", info.source)))?;
+        for skipped in &chain.design().skipped {
+            tracing::warn!(actor = %self.name, "{skipped}");
+        }
+        let unplaced = chain.unplaced_channels();
+        if !unplaced.is_empty() {
+            tracing::warn!(actor = %self.name, "no 10-10 position (Laplacian leaves them as they are): {unplaced:?}");
+        }
+        if let Some(at) = self.resume_at.take() {
+            chain.resume_after_restart(at);
+        }
+        self.chain = Some(chain);
+        self.info = Some(info);
+        Ok(())
+    }
+}
+
+impl Node for DspNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(vec![EEG_INFO, EEG_RAW, EEG_END])
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![DSP_INFO, DSP_WINDOW, DSP_ARTEFACTS, DSP_GAP, DSP_END]
+    }
+
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
+        match &input.message.body {
+            AnyMessage::StreamInfo(info) => {
+                if self.info.as_deref() != Some(info) {
+                    self.build(Arc::new(info.clone()))?;
+                }
+                // re-announced with every stream info (once a second), for late and restarted receivers
+                if let Some(chain) = &self.chain {
+                    out.publish(&DSP_INFO, input.message.header.sample_index, &chain.info());
+                }
+                Ok(Flow::Wait)
+            }
+            AnyMessage::RawChunk(chunk) => {
+                let (Some(chain), Some(info)) = (self.chain.as_mut(), self.info.as_ref()) else {
+                    return Err(NodeError::Rejected("raw chunk before any stream info".into()));
+                };
+                if chunk.n_channels as usize != info.channels.len() {
+                    return Err(NodeError::Rejected(format!(
+                        "chunk has {} channels, the stream {}",
+                        chunk.n_channels,
+                        info.channels.len()
+                    )));
+                }
+                let output = chain.push(chunk.first_sample, &chunk.samples).map_err(|e| NodeError::Rejected(e.to_string()))?;
+                if let Some(gap) = &output.gap {
+                    tracing::warn!(actor = %self.name, from = gap.from_sample, to = gap.to_sample, reason = ?gap.reason, "gap in the DSP output");
+                    out.publish(&DSP_GAP, gap.to_sample, gap);
+                }
+                if let Some(a) = &output.artefacts {
+                    out.publish(&DSP_ARTEFACTS, a.first_sample, a);
+                }
+                for w in &output.windows {
+                    out.publish(&DSP_WINDOW, w.end_sample, w);
+                }
+                Ok(Flow::Wait)
+            }
+            AnyMessage::EndOfStream(end) => {
+                out.publish(&DSP_END, end.end_sample, &EndOfStream { end_sample: end.end_sample, source: self.name.clone() });
+                Ok(Flow::Done)
+            }
+            other => Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
+        }
+    }
+
+    fn checkpoint(&self) -> Option<Checkpoint> {
+        let info = self.info.clone()?;
+        Some(Arc::new(DspCheckpoint { info, next_sample: self.chain.as_ref().and_then(|c| c.expected_next()) }))
+    }
+}

@@ -45,6 +45,8 @@ pub struct Chain {
     config: DspConfig,
     rate_hz: f64,
     n_raw: usize,
+    /// Raw channels whose values are physiological (EEG, EOG) and get artefact checks.
+    checked: Vec<bool>,
     selected: Vec<usize>,
     labels: Vec<String>,
     design: FilterDesign,
@@ -96,6 +98,7 @@ impl Chain {
         Ok(Chain {
             rate_hz,
             n_raw: channels.len(),
+            checked: channels.iter().map(|c| matches!(c.kind, ChannelKind::Eeg | ChannelKind::Eog)).collect(),
             bank: SosBank::new(design.sections(), n),
             rms: config.normalize.then(|| RunningRms::new(n, config.normalize_floor)),
             resampler: Resampler::new(rate_hz, config.window_rate_hz, n, RESAMPLE_HALF_TAPS)?,
@@ -278,7 +281,7 @@ impl Chain {
     fn flag_and_convert(&mut self, first_sample: u64, samples: &[f32], n_frames: usize) -> Option<Artefacts> {
         let mut non_finite = Vec::new();
         let mut flat = Vec::new();
-        for ch in 0..self.n_raw {
+        for ch in (0..self.n_raw).filter(|&ch| self.checked[ch]) {
             let (mut lo, mut hi, mut bad) = (f32::INFINITY, f32::NEG_INFINITY, false);
             for f in 0..n_frames {
                 let v = samples[f * self.n_raw + ch];

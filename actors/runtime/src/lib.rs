@@ -29,6 +29,9 @@ pub use supervisor::{RestartPolicy, RunReport, run_nodes};
 /// Re-exported so that tests and tools can publish raw bytes without depending on Zenoh themselves.
 pub use zenoh::Session;
 
+/// A live subscription: samples arrive while it is kept.
+pub type Subscription = zenoh::pubsub::Subscriber<()>;
+
 /// Publishes raw bytes on a key (tests, tools). Reliable, blocking.
 pub async fn publish_raw(session: &Session, key: &str, bytes: Vec<u8>) -> Result<(), String> {
     session
@@ -43,7 +46,7 @@ pub async fn publish_raw(session: &Session, key: &str, bytes: Vec<u8>) -> Result
 pub async fn subscribe_raw(
     session: &Session,
     key_expr: &str,
-) -> Result<(impl Send + Sync + 'static, flume::Receiver<(String, Vec<u8>)>), String> {
+) -> Result<(Subscription, flume::Receiver<(String, Vec<u8>)>), String> {
     let (tx, rx) = flume::unbounded();
     let sub = session
         .declare_subscriber(key_expr.to_owned())

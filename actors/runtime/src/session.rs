@@ -22,19 +22,17 @@ fn json_list(v: &[String]) -> String {
     serde_json::to_string(v).unwrap_or_else(|_| "[]".into())
 }
 
-/// Opens a peer session: multicast scouting and gossip off (peers are configured, never discovered), only
+/// Opens a peer session: multicast scouting off (peers are configured, never discovered on the LAN), only
 /// the configured endpoints. Must run inside a multi-threaded Tokio runtime.
 pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, String> {
     let mut c = zenoh::Config::default();
     let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(|e| format!("zenoh config {k}: {e}"));
     set(&mut c, "mode", "\"peer\"")?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
-    set(&mut c, "scouting/gossip/enabled", "false")?;
     set(&mut c, "listen/endpoints", &json_list(&config.listen))?;
     set(&mut c, "connect/endpoints", &json_list(&config.connect))?;
     set(&mut c, "open/return_conditions/connect_scouted", "false")?;
     // Reconnect quickly when a peer restarts.
-    set(&mut c, "connect/retry/period_init_ms", "100")?;
-    set(&mut c, "connect/retry/period_max_ms", "1000")?;
+    set(&mut c, "connect/retry", r#"{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }"#)?;
     zenoh::open(c).await.map_err(|e| format!("cannot open zenoh session: {e}"))
 }

@@ -1,0 +1,199 @@
+//! What a recording holds: topics, counts, time span, and whether the raw stream and the windows are
+//! complete and in order.
+
+use crate::{RecorderError, read_messages};
+use aibmi_proto::{ActorEvent, AnyMessage, StreamGap};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Messages on one key.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct TopicSummary {
+    /// The key.
+    pub key: String,
+    /// Message kind.
+    pub kind: String,
+    /// How many messages.
+    pub messages: u64,
+    /// Smallest and largest sample index in the headers.
+    pub sample_range: [u64; 2],
+}
+
+/// The raw EEG stream in a recording.
+#[derive(Debug, Clone, Serialize, PartialEq, Default)]
+pub struct RawSummary {
+    /// Channels per frame.
+    pub channels: usize,
+    /// Rate, Hz (from the stream info).
+    pub rate_hz: f64,
+    /// Frames recorded (samples per channel).
+    pub samples_per_channel: u64,
+    /// First and one-past-last sample index.
+    pub span: [u64; 2],
+    /// Places where a chunk did not start where the previous one ended: `[expected, got]`.
+    pub discontinuities: Vec<[u64; 2]>,
+}
+
+/// The decoder windows in a recording.
+#[derive(Debug, Clone, Serialize, PartialEq, Default)]
+pub struct WindowSummary {
+    /// Windows recorded.
+    pub count: u64,
+    /// The usual distance between window ends, raw samples.
+    pub stride: u64,
+    /// True if window ends only ever increase.
+    pub in_order: bool,
+    /// Jumps of more than one stride that no recorded gap mark explains: `[previous end, next end]`.
+    pub unmarked_gaps: Vec<[u64; 2]>,
+    /// Jumps explained by a gap mark.
+    pub marked_gaps: u64,
+}
+
+/// Everything `aibmi record inspect` reports.
+#[derive(Debug, Clone, Serialize, PartialEq, Default)]
+pub struct Inspection {
+    /// Per key.
+    pub topics: Vec<TopicSummary>,
+    /// Total messages.
+    pub messages: u64,
+    /// Receive-time span, seconds.
+    pub wall_span_s: f64,
+    /// The raw stream.
+    pub raw: RawSummary,
+    /// The windows.
+    pub windows: WindowSummary,
+    /// Gap marks published by the DSP.
+    pub gaps: Vec<StreamGap>,
+    /// Actor lifecycle events (starts, failures, restarts).
+    pub actor_events: Vec<ActorEvent>,
+    /// Latest rejection totals per actor: `(actor, key, reason, count)`.
+    pub rejections: Vec<(String, String, String, u64)>,
+    /// Set when the file ends in an unfinished record (the recorder did not finish it).
+    pub damaged_tail: Option<String>,
+}
+
+/// Reads the whole recording and summarises it.
+pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
+    let mut ins = Inspection::default();
+    let mut topics: BTreeMap<String, TopicSummary> = BTreeMap::new();
+    let (mut first_log, mut last_log) = (u64::MAX, 0u64);
+    let mut raw_next: Option<u64> = None;
+    let mut window_ends: Vec<u64> = Vec::new();
+    let mut rejections: BTreeMap<String, Vec<(String, String, u64)>> = BTreeMap::new();
+    ins.damaged_tail = read_messages(path, |m| {
+        ins.messages += 1;
+        first_log = first_log.min(m.log_time_ns);
+        last_log = last_log.max(m.log_time_ns);
+        let s = m.message.header.sample_index;
+        let t = topics.entry(m.key.clone()).or_insert_with(|| TopicSummary {
+            key: m.key.clone(),
+            kind: format!("{:?}", m.message.header.kind),
+            messages: 0,
+            sample_range: [s, s],
+        });
+        t.messages += 1;
+        t.sample_range = [t.sample_range[0].min(s), t.sample_range[1].max(s)];
+        match &m.message.body {
+            AnyMessage::StreamInfo(info) => {
+                ins.raw.channels = info.channels.len();
+                ins.raw.rate_hz = info.rate_hz;
+            }
+            AnyMessage::RawChunk(c) => {
+                if let Some(expected) = raw_next {
+                    if expected != c.first_sample {
+                        ins.raw.discontinuities.push([expected, c.first_sample]);
+                    }
+                } else {
+                    ins.raw.span[0] = c.first_sample;
+                }
+                ins.raw.samples_per_channel += c.n_frames() as u64;
+                raw_next = Some(c.end_sample());
+                ins.raw.span[1] = c.end_sample();
+            }
+            AnyMessage::EegWindow(w) => window_ends.push(w.end_sample),
+            AnyMessage::StreamGap(g) => ins.gaps.push(g.clone()),
+            AnyMessage::ActorEvent(e) => ins.actor_events.push(e.clone()),
+            AnyMessage::RejectionReport(r) => {
+                rejections.insert(r.actor.clone(), r.counts.clone());
+            }
+            _ => {}
+        }
+    })?;
+    ins.topics = topics.into_values().collect();
+    ins.wall_span_s = if ins.messages > 0 { (last_log - first_log) as f64 / 1e9 } else { 0.0 };
+    ins.rejections = rejections
+        .into_iter()
+        .flat_map(|(actor, counts)| counts.into_iter().map(move |(k, r, n)| (actor.clone(), k, r, n)))
+        .collect();
+    ins.windows = summarise_windows(&window_ends, &ins.gaps);
+    Ok(ins)
+}
+
+fn summarise_windows(ends: &[u64], gaps: &[StreamGap]) -> WindowSummary {
+    let mut w = WindowSummary { count: ends.len() as u64, in_order: true, ..WindowSummary::default() };
+    let mut diffs: BTreeMap<u64, u64> = BTreeMap::new();
+    for p in ends.windows(2) {
+        if p[1] <= p[0] {
+            w.in_order = false;
+        } else {
+            *diffs.entry(p[1] - p[0]).or_insert(0) += 1;
+        }
+    }
+    w.stride = diffs.iter().max_by_key(|(_, n)| **n).map(|(d, _)| *d).unwrap_or(0);
+    for p in ends.windows(2) {
+        if p[1] > p[0] + w.stride {
+            if gaps.iter().any(|g| g.to_sample > p[0] && g.to_sample <= p[1]) {
+                w.marked_gaps += 1;
+            } else {
+                w.unmarked_gaps.push([p[0], p[1]]);
+            }
+        }
+    }
+    w
+}
+
+impl std::fmt::Display for Inspection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "{:<40} {:<16} {:>10} {:>24}", "key", "kind", "messages", "sample range")?;
+        for t in &self.topics {
+            writeln!(f, "{:<40} {:<16} {:>10} {:>11}..{:<11}", t.key, t.kind, t.messages, t.sample_range[0], t.sample_range[1])?;
+        }
+        writeln!(f, "{} messages over {:.3} s of wall time", self.messages, self.wall_span_s)?;
+        let r = &self.raw;
+        writeln!(
+            f,
+            "raw EEG: {} channels at {} Hz, {} samples per channel ({:.1} s), samples {}..{}, {}",
+            r.channels,
+            r.rate_hz,
+            r.samples_per_channel,
+            if r.rate_hz > 0.0 { r.samples_per_channel as f64 / r.rate_hz } else { 0.0 },
+            r.span[0],
+            r.span[1],
+            if r.discontinuities.is_empty() { "contiguous".to_string() } else { format!("{} discontinuities", r.discontinuities.len()) }
+        )?;
+        let w = &self.windows;
+        writeln!(
+            f,
+            "windows: {} every {} samples, {}, {} marked gaps, {} unmarked gaps",
+            w.count,
+            w.stride,
+            if w.in_order { "in order" } else { "OUT OF ORDER" },
+            w.marked_gaps,
+            w.unmarked_gaps.len()
+        )?;
+        for g in &self.gaps {
+            writeln!(f, "gap in {}: samples {}..{} ({:?})", g.stream, g.from_sample, g.to_sample, g.reason)?;
+        }
+        for e in &self.actor_events {
+            writeln!(f, "actor {} (epoch {}): {:?}", e.actor, e.epoch, e.event)?;
+        }
+        for (a, k, r, n) in &self.rejections {
+            writeln!(f, "rejected by {a}: {n} x {r} on {k}")?;
+        }
+        if let Some(t) = &self.damaged_tail {
+            writeln!(f, "unfinished file: {t} (everything before it was read)")?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,117 @@
+//! Writing messages into an MCAP file: a channel per key, a schema per message kind.
+
+use crate::RecorderError;
+use aibmi_proto::{Header, Kind, schema};
+use mcap::records::MessageHeader;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+/// An open MCAP recording.
+pub struct McapSink {
+    path: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    schemas: HashMap<Kind, u16>,
+    channels: HashMap<String, u16>,
+    messages: u64,
+    dirty: bool,
+    last_flush: Instant,
+}
+
+impl McapSink {
+    /// Creates the file (its folder too). An existing file is never overwritten.
+    pub fn create(path: &Path) -> Result<McapSink, RecorderError> {
+        let io = |source| RecorderError::Io { path: path.display().to_string(), source };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(io)?;
+        let writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Lz4))
+            .chunk_size(Some(4 << 20))
+            .profile("aibmi")
+            .create(BufWriter::with_capacity(1 << 20, file))?;
+        Ok(McapSink {
+            path: path.to_owned(),
+            writer: Some(writer),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            messages: 0,
+            dirty: false,
+            last_flush: Instant::now(),
+        })
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Messages written.
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    /// Writes one message as received on `key`.
+    pub fn write(&mut self, key: &str, header: &Header, bytes: &[u8]) -> Result<(), RecorderError> {
+        let writer = self.writer.as_mut().ok_or_else(|| RecorderError::Content("recording already finished".into()))?;
+        let schema_id = match self.schemas.get(&header.kind) {
+            Some(id) => *id,
+            None => {
+                let id = writer.add_schema(header.kind.schema_name(), schema::ENCODING, schema::describe(header.kind).as_bytes())?;
+                self.schemas.insert(header.kind, id);
+                id
+            }
+        };
+        let channel_id = match self.channels.get(key) {
+            Some(id) => *id,
+            None => {
+                let id = writer.add_channel(schema_id, key, schema::ENCODING, &BTreeMap::new())?;
+                self.channels.insert(key.to_owned(), id);
+                id
+            }
+        };
+        let now = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0);
+        writer.write_to_known_channel(
+            &MessageHeader { channel_id, sequence: header.seq as u32, log_time: now, publish_time: header.wall_time_ns },
+            bytes,
+        )?;
+        self.messages += 1;
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Flushes to the operating system if `every` has passed since the last flush and something is new.
+    pub fn flush_if_due(&mut self, every: std::time::Duration) -> Result<bool, RecorderError> {
+        if self.dirty && self.last_flush.elapsed() >= every {
+            self.flush()?;
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    /// Closes the current chunk and writes it out: after this returns, a crash loses nothing written before.
+    pub fn flush(&mut self) -> Result<(), RecorderError> {
+        if let Some(w) = self.writer.as_mut() {
+            w.flush()?;
+        }
+        self.dirty = false;
+        self.last_flush = Instant::now();
+        Ok(())
+    }
+
+    /// Writes the summary and footer and syncs the file to disk.
+    pub fn finish(&mut self) -> Result<(), RecorderError> {
+        if let Some(mut w) = self.writer.take() {
+            w.finish()?;
+            let file = w.into_inner().into_inner().map_err(|e| RecorderError::Io {
+                path: self.path.display().to_string(),
+                source: e.into_error(),
+            })?;
+            file.sync_all().map_err(|source| RecorderError::Io { path: self.path.display().to_string(), source })?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,229 @@
+//! Manifests: the actors of a deployment, their configuration and hosts, loaded from TOML and checked.
+
+use aibmi_amplifier::AmplifierConfig;
+use aibmi_dsp::DspConfig;
+use aibmi_proto::keys::{self, Topic};
+use aibmi_recorder::RecorderConfig;
+use aibmi_runtime::{RestartPolicy, ZenohConfig};
+use anyhow::{Context, Result, bail};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One actor entry as written in the manifest.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActorEntry {
+    /// `amplifier`, `dsp` or `recorder`.
+    pub kind: String,
+    /// Host that runs it in a multi-host deployment (default: the only host).
+    #[serde(default)]
+    pub host: Option<String>,
+    /// Make the actor panic at this sample index (fault-injection tests).
+    #[serde(default)]
+    pub fault_at_sample: Option<u64>,
+    /// The actor's own configuration (its kind's keys; unknown keys are errors).
+    #[serde(default)]
+    pub config: Option<toml::Value>,
+}
+
+/// One host of a multi-host deployment.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct HostEntry {
+    /// Its Zenoh peer.
+    #[serde(default)]
+    pub zenoh: ZenohConfig,
+}
+
+/// A manifest file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManifestFile {
+    /// Session name: the key prefix `aibmi/<session>/`.
+    pub session: String,
+    /// Zenoh peer of a single-process run (`aibmi run`).
+    #[serde(default)]
+    pub zenoh: ZenohConfig,
+    /// Restart policy of the supervisors.
+    #[serde(default)]
+    pub supervision: RestartPolicy,
+    /// Actors by name.
+    pub actors: BTreeMap<String, ActorEntry>,
+    /// Hosts by name (multi-host deployments).
+    #[serde(default)]
+    pub hosts: BTreeMap<String, HostEntry>,
+}
+
+/// An actor with its typed configuration.
+#[derive(Debug, Clone)]
+pub enum ActorConfig {
+    /// The amplifier.
+    Amplifier(AmplifierConfig),
+    /// The DSP.
+    Dsp(DspConfig),
+    /// The recorder.
+    Recorder(RecorderConfig),
+}
+
+impl ActorConfig {
+    /// Topics the actor of this kind subscribes to.
+    pub fn inputs(&self) -> Vec<Topic> {
+        match self {
+            ActorConfig::Amplifier(_) => vec![],
+            ActorConfig::Dsp(_) => vec![keys::EEG_INFO, keys::EEG_RAW, keys::EEG_END],
+            ActorConfig::Recorder(_) => vec![],
+        }
+    }
+
+    /// Topics it publishes.
+    pub fn outputs(&self) -> Vec<Topic> {
+        match self {
+            ActorConfig::Amplifier(_) => vec![keys::EEG_RAW, keys::EEG_INFO, keys::EEG_END],
+            ActorConfig::Dsp(_) => vec![keys::DSP_INFO, keys::DSP_WINDOW, keys::DSP_ARTEFACTS, keys::DSP_GAP, keys::DSP_END],
+            ActorConfig::Recorder(_) => vec![],
+        }
+    }
+}
+
+/// A checked manifest.
+#[derive(Debug, Clone)]
+pub struct Manifest {
+    /// The file as written.
+    pub file: ManifestFile,
+    /// Typed actor configurations by name.
+    pub actors: BTreeMap<String, ActorConfig>,
+}
+
+fn typed<T: serde::de::DeserializeOwned>(name: &str, value: Option<toml::Value>, default: Option<T>) -> Result<T> {
+    match (value, default) {
+        (Some(v), _) => v.try_into().with_context(|| format!("actor {name}: config")),
+        (None, Some(d)) => Ok(d),
+        (None, None) => bail!("actor {name}: needs a [actors.{name}.config] table"),
+    }
+}
+
+impl Manifest {
+    /// Parses and checks a manifest: known kinds, their configs, hosts that exist, and every input topic
+    /// published by some actor of the manifest.
+    pub fn parse(text: &str) -> Result<Manifest> {
+        let file: ManifestFile = toml::from_str(text).context("manifest")?;
+        aibmi_proto::SessionKeys::new(&file.session).map_err(anyhow::Error::msg)?;
+        let mut actors = BTreeMap::new();
+        for (name, entry) in &file.actors {
+            let config = match entry.kind.as_str() {
+                "amplifier" => ActorConfig::Amplifier(typed(name, entry.config.clone(), None)?),
+                "dsp" => ActorConfig::Dsp(typed(name, entry.config.clone(), Some(DspConfig::default()))?),
+                "recorder" => ActorConfig::Recorder(typed(name, entry.config.clone(), None)?),
+                other => bail!("actor {name}: unknown kind {other:?} (amplifier, dsp, recorder)"),
+            };
+            if let Some(host) = &entry.host
+                && !file.hosts.contains_key(host)
+            {
+                bail!("actor {name}: host {host:?} is not in [hosts]");
+            }
+            if let ActorConfig::Amplifier(a) = &config {
+                for w in &a.wait_for {
+                    if !file.actors.contains_key(w) {
+                        bail!("actor {name}: waits for {w:?}, which is not in the manifest");
+                    }
+                }
+            }
+            actors.insert(name.clone(), config);
+        }
+        for (name, config) in &actors {
+            for input in config.inputs() {
+                if !actors.values().any(|a| a.outputs().contains(&input)) {
+                    bail!("actor {name}: nothing in the manifest publishes its input {}", input.suffix);
+                }
+            }
+        }
+        Ok(Manifest { file, actors })
+    }
+
+    /// Reads and checks a manifest file.
+    pub fn load(path: &Path) -> Result<Manifest> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        Manifest::parse(&text).with_context(|| format!("in {}", path.display()))
+    }
+
+    /// The actors a host runs (all of them when `host` is `None`).
+    pub fn actors_of(&self, host: Option<&str>) -> Result<Vec<String>> {
+        if let Some(h) = host
+            && !self.file.hosts.contains_key(h)
+        {
+            bail!("host {h:?} is not in the manifest (hosts: {:?})", self.file.hosts.keys().collect::<Vec<_>>());
+        }
+        Ok(self
+            .file
+            .actors
+            .iter()
+            .filter(|(_, e)| host.is_none() || e.host.as_deref() == host)
+            .map(|(n, _)| n.clone())
+            .collect())
+    }
+
+    /// Points the recorders' relative paths into `out`.
+    pub fn place_outputs(&mut self, out: &Path) {
+        for config in self.actors.values_mut() {
+            if let ActorConfig::Recorder(r) = config
+                && r.path.is_relative()
+            {
+                r.path = out.join(&r.path);
+            }
+        }
+    }
+
+    /// Overrides the simulated session's length.
+    pub fn set_duration(&mut self, seconds: f64) {
+        for config in self.actors.values_mut() {
+            if let ActorConfig::Amplifier(AmplifierConfig { source: aibmi_amplifier::SourceConfig::Sim { duration_s, .. }, .. }) = config {
+                *duration_s = seconds;
+            }
+        }
+    }
+
+    /// Recorder output files.
+    pub fn recordings(&self) -> Vec<PathBuf> {
+        self.actors
+            .values()
+            .filter_map(|c| if let ActorConfig::Recorder(r) = c { Some(r.path.clone()) } else { None })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn root() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+    }
+
+    #[test]
+    fn shipped_manifests_parse() {
+        for name in ["single.toml", "lab.toml"] {
+            let m = Manifest::load(&root().join(name)).unwrap();
+            assert!(m.actors.len() >= 3, "{name}");
+        }
+        let lab = Manifest::load(&root().join("lab.toml")).unwrap();
+        assert_eq!(lab.actors_of(Some("amp-pc")).unwrap(), vec!["amplifier"]);
+        assert_eq!(lab.actors_of(Some("decode-pc")).unwrap(), vec!["dsp", "recorder"]);
+    }
+
+    #[test]
+    fn invalid_manifests_are_rejected_with_a_reason() {
+        let dir = root().join("manifests/invalid");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let err = Manifest::load(&path).expect_err(&format!("{} was accepted", path.display()));
+            let text = format!("{err:#}");
+            let first = std::fs::read_to_string(&path).unwrap();
+            let expected = first.lines().next().unwrap().trim_start_matches("# expect: ").trim();
+            assert!(text.contains(expected), "{}: {text:?} lacks {expected:?}", path.display());
+            n += 1;
+        }
+        assert!(n >= 4);
+    }
+}
