@@ -1,1 +1,11 @@
+//! AI-BMI integration tests: one binary, one module per area. They run the real `aibmi` binary (and the
+//! runtime in-process) over Zenoh on this machine only: loopback sockets, or an in-process session.
 
+mod bad_input;
+mod crash;
+mod dsp_reference;
+mod export;
+mod fault_injection;
+mod lsl;
+mod support;
+mod two_processes;

@@ -1,0 +1,52 @@
+//! A recorder killed without warning (SIGKILL, no unwinding) loses at most its last second: the file it
+//! leaves is read back up to the last flush.
+
+use crate::support::{aibmi, inspect, manifest};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+#[test]
+fn a_killed_session_keeps_everything_but_the_last_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = manifest(
+        dir.path(),
+        "crash.toml",
+        r#"
+session = "crash"
+[actors.amplifier]
+kind = "amplifier"
+config = { source = { type = "sim", seed = 4, duration_s = 60.0 }, speed = "realtime", wait_for = ["dsp", "recorder"] }
+[actors.dsp]
+kind = "dsp"
+[actors.recorder]
+kind = "recorder"
+config = { path = "crash.mcap", flush_ms = 500 }
+"#,
+    );
+    let mut child = aibmi()
+        .args(["run", "--manifest"])
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let recording = dir.path().join("crash.mcap");
+    let started = Instant::now();
+    while !recording.exists() && started.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_secs(4));
+    let streamed_s = started.elapsed().as_secs_f64();
+    child.kill().unwrap();
+    child.wait().unwrap();
+
+    let ins = inspect(&recording);
+    let kept_s = ins["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
+    println!("streamed about {streamed_s:.2} s in real time; the killed recording kept {kept_s:.2} s");
+    assert!(ins["raw"]["discontinuities"].as_array().unwrap().is_empty());
+    // at most one second lost (plus the start-up before streaming began)
+    assert!(kept_s >= streamed_s - 1.0 - 0.5, "kept only {kept_s} s of about {streamed_s} s");
+    assert!(kept_s <= streamed_s + 0.1);
+}

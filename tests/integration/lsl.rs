@@ -1,0 +1,54 @@
+//! The LSL inlet against a real pylsl outlet, inside a network namespace made for the test (only its
+//! own loopback exists there, so LSL's discovery traffic reaches nothing else).
+
+use crate::support::run_ok;
+use std::process::Command;
+
+const OUTLET: &str = r#"
+import time, pylsl
+info = pylsl.StreamInfo("AibmiTestAmp", "EEG", 3, 500, "float32", "aibmi-test")
+chs = info.desc().append_child("channels")
+for label in ["C3", "Cz", "C4"]:
+    c = chs.append_child("channel"); c.append_child_value("label", label); c.append_child_value("unit", "microvolts")
+out = pylsl.StreamOutlet(info)
+i, t0 = 0, time.time()
+while time.time() - t0 < 15:
+    out.push_chunk([[float(i + k), float(-(i + k)), 7.0] for k in range(10)])
+    i += 10
+    time.sleep(0.02)
+"#;
+
+fn liblsl() -> String {
+    let out = run_ok(Command::new("python3").arg("-c").arg(
+        "import os, pylsl; print(os.path.join(os.path.dirname(pylsl.__file__), 'lib', 'liblsl.so'))",
+    ));
+    String::from_utf8_lossy(&out.stdout).trim().to_owned()
+}
+
+#[test]
+fn lsl_inlet_reads_a_pylsl_outlet_in_a_private_network_namespace() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("outlet.py");
+    std::fs::write(&script, OUTLET).unwrap();
+    let shell = format!(
+        "ip link set lo up && (python3 {script} &) && sleep 1 && {bin} lsl pull --name AibmiTestAmp --frames 300 --timeout-s 10 --library {lib}",
+        script = script.display(),
+        bin = env!("CARGO_BIN_EXE_aibmi"),
+        lib = liblsl(),
+    );
+    let out = run_ok(Command::new("unshare").args(["--net", "sh", "-c", &shell]).env("RUST_LOG", "warn"));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout.lines().last().expect("no output");
+    let v: serde_json::Value = serde_json::from_str(line).expect("no JSON");
+    assert_eq!(v["source"], "lsl:AibmiTestAmp");
+    assert_eq!(v["rate_hz"], 500.0);
+    assert_eq!(v["labels"], serde_json::json!(["C3", "Cz", "C4"]));
+    assert_eq!(v["frames"], 300);
+    // the outlet counts up on channel 0 and down on channel 1; channel 2 is constant
+    let first = v["first_frame"].as_array().unwrap();
+    let last = v["last_frame"].as_array().unwrap();
+    let (a, b) = (first[0].as_f64().unwrap(), last[0].as_f64().unwrap());
+    assert_eq!(b - a, 299.0, "frames missing or repeated between {a} and {b}");
+    assert_eq!(first[1].as_f64().unwrap(), -a);
+    assert_eq!(last[2].as_f64().unwrap(), 7.0);
+}

@@ -1,0 +1,79 @@
+//! Helpers shared by the integration tests.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `aibmi` binary built for these tests.
+pub fn aibmi() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_aibmi"));
+    c.env("RUST_LOG", "warn");
+    c
+}
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The shared EEG data folder (beside the repository).
+pub fn shared_data() -> PathBuf {
+    repo().join("../shared/data/eegmmidb-s001")
+}
+
+/// Runs a command and fails the test with its output if it did not succeed.
+pub fn run_ok(cmd: &mut Command) -> Output {
+    let out = cmd.output().expect("cannot start command");
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed ({}):\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// `aibmi record inspect --json` of a recording.
+pub fn inspect(path: &Path) -> serde_json::Value {
+    let out = run_ok(aibmi().args(["record", "inspect", "--json"]).arg(path));
+    serde_json::from_slice(&out.stdout).expect("inspect printed no JSON")
+}
+
+/// A TCP port on 127.0.0.1 that was free a moment ago.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("no free port")
+}
+
+/// Writes a manifest into `dir` and returns its path.
+pub fn manifest(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("cannot write manifest");
+    p
+}
+
+/// Reads a 2-D float64 .npy file: (shape, values in C order).
+pub fn read_npy(path: &Path) -> (Vec<u64>, Vec<f64>) {
+    let bytes = std::fs::read(path).expect("cannot read npy");
+    let npy = npyz::NpyFile::new(&bytes[..]).expect("not an npy file");
+    let shape = npy.shape().to_vec();
+    (shape, npy.into_vec::<f64>().expect("not float64"))
+}
+
+/// Messages recorded on a key, from an inspection.
+pub fn count(ins: &serde_json::Value, suffix: &str) -> u64 {
+    ins["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["key"].as_str().unwrap().ends_with(suffix))
+        .map(|t| t["messages"].as_u64().unwrap())
+        .sum()
+}
+
+/// Logs of in-process runs go to the test's output (shown on failure); `RUST_LOG` picks the level.
+pub fn init_logs() {
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,zenoh=warn".into()))
+        .with_test_writer()
+        .try_init();
+}
