@@ -277,36 +277,37 @@ impl Chain {
     }
 
     /// Fills `self.frames` with the selected channels as f64 (non-finite values replaced by 0) and flags
-    /// non-finite and flat raw channels.
+    /// non-finite and flat raw channels. One frame-major pass, so the loops run across channels.
     fn flag_and_convert(&mut self, first_sample: u64, samples: &[f32], n_frames: usize) -> Option<Artefacts> {
+        let c = self.n_raw;
+        let mut lo = vec![f32::INFINITY; c];
+        let mut hi = vec![f32::NEG_INFINITY; c];
+        let mut bad = vec![false; c];
+        for frame in samples.chunks_exact(c) {
+            for (((v, lo), hi), bad) in frame.iter().zip(lo.iter_mut()).zip(hi.iter_mut()).zip(bad.iter_mut()) {
+                *bad |= !v.is_finite();
+                *lo = lo.min(*v);
+                *hi = hi.max(*v);
+            }
+        }
         let mut non_finite = Vec::new();
         let mut flat = Vec::new();
-        for ch in (0..self.n_raw).filter(|&ch| self.checked[ch]) {
-            let (mut lo, mut hi, mut bad) = (f32::INFINITY, f32::NEG_INFINITY, false);
-            for f in 0..n_frames {
-                let v = samples[f * self.n_raw + ch];
-                if !v.is_finite() {
-                    bad = true;
-                } else {
-                    lo = lo.min(v);
-                    hi = hi.max(v);
-                }
-            }
-            if bad {
+        for ch in (0..c).filter(|&ch| self.checked[ch]) {
+            if bad[ch] {
                 non_finite.push(ch as u16);
-            } else if n_frames >= 2 && ((hi - lo) as f64) < self.config.flat_ptp {
+            } else if n_frames >= 2 && ((hi[ch] - lo[ch]) as f64) < self.config.flat_ptp {
                 flat.push(ch as u16);
             }
         }
         let end = first_sample + n_frames as u64;
         for (i, &raw) in self.selected.iter().enumerate() {
-            if non_finite.contains(&(raw as u16)) || flat.contains(&(raw as u16)) {
+            if (bad[raw] && self.checked[raw]) || flat.contains(&(raw as u16)) {
                 self.bad_until[i] = self.bad_until[i].max(end + self.window_raw);
             }
         }
         self.frames.clear();
         self.frames.reserve(n_frames * self.selected.len());
-        for frame in samples.chunks_exact(self.n_raw) {
+        for frame in samples.chunks_exact(c) {
             self.frames.extend(self.selected.iter().map(|&i| {
                 let v = frame[i];
                 if v.is_finite() { v as f64 } else { 0.0 }
@@ -319,14 +320,19 @@ impl Chain {
         })
     }
 
-    /// Kept-channel indices whose filtered amplitude exceeds the threshold (in units of the input: the check
-    /// runs before normalisation only when normalisation is off, else on the normalised signal scaled back).
+    /// Kept-channel indices whose filtered amplitude exceeds the threshold. With normalisation on, the
+    /// normalised signal is scaled back by the running RMS, so the threshold is in the input's unit.
     fn over_threshold(&self, part: &[f64]) -> Option<Vec<usize>> {
         let c = self.selected.len();
+        let mut peak = vec![0.0f64; c];
+        for frame in part.chunks_exact(c) {
+            for (p, v) in peak.iter_mut().zip(frame) {
+                *p = p.max(v.abs());
+            }
+        }
         let threshold = self.config.amplitude_threshold;
-        let scale: Vec<f64> = (0..c).map(|i| self.rms.as_ref().map_or(1.0, |r| r.rms(i))).collect();
         let over: Vec<usize> = (0..c)
-            .filter(|&i| part.chunks_exact(c).any(|f| (f[i] * scale[i]).abs() > threshold))
+            .filter(|&i| peak[i] * self.rms.as_ref().map_or(1.0, |r| r.rms(i)) > threshold)
             .collect();
         (!over.is_empty()).then_some(over)
     }

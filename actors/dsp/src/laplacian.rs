@@ -4,6 +4,8 @@
 #[derive(Debug, Clone)]
 pub struct Laplacian {
     neighbours: Vec<Vec<usize>>,
+    /// `1 / neighbours[i].len()` (0 for a channel without neighbours).
+    weights: Vec<f64>,
     scratch: Vec<f64>,
 }
 
@@ -11,7 +13,8 @@ impl Laplacian {
     /// From neighbour sets (indices into the same channel list); a channel with none is left as it is.
     pub fn new(neighbours: Vec<Vec<usize>>) -> Laplacian {
         let n = neighbours.len();
-        Laplacian { neighbours, scratch: vec![0.0; n] }
+        let weights = neighbours.iter().map(|v| if v.is_empty() { 0.0 } else { 1.0 / v.len() as f64 }).collect();
+        Laplacian { neighbours, weights, scratch: vec![0.0; n] }
     }
 
     /// Neighbour sets.
@@ -24,11 +27,9 @@ impl Laplacian {
         let c = self.neighbours.len();
         for frame in frames.chunks_exact_mut(c) {
             self.scratch.copy_from_slice(frame);
-            for (i, n) in self.neighbours.iter().enumerate() {
-                if !n.is_empty() {
-                    let mean = n.iter().map(|&j| self.scratch[j]).sum::<f64>() / n.len() as f64;
-                    frame[i] = self.scratch[i] - mean;
-                }
+            for ((out, n), w) in frame.iter_mut().zip(&self.neighbours).zip(&self.weights) {
+                let sum: f64 = n.iter().map(|&j| self.scratch[j]).sum();
+                *out -= sum * w;
             }
         }
     }

@@ -12,6 +12,7 @@ pub mod actor;
 pub mod chain;
 pub mod config;
 pub mod design;
+mod dispatch;
 pub mod error;
 pub mod laplacian;
 pub mod montage;

@@ -1,18 +1,25 @@
 //! Per-channel normalisation to unit RMS with running statistics (Welford), updated online.
 
+/// Frames during which the divisor is refreshed on every frame (the statistics move fast at first).
+const EVERY_FRAME_UNTIL: u64 = 1000;
+/// Afterwards the divisor is refreshed every this many frames (16 ms at 1 kHz); the statistics themselves
+/// are updated on every frame. The schedule depends only on the frame count, never on chunking.
+const REFRESH_EVERY: u64 = 16;
+
 /// Running mean and variance per channel (Welford), and the division by the running RMS.
 #[derive(Debug, Clone)]
 pub struct RunningRms {
     count: u64,
     mean: Vec<f64>,
     m2: Vec<f64>,
+    inv_rms: Vec<f64>,
     floor: f64,
 }
 
 impl RunningRms {
     /// Statistics for `n_channels`; the RMS used for division is never below `floor`.
     pub fn new(n_channels: usize, floor: f64) -> RunningRms {
-        RunningRms { count: 0, mean: vec![0.0; n_channels], m2: vec![0.0; n_channels], floor }
+        RunningRms { count: 0, mean: vec![0.0; n_channels], m2: vec![0.0; n_channels], inv_rms: vec![1.0 / floor; n_channels], floor }
     }
 
     /// Samples seen per channel.
@@ -28,19 +35,43 @@ impl RunningRms {
         (self.m2[c] / self.count as f64 + self.mean[c] * self.mean[c]).sqrt().max(self.floor)
     }
 
-    /// Updates the statistics with each frame, then divides the frame by the updated RMS, in place.
+    /// Updates the statistics with each frame, then divides the frame by the running RMS (refreshed on
+    /// every frame for the first second, then every 16 frames), in place.
     pub fn process(&mut self, frames: &mut [f64]) {
-        let c = self.mean.len();
-        for frame in frames.chunks_exact_mut(c) {
-            self.count += 1;
-            let n = self.count as f64;
-            for ((x, mean), m2) in frame.iter_mut().zip(self.mean.iter_mut()).zip(self.m2.iter_mut()) {
-                let delta = *x - *mean;
-                *mean += delta / n;
-                *m2 += delta * (*x - *mean);
-                let rms = (*m2 / n + *mean * *mean).sqrt().max(self.floor);
-                *x /= rms;
+        #[cfg(target_arch = "x86_64")]
+        if crate::dispatch::has_avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time).
+            unsafe { welford_avx2(self, frames) };
+            return;
+        }
+        welford(self, frames);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn welford_avx2(s: &mut RunningRms, frames: &mut [f64]) {
+    welford(s, frames)
+}
+
+#[inline(always)]
+fn welford(s: &mut RunningRms, frames: &mut [f64]) {
+    let c = s.mean.len();
+    for frame in frames.chunks_exact_mut(c) {
+        s.count += 1;
+        let inv_n = 1.0 / s.count as f64;
+        for ((x, mean), m2) in frame.iter().zip(s.mean.iter_mut()).zip(s.m2.iter_mut()) {
+            let delta = *x - *mean;
+            *mean += delta * inv_n;
+            *m2 += delta * (*x - *mean);
+        }
+        if s.count <= EVERY_FRAME_UNTIL || s.count % REFRESH_EVERY == 0 {
+            for ((inv, mean), m2) in s.inv_rms.iter_mut().zip(&s.mean).zip(&s.m2) {
+                *inv = 1.0 / (*m2 * inv_n + *mean * *mean).sqrt().max(s.floor);
             }
+        }
+        for (x, inv) in frame.iter_mut().zip(&s.inv_rms) {
+            *x *= *inv;
         }
     }
 }

@@ -135,18 +135,41 @@ impl Resampler {
                 let start = out.len();
                 out.resize(start + c, 0.0);
                 let dst = &mut out[start..];
-                let mut l = 0usize;
-                while phase + l * self.up < self.taps.len() && (l as u64) <= i_m {
-                    // i_m == newest whenever we get here, so frame i_m - l is at base - l
-                    let h = self.taps[phase + l * self.up];
-                    let src = &self.history[(base - l) * c..(base - l + 1) * c];
-                    for (d, s) in dst.iter_mut().zip(src) {
-                        *d += h * s;
-                    }
-                    l += 1;
+                // i_m == newest whenever we get here, so frame i_m - l is at ring slot base - l
+                let n_taps = ((self.taps.len() - phase).div_ceil(self.up)).min(i_m as usize + 1);
+                let args: PhaseArgs<'_> = (&self.taps, phase, self.up, n_taps, base, c);
+                #[cfg(target_arch = "x86_64")]
+                if crate::dispatch::has_avx2() {
+                    // SAFETY: the CPU supports AVX2 (checked at run time).
+                    unsafe { polyphase_avx2(args, &self.history, dst) };
+                } else {
+                    polyphase(args, &self.history, dst);
                 }
+                #[cfg(not(target_arch = "x86_64"))]
+                polyphase(args, &self.history, dst);
                 self.n_out += 1;
             }
+        }
+    }
+}
+
+/// Taps, phase, up factor, number of taps of this phase, newest ring slot, channels.
+type PhaseArgs<'a> = (&'a [f64], usize, usize, usize, usize, usize);
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn polyphase_avx2(args: PhaseArgs<'_>, history: &[f64], dst: &mut [f64]) {
+    polyphase(args, history, dst)
+}
+
+/// One output frame: the dot product of one polyphase branch with the newest input frames.
+#[inline(always)]
+fn polyphase((taps, phase, up, n_taps, base, c): PhaseArgs<'_>, history: &[f64], dst: &mut [f64]) {
+    for l in 0..n_taps {
+        let h = taps[phase + l * up];
+        let src = &history[(base - l) * c..(base - l + 1) * c];
+        for (d, s) in dst.iter_mut().zip(src) {
+            *d += h * s;
         }
     }
 }

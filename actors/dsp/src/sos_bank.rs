@@ -37,21 +37,64 @@ impl SosBank {
 
     /// Filters `frames` in place: `frames.len()` must be a multiple of the channel count.
     pub fn process(&mut self, frames: &mut [f64]) {
-        let c = self.n_channels;
-        debug_assert_eq!(frames.len() % c.max(1), 0);
-        for (s, q) in self.sections.iter().enumerate() {
-            let z1 = &mut self.z1[s * c..(s + 1) * c];
-            let z2 = &mut self.z2[s * c..(s + 1) * c];
-            let [b0, b1, b2] = q.b;
-            let [a1, a2] = q.a;
+        debug_assert_eq!(frames.len() % self.n_channels.max(1), 0);
+        #[cfg(target_arch = "x86_64")]
+        if crate::dispatch::has_avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time).
+            unsafe { cascade_avx2(&self.sections, self.n_channels, &mut self.z1, &mut self.z2, frames) };
+            return;
+        }
+        cascade(&self.sections, self.n_channels, &mut self.z1, &mut self.z2, frames);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn cascade_avx2(sections: &[Biquad], c: usize, z1: &mut [f64], z2: &mut [f64], frames: &mut [f64]) {
+    cascade(sections, c, z1, z2, frames)
+}
+
+/// Channels filtered together with their state held in registers across a whole chunk.
+const BLOCK: usize = 16;
+
+#[inline(always)]
+fn cascade(sections: &[Biquad], c: usize, z1: &mut [f64], z2: &mut [f64], frames: &mut [f64]) {
+    let blocks = c / BLOCK;
+    for (s, q) in sections.iter().enumerate() {
+        let z1 = &mut z1[s * c..(s + 1) * c];
+        let z2 = &mut z2[s * c..(s + 1) * c];
+        let [b0, b1, b2] = q.b;
+        let [a1, a2] = q.a;
+        // Blocks of channels: the delay values stay in registers while the block runs over every frame,
+        // and the BLOCK independent recursions hide each other's latency.
+        for blk in 0..blocks {
+            let at = blk * BLOCK;
+            let mut s1 = [0.0f64; BLOCK];
+            let mut s2 = [0.0f64; BLOCK];
+            s1.copy_from_slice(&z1[at..at + BLOCK]);
+            s2.copy_from_slice(&z2[at..at + BLOCK]);
             for frame in frames.chunks_exact_mut(c) {
-                for ((x, z1), z2) in frame.iter_mut().zip(z1.iter_mut()).zip(z2.iter_mut()) {
-                    let input = *x;
-                    let y = b0 * input + *z1;
-                    *z1 = b1 * input - a1 * y + *z2;
-                    *z2 = b2 * input - a2 * y;
-                    *x = y;
+                let x: &mut [f64; BLOCK] = (&mut frame[at..at + BLOCK]).try_into().expect("block inside the frame");
+                for k in 0..BLOCK {
+                    let input = x[k];
+                    let y = b0 * input + s1[k];
+                    s1[k] = b1 * input - a1 * y + s2[k];
+                    s2[k] = b2 * input - a2 * y;
+                    x[k] = y;
                 }
+            }
+            z1[at..at + BLOCK].copy_from_slice(&s1);
+            z2[at..at + BLOCK].copy_from_slice(&s2);
+        }
+        // the remaining channels, one state array in memory
+        let rest = blocks * BLOCK;
+        for frame in frames.chunks_exact_mut(c) {
+            for ((x, z1), z2) in frame[rest..].iter_mut().zip(z1[rest..].iter_mut()).zip(z2[rest..].iter_mut()) {
+                let input = *x;
+                let y = b0 * input + *z1;
+                *z1 = b1 * input - a1 * y + *z2;
+                *z2 = b2 * input - a2 * y;
+                *x = y;
             }
         }
     }
@@ -85,7 +128,7 @@ mod tests {
 
     #[test]
     fn matches_the_difference_equation_and_chunking_does_not_matter() {
-        let channels = 3;
+        let channels = 19; // one register block and a remainder
         let n = 200;
         let x: Vec<f64> = (0..n * channels).map(|i| ((i * 7919) % 101) as f64 - 50.0).collect();
         let mut whole = x.clone();
