@@ -143,26 +143,56 @@ enum LslCommand {
 
 #[tokio::main(flavor = "multi_thread", worker_threads = 4)]
 async fn main() -> std::process::ExitCode {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn,zenoh_transport=warn"));
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new("info,zenoh=warn,zenoh_transport=warn")
+    });
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { manifest, out, duration_s } => commands::run::run(&manifest, None, &out, duration_s).await,
-        Command::Node { manifest, host, out, duration_s } => {
-            commands::run::run(&manifest, Some(&host), &out, duration_s).await
-        }
-        Command::Dsp { input, out, until, decoding_channels, config } => {
-            commands::dsp::run(&input, &out, until, decoding_channels, config.as_deref())
-        }
-        Command::Record { command: RecordCommand::Inspect { file, json } } => commands::record::inspect(&file, json),
-        Command::Export { command: ExportCommand::Edf { recording, out, bdf } } => {
-            commands::record::export_edf(&recording, &out, bdf)
-        }
-        Command::Bench { command: BenchCommand::Dsp { seconds, no_scipy } } => commands::bench::dsp(seconds, !no_scipy),
-        Command::Lsl { command: LslCommand::Pull { name, frames, library, timeout_s } } => {
-            commands::lsl::pull(&name, frames, library.as_deref(), timeout_s)
-        }
+        Command::Run {
+            manifest,
+            out,
+            duration_s,
+        } => commands::run::run(&manifest, None, &out, duration_s).await,
+        Command::Node {
+            manifest,
+            host,
+            out,
+            duration_s,
+        } => commands::run::run(&manifest, Some(&host), &out, duration_s).await,
+        Command::Dsp {
+            input,
+            out,
+            until,
+            decoding_channels,
+            config,
+        } => commands::dsp::run(&input, &out, until, decoding_channels, config.as_deref()),
+        Command::Record {
+            command: RecordCommand::Inspect { file, json },
+        } => commands::record::inspect(&file, json),
+        Command::Export {
+            command:
+                ExportCommand::Edf {
+                    recording,
+                    out,
+                    bdf,
+                },
+        } => commands::record::export_edf(&recording, &out, bdf),
+        Command::Bench {
+            command: BenchCommand::Dsp { seconds, no_scipy },
+        } => commands::bench::dsp(seconds, !no_scipy),
+        Command::Lsl {
+            command:
+                LslCommand::Pull {
+                    name,
+                    frames,
+                    library,
+                    timeout_s,
+                },
+        } => commands::lsl::pull(&name, frames, library.as_deref(), timeout_s),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -80,7 +80,13 @@ impl ActorConfig {
     pub fn outputs(&self) -> Vec<Topic> {
         match self {
             ActorConfig::Amplifier(_) => vec![keys::EEG_RAW, keys::EEG_INFO, keys::EEG_END],
-            ActorConfig::Dsp(_) => vec![keys::DSP_INFO, keys::DSP_WINDOW, keys::DSP_ARTEFACTS, keys::DSP_GAP, keys::DSP_END],
+            ActorConfig::Dsp(_) => vec![
+                keys::DSP_INFO,
+                keys::DSP_WINDOW,
+                keys::DSP_ARTEFACTS,
+                keys::DSP_GAP,
+                keys::DSP_END,
+            ],
             ActorConfig::Recorder(_) => vec![],
         }
     }
@@ -95,9 +101,15 @@ pub struct Manifest {
     pub actors: BTreeMap<String, ActorConfig>,
 }
 
-fn typed<T: serde::de::DeserializeOwned>(name: &str, value: Option<toml::Value>, default: Option<T>) -> Result<T> {
+fn typed<T: serde::de::DeserializeOwned>(
+    name: &str,
+    value: Option<toml::Value>,
+    default: Option<T>,
+) -> Result<T> {
     match (value, default) {
-        (Some(v), _) => v.try_into().with_context(|| format!("actor {name}: config")),
+        (Some(v), _) => v
+            .try_into()
+            .with_context(|| format!("actor {name}: config")),
         (None, Some(d)) => Ok(d),
         (None, None) => bail!("actor {name}: needs a [actors.{name}.config] table"),
     }
@@ -113,7 +125,11 @@ impl Manifest {
         for (name, entry) in &file.actors {
             let config = match entry.kind.as_str() {
                 "amplifier" => ActorConfig::Amplifier(typed(name, entry.config.clone(), None)?),
-                "dsp" => ActorConfig::Dsp(typed(name, entry.config.clone(), Some(DspConfig::default()))?),
+                "dsp" => ActorConfig::Dsp(typed(
+                    name,
+                    entry.config.clone(),
+                    Some(DspConfig::default()),
+                )?),
                 "recorder" => ActorConfig::Recorder(typed(name, entry.config.clone(), None)?),
                 other => bail!("actor {name}: unknown kind {other:?} (amplifier, dsp, recorder)"),
             };
@@ -134,7 +150,10 @@ impl Manifest {
         for (name, config) in &actors {
             for input in config.inputs() {
                 if !actors.values().any(|a| a.outputs().contains(&input)) {
-                    bail!("actor {name}: nothing in the manifest publishes its input {}", input.suffix);
+                    bail!(
+                        "actor {name}: nothing in the manifest publishes its input {}",
+                        input.suffix
+                    );
                 }
             }
         }
@@ -143,7 +162,8 @@ impl Manifest {
 
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Manifest> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         Manifest::parse(&text).with_context(|| format!("in {}", path.display()))
     }
 
@@ -152,7 +172,10 @@ impl Manifest {
         if let Some(h) = host
             && !self.file.hosts.contains_key(h)
         {
-            bail!("host {h:?} is not in the manifest (hosts: {:?})", self.file.hosts.keys().collect::<Vec<_>>());
+            bail!(
+                "host {h:?} is not in the manifest (hosts: {:?})",
+                self.file.hosts.keys().collect::<Vec<_>>()
+            );
         }
         Ok(self
             .file
@@ -177,7 +200,11 @@ impl Manifest {
     /// Overrides the simulated session's length.
     pub fn set_duration(&mut self, seconds: f64) {
         for config in self.actors.values_mut() {
-            if let ActorConfig::Amplifier(AmplifierConfig { source: aibmi_amplifier::SourceConfig::Sim { duration_s, .. }, .. }) = config {
+            if let ActorConfig::Amplifier(AmplifierConfig {
+                source: aibmi_amplifier::SourceConfig::Sim { duration_s, .. },
+                ..
+            }) = config
+            {
                 *duration_s = seconds;
             }
         }
@@ -187,7 +214,13 @@ impl Manifest {
     pub fn recordings(&self) -> Vec<PathBuf> {
         self.actors
             .values()
-            .filter_map(|c| if let ActorConfig::Recorder(r) = c { Some(r.path.clone()) } else { None })
+            .filter_map(|c| {
+                if let ActorConfig::Recorder(r) = c {
+                    Some(r.path.clone())
+                } else {
+                    None
+                }
+            })
             .collect()
     }
 }
@@ -208,7 +241,10 @@ mod tests {
         }
         let lab = Manifest::load(&root().join("lab.toml")).unwrap();
         assert_eq!(lab.actors_of(Some("amp-pc")).unwrap(), vec!["amplifier"]);
-        assert_eq!(lab.actors_of(Some("decode-pc")).unwrap(), vec!["dsp", "recorder"]);
+        assert_eq!(
+            lab.actors_of(Some("decode-pc")).unwrap(),
+            vec!["dsp", "recorder"]
+        );
     }
 
     #[test]
@@ -220,8 +256,17 @@ mod tests {
             let err = Manifest::load(&path).expect_err(&format!("{} was accepted", path.display()));
             let text = format!("{err:#}");
             let first = std::fs::read_to_string(&path).unwrap();
-            let expected = first.lines().next().unwrap().trim_start_matches("# expect: ").trim();
-            assert!(text.contains(expected), "{}: {text:?} lacks {expected:?}", path.display());
+            let expected = first
+                .lines()
+                .next()
+                .unwrap()
+                .trim_start_matches("# expect: ")
+                .trim();
+            assert!(
+                text.contains(expected),
+                "{}: {text:?} lacks {expected:?}",
+                path.display()
+            );
             n += 1;
         }
         assert!(n >= 4);

@@ -103,7 +103,10 @@ pub fn decode_header(bytes: &[u8]) -> Result<Header, DecodeError> {
     };
     let version = u16::from_le_bytes([bytes[4], bytes[5]]);
     if version != PROTOCOL_VERSION {
-        return Err(DecodeError::WrongVersion { found: version, expected: PROTOCOL_VERSION });
+        return Err(DecodeError::WrongVersion {
+            found: version,
+            expected: PROTOCOL_VERSION,
+        });
     }
     let kind = Kind::from_tag(bytes[6]).ok_or(DecodeError::UnknownKind(bytes[6]))?;
     Ok(Header {
@@ -131,9 +134,15 @@ fn decode_body<T: Message>(bytes: &[u8]) -> Result<T, DecodeError> {
 pub fn decode<T: Message>(bytes: &[u8]) -> Result<Envelope<T>, DecodeError> {
     let header = decode_header(bytes)?;
     if header.kind != T::KIND {
-        return Err(DecodeError::WrongKind { found: header.kind, expected: T::KIND });
+        return Err(DecodeError::WrongKind {
+            found: header.kind,
+            expected: T::KIND,
+        });
     }
-    Ok(Envelope { header, body: decode_body(bytes)? })
+    Ok(Envelope {
+        header,
+        body: decode_body(bytes)?,
+    })
 }
 
 /// Decodes a message of whatever kind its header names (recorder, inspection, export).

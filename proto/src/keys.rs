@@ -18,9 +18,17 @@ pub struct Qos {
 
 impl Qos {
     /// EEG, commands, control: nothing may be lost; the publisher waits instead.
-    pub const RELIABLE: Qos = Qos { reliable: true, block: true, express: true };
+    pub const RELIABLE: Qos = Qos {
+        reliable: true,
+        block: true,
+        express: true,
+    };
     /// Previews and status: newest wins, drop under congestion.
-    pub const BEST_EFFORT: Qos = Qos { reliable: false, block: false, express: false };
+    pub const BEST_EFFORT: Qos = Qos {
+        reliable: false,
+        block: false,
+        express: false,
+    };
 }
 
 /// A topic: its key suffix under the session prefix, the message kind it carries and its delivery.
@@ -38,29 +46,82 @@ pub struct Topic {
 }
 
 /// Raw EEG chunks from the amplifier.
-pub const EEG_RAW: Topic = Topic { suffix: "eeg/raw", kind: Kind::RawChunk, qos: Qos::RELIABLE, per_actor: false };
+pub const EEG_RAW: Topic = Topic {
+    suffix: "eeg/raw",
+    kind: Kind::RawChunk,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Raw stream description from the amplifier.
-pub const EEG_INFO: Topic = Topic { suffix: "eeg/info", kind: Kind::StreamInfo, qos: Qos::RELIABLE, per_actor: false };
+pub const EEG_INFO: Topic = Topic {
+    suffix: "eeg/info",
+    kind: Kind::StreamInfo,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// End of the raw stream.
-pub const EEG_END: Topic = Topic { suffix: "eeg/end", kind: Kind::EndOfStream, qos: Qos::RELIABLE, per_actor: false };
+pub const EEG_END: Topic = Topic {
+    suffix: "eeg/end",
+    kind: Kind::EndOfStream,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Decoder windows from the DSP.
-pub const DSP_WINDOW: Topic = Topic { suffix: "dsp/window", kind: Kind::EegWindow, qos: Qos::RELIABLE, per_actor: false };
+pub const DSP_WINDOW: Topic = Topic {
+    suffix: "dsp/window",
+    kind: Kind::EegWindow,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Window layout from the DSP.
-pub const DSP_INFO: Topic = Topic { suffix: "dsp/info", kind: Kind::DspInfo, qos: Qos::RELIABLE, per_actor: false };
+pub const DSP_INFO: Topic = Topic {
+    suffix: "dsp/info",
+    kind: Kind::DspInfo,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Artefact flags from the DSP.
-pub const DSP_ARTEFACTS: Topic = Topic { suffix: "dsp/artefacts", kind: Kind::Artefacts, qos: Qos::RELIABLE, per_actor: false };
+pub const DSP_ARTEFACTS: Topic = Topic {
+    suffix: "dsp/artefacts",
+    kind: Kind::Artefacts,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Gaps in the DSP output.
-pub const DSP_GAP: Topic = Topic { suffix: "dsp/gap", kind: Kind::StreamGap, qos: Qos::RELIABLE, per_actor: false };
+pub const DSP_GAP: Topic = Topic {
+    suffix: "dsp/gap",
+    kind: Kind::StreamGap,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// End of the DSP output (after the raw stream ended).
-pub const DSP_END: Topic = Topic { suffix: "dsp/end", kind: Kind::EndOfStream, qos: Qos::RELIABLE, per_actor: false };
+pub const DSP_END: Topic = Topic {
+    suffix: "dsp/end",
+    kind: Kind::EndOfStream,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Fault injection requests (tests).
-pub const CONTROL_FAULT: Topic =
-    Topic { suffix: "control/fault", kind: Kind::FaultInjection, qos: Qos::RELIABLE, per_actor: false };
+pub const CONTROL_FAULT: Topic = Topic {
+    suffix: "control/fault",
+    kind: Kind::FaultInjection,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Rejected-input counts of every actor.
-pub const STATUS_REJECTIONS: Topic =
-    Topic { suffix: "status/rejections", kind: Kind::RejectionReport, qos: Qos::RELIABLE, per_actor: true };
+pub const STATUS_REJECTIONS: Topic = Topic {
+    suffix: "status/rejections",
+    kind: Kind::RejectionReport,
+    qos: Qos::RELIABLE,
+    per_actor: true,
+};
 /// Actor lifecycle events from the supervisors.
-pub const STATUS_ACTORS: Topic = Topic { suffix: "status/actors", kind: Kind::ActorEvent, qos: Qos::RELIABLE, per_actor: true };
+pub const STATUS_ACTORS: Topic = Topic {
+    suffix: "status/actors",
+    kind: Kind::ActorEvent,
+    qos: Qos::RELIABLE,
+    per_actor: true,
+};
 
 /// Every data topic above (liveliness keys are not topics).
 pub const ALL_TOPICS: [Topic; 11] = [
@@ -102,9 +163,13 @@ impl SessionKeys {
     pub fn new(session: &str) -> Result<SessionKeys, String> {
         let bad = |c: char| "/*$?#".contains(c) || c.is_whitespace();
         if session.is_empty() || session.chars().any(bad) {
-            return Err(format!("session name {session:?} is not a single key chunk"));
+            return Err(format!(
+                "session name {session:?} is not a single key chunk"
+            ));
         }
-        Ok(SessionKeys { session: session.to_owned() })
+        Ok(SessionKeys {
+            session: session.to_owned(),
+        })
     }
 
     /// The session name.
@@ -148,7 +213,9 @@ impl SessionKeys {
 
     /// The topic suffix of a full key of this session (`aibmi/s/eeg/raw` -> `eeg/raw`), if it is one.
     pub fn suffix_of<'k>(&self, key: &'k str) -> Option<&'k str> {
-        key.strip_prefix("aibmi/")?.strip_prefix(self.session.as_str())?.strip_prefix('/')
+        key.strip_prefix("aibmi/")?
+            .strip_prefix(self.session.as_str())?
+            .strip_prefix('/')
     }
 }
 
@@ -178,7 +245,11 @@ mod tests {
         for t in ALL_TOPICS {
             let keys = SessionKeys::new("s").unwrap();
             let key = keys.topic_of(&t, "dsp");
-            assert_eq!(topic_by_suffix(keys.suffix_of(&key).unwrap()), Some(t), "{key}");
+            assert_eq!(
+                topic_by_suffix(keys.suffix_of(&key).unwrap()),
+                Some(t),
+                "{key}"
+            );
         }
         assert_eq!(topic_by_suffix("status/rejections"), None);
         assert_eq!(topic_by_suffix("status/rejections/a/b"), None);

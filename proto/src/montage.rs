@@ -14,7 +14,9 @@ pub const GRID_DEG: f64 = 18.0;
 pub fn normalize_label(label: &str) -> String {
     let trimmed = label.trim().trim_end_matches('.');
     let upper = trimmed.to_ascii_uppercase();
-    let split = upper.find(|c: char| c.is_ascii_digit() || c == 'Z').unwrap_or(upper.len());
+    let split = upper
+        .find(|c: char| c.is_ascii_digit() || c == 'Z')
+        .unwrap_or(upper.len());
     let (prefix, rest) = upper.split_at(split);
     let prefix = match prefix {
         "FP" => "Fp".to_string(),
@@ -51,8 +53,15 @@ fn slerp(a: [f64; 3], b: [f64; 3], f: f64) -> [f64; 3] {
     if omega < 1e-12 {
         return a;
     }
-    let (wa, wb) = (((1.0 - f) * omega).sin() / omega.sin(), (f * omega).sin() / omega.sin());
-    [wa * a[0] + wb * b[0], wa * a[1] + wb * b[1], wa * a[2] + wb * b[2]]
+    let (wa, wb) = (
+        ((1.0 - f) * omega).sin() / omega.sin(),
+        (f * omega).sin() / omega.sin(),
+    );
+    [
+        wa * a[0] + wb * b[0],
+        wa * a[1] + wb * b[1],
+        wa * a[2] + wb * b[2],
+    ]
 }
 
 /// Position of a 10-10 electrode on the unit sphere (mastoids M1/M2 included) (x right, y nose, z up through Cz), or `None` if the
@@ -84,14 +93,14 @@ pub fn position(label: &str) -> Option<[f64; 3]> {
     Some(slerp(midline, outer, k as f64 / steps))
 }
 
-
 /// The ANT Neuro waveguard 64 cap of the study (10-10), as recorded against the CPz reference: 63 scalp
 /// electrodes (M1 and M2 included; they are dropped before decoding).
 pub const WAVEGUARD_64: [&str; 63] = [
-    "Fp1", "Fpz", "Fp2", "F7", "F3", "Fz", "F4", "F8", "FC5", "FC1", "FC2", "FC6", "M1", "T7", "C3", "Cz",
-    "C4", "T8", "M2", "CP5", "CP1", "CP2", "CP6", "P7", "P3", "Pz", "P4", "P8", "POz", "O1", "Oz", "O2",
-    "AF7", "AF3", "AF4", "AF8", "F5", "F1", "F2", "F6", "FC3", "FCz", "FC4", "C5", "C1", "C2", "C6", "CP3",
-    "CP4", "P5", "P1", "P2", "P6", "PO5", "PO3", "PO4", "PO6", "FT7", "FT8", "TP7", "TP8", "PO7", "PO8",
+    "Fp1", "Fpz", "Fp2", "F7", "F3", "Fz", "F4", "F8", "FC5", "FC1", "FC2", "FC6", "M1", "T7",
+    "C3", "Cz", "C4", "T8", "M2", "CP5", "CP1", "CP2", "CP6", "P7", "P3", "Pz", "P4", "P8", "POz",
+    "O1", "Oz", "O2", "AF7", "AF3", "AF4", "AF8", "F5", "F1", "F2", "F6", "FC3", "FCz", "FC4",
+    "C5", "C1", "C2", "C6", "CP3", "CP4", "P5", "P1", "P2", "P6", "PO5", "PO3", "PO4", "PO6",
+    "FT7", "FT8", "TP7", "TP8", "PO7", "PO8",
 ];
 
 /// Approximate position of a mastoid electrode (M1 left, M2 right), which the 10-10 rule does not name:
@@ -111,7 +120,10 @@ mod tests {
 
     fn angle(a: &str, b: &str) -> f64 {
         let (p, q) = (position(a).unwrap(), position(b).unwrap());
-        (p[0] * q[0] + p[1] * q[1] + p[2] * q[2]).clamp(-1.0, 1.0).acos().to_degrees()
+        (p[0] * q[0] + p[1] * q[1] + p[2] * q[2])
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
     }
 
     #[test]
@@ -130,7 +142,10 @@ mod tests {
         assert!((angle("Cz", "T7") - 72.0).abs() < 1e-9);
         assert!((angle("Cz", "Fpz") - 72.0).abs() < 1e-9);
         // Fpz and Fp1 lie 18 degrees of azimuth apart on the circle at 72 degrees from Cz
-        let chord = 2.0 * (72f64.to_radians().sin() * 9f64.to_radians().sin()).asin().to_degrees();
+        let chord = 2.0
+            * (72f64.to_radians().sin() * 9f64.to_radians().sin())
+                .asin()
+                .to_degrees();
         assert!((angle("Fpz", "Fp1") - chord).abs() < 1e-9);
         assert!((angle("T7", "T8") - 144.0).abs() < 1e-9);
         // left/right mirror

@@ -56,7 +56,10 @@ mod tests {
             assert!(!text.contains("untraceable"), "{kind:?}: {text}");
             let v: serde_json::Value = serde_json::from_str(&text).unwrap();
             let short = kind.schema_name().trim_start_matches("aibmi.");
-            assert!(v["types"].get(short).is_some(), "{kind:?} lacks its own type: {text}");
+            assert!(
+                v["types"].get(short).is_some(),
+                "{kind:?} lacks its own type: {text}"
+            );
         }
     }
 }

@@ -4,7 +4,14 @@ use aibmi_proto::*;
 use proptest::prelude::*;
 
 fn header(sample_index: u64, seq: u64) -> Header {
-    Header { version: PROTOCOL_VERSION, kind: Kind::RawChunk, sample_index, wall_time_ns: 17, seq, epoch: 2 }
+    Header {
+        version: PROTOCOL_VERSION,
+        kind: Kind::RawChunk,
+        sample_index,
+        wall_time_ns: 17,
+        seq,
+        epoch: 2,
+    }
 }
 
 fn roundtrip<T: Message + PartialEq + std::fmt::Debug + Clone>(h: Header, body: T) {
@@ -12,7 +19,10 @@ fn roundtrip<T: Message + PartialEq + std::fmt::Debug + Clone>(h: Header, body: 
     let env = decode::<T>(&bytes).unwrap();
     assert_eq!(env.body, body);
     assert_eq!(env.header.kind, T::KIND);
-    assert_eq!((env.header.sample_index, env.header.seq, env.header.epoch), (h.sample_index, h.seq, h.epoch));
+    assert_eq!(
+        (env.header.sample_index, env.header.seq, env.header.epoch),
+        (h.sample_index, h.seq, h.epoch)
+    );
     let any = decode_any(&bytes).unwrap();
     assert_eq!(any.header, env.header);
 }
@@ -83,67 +93,133 @@ proptest! {
 
 #[test]
 fn golden_bytes_of_a_raw_chunk_do_not_drift() {
-    let body = RawChunk { first_sample: 1000, n_channels: 2, samples: vec![1.0, -2.5] };
-    let h = Header { version: PROTOCOL_VERSION, kind: Kind::RawChunk, sample_index: 1000, wall_time_ns: 0x0102, seq: 7, epoch: 1 };
+    let body = RawChunk {
+        first_sample: 1000,
+        n_channels: 2,
+        samples: vec![1.0, -2.5],
+    };
+    let h = Header {
+        version: PROTOCOL_VERSION,
+        kind: Kind::RawChunk,
+        sample_index: 1000,
+        wall_time_ns: 0x0102,
+        seq: 7,
+        epoch: 1,
+    };
     let bytes = encode(&h, &body).unwrap();
     let expected: Vec<u8> = [
         b"AIBM".as_slice(),
-        &[1, 0],                         // version 1
-        &[2],                            // kind RawChunk
-        &1000u64.to_le_bytes(),          // sample index
-        &0x0102u64.to_le_bytes(),        // wall time
-        &7u64.to_le_bytes(),             // seq
-        &1u32.to_le_bytes(),             // epoch
-        &[251, 0xe8, 0x03],              // first_sample 1000 as bincode varint (251 = u16 follows)
-        &[2],                            // n_channels 2 (varint)
-        &[2],                            // samples length 2 (varint)
+        &[1, 0],                  // version 1
+        &[2],                     // kind RawChunk
+        &1000u64.to_le_bytes(),   // sample index
+        &0x0102u64.to_le_bytes(), // wall time
+        &7u64.to_le_bytes(),      // seq
+        &1u32.to_le_bytes(),      // epoch
+        &[251, 0xe8, 0x03],       // first_sample 1000 as bincode varint (251 = u16 follows)
+        &[2],                     // n_channels 2 (varint)
+        &[2],                     // samples length 2 (varint)
         &1.0f32.to_le_bytes(),
         &(-2.5f32).to_le_bytes(),
     ]
     .concat();
-    assert_eq!(bytes, expected, "wire format changed: bump PROTOCOL_VERSION and update this test");
+    assert_eq!(
+        bytes, expected,
+        "wire format changed: bump PROTOCOL_VERSION and update this test"
+    );
 }
 
 #[test]
 fn typed_errors_for_bad_input() {
-    let body = EndOfStream { end_sample: 3, source: "amp".into() };
+    let body = EndOfStream {
+        end_sample: 3,
+        source: "amp".into(),
+    };
     let good = encode(&header(3, 0), &body).unwrap();
 
-    assert_eq!(decode::<EndOfStream>(&good[..10]), Err(DecodeError::Truncated { len: 10 }));
+    assert_eq!(
+        decode::<EndOfStream>(&good[..10]),
+        Err(DecodeError::Truncated { len: 10 })
+    );
     let mut garbage = good.clone();
     garbage[0] = b'X';
     assert_eq!(decode::<EndOfStream>(&garbage), Err(DecodeError::BadMagic));
     let mut version = good.clone();
     version[4] = 9;
-    assert_eq!(decode::<EndOfStream>(&version), Err(DecodeError::WrongVersion { found: 9, expected: PROTOCOL_VERSION }));
+    assert_eq!(
+        decode::<EndOfStream>(&version),
+        Err(DecodeError::WrongVersion {
+            found: 9,
+            expected: PROTOCOL_VERSION
+        })
+    );
     assert_eq!(
         decode::<RawChunk>(&good),
-        Err(DecodeError::WrongKind { found: Kind::EndOfStream, expected: Kind::RawChunk })
+        Err(DecodeError::WrongKind {
+            found: Kind::EndOfStream,
+            expected: Kind::RawChunk
+        })
     );
     let mut unknown = good.clone();
     unknown[6] = 200;
-    assert_eq!(decode_any(&unknown).unwrap_err(), DecodeError::UnknownKind(200));
+    assert_eq!(
+        decode_any(&unknown).unwrap_err(),
+        DecodeError::UnknownKind(200)
+    );
     let mut trailing = good.clone();
     trailing.push(0);
-    assert_eq!(decode::<EndOfStream>(&trailing), Err(DecodeError::Trailing(1)));
+    assert_eq!(
+        decode::<EndOfStream>(&trailing),
+        Err(DecodeError::Trailing(1))
+    );
     let short_body = &good[..good.len() - 1];
-    assert!(matches!(decode::<EndOfStream>(short_body), Err(DecodeError::Body(_))));
+    assert!(matches!(
+        decode::<EndOfStream>(short_body),
+        Err(DecodeError::Body(_))
+    ));
 }
 
 #[test]
 fn invalid_shapes_are_rejected_not_accepted() {
-    let ragged = RawChunk { first_sample: 0, n_channels: 3, samples: vec![0.0; 10] };
+    let ragged = RawChunk {
+        first_sample: 0,
+        n_channels: 3,
+        samples: vec![0.0; 10],
+    };
     let bytes = encode(&header(0, 0), &ragged).unwrap();
-    assert!(matches!(decode::<RawChunk>(&bytes), Err(DecodeError::Invalid(_))));
-    let window = EegWindow { end_sample: 0, n_channels: 2, n_samples: 3, samples: vec![0.0; 6], bad_channels: vec![2], after_gap: false };
+    assert!(matches!(
+        decode::<RawChunk>(&bytes),
+        Err(DecodeError::Invalid(_))
+    ));
+    let window = EegWindow {
+        end_sample: 0,
+        n_channels: 2,
+        n_samples: 3,
+        samples: vec![0.0; 6],
+        bad_channels: vec![2],
+        after_gap: false,
+    };
     let bytes = encode(&header(0, 0), &window).unwrap();
-    assert!(matches!(decode::<EegWindow>(&bytes), Err(DecodeError::Invalid(_))));
+    assert!(matches!(
+        decode::<EegWindow>(&bytes),
+        Err(DecodeError::Invalid(_))
+    ));
 }
 
 #[test]
 fn huge_declared_lengths_do_not_allocate() {
-    let mut bytes = encode(&header(0, 0), &RawChunk { first_sample: 0, n_channels: 1, samples: vec![] }).unwrap();
+    let mut bytes = encode(
+        &header(0, 0),
+        &RawChunk {
+            first_sample: 0,
+            n_channels: 1,
+            samples: vec![],
+        },
+    )
+    .unwrap();
     bytes.truncate(bytes.len() - 1);
     bytes.extend_from_slice(&[253, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x0f]); // length ~2^60
-    assert!(matches!(decode::<RawChunk>(&bytes), Err(DecodeError::Body(_))));
+    assert!(matches!(
+        decode::<RawChunk>(&bytes),
+        Err(DecodeError::Body(_))
+    ));
 }

@@ -7,12 +7,28 @@ use aibmi_dsp::{DspConfig, actor::DspNode};
 use aibmi_proto::keys::ALL_TOPICS;
 use aibmi_proto::{EndOfStream, Header, Kind, PROTOCOL_VERSION, SessionKeys, encode};
 use aibmi_recorder::{RecorderConfig, actor::RecorderNode};
-use aibmi_runtime::{NodeSpec, RestartPolicy, ZenohConfig, open_session, publish_raw, run_nodes, wait_until_alive};
+use aibmi_runtime::{
+    NodeSpec, RestartPolicy, ZenohConfig, open_session, publish_raw, run_nodes, wait_until_alive,
+};
 use std::time::Duration;
 
 fn bad_messages() -> Vec<(&'static str, Vec<u8>)> {
-    let header = Header { version: PROTOCOL_VERSION, kind: Kind::EndOfStream, sample_index: 5, wall_time_ns: 0, seq: 0, epoch: 0 };
-    let valid_end = encode(&header, &EndOfStream { end_sample: 5, source: "intruder".into() }).unwrap();
+    let header = Header {
+        version: PROTOCOL_VERSION,
+        kind: Kind::EndOfStream,
+        sample_index: 5,
+        wall_time_ns: 0,
+        seq: 0,
+        epoch: 0,
+    };
+    let valid_end = encode(
+        &header,
+        &EndOfStream {
+            end_sample: 5,
+            source: "intruder".into(),
+        },
+    )
+    .unwrap();
     let mut wrong_version = valid_end.clone();
     wrong_version[4] = 99;
     let mut truncated = valid_end.clone();
@@ -20,7 +36,10 @@ fn bad_messages() -> Vec<(&'static str, Vec<u8>)> {
     let mut corrupt_body = valid_end.clone();
     corrupt_body.truncate(valid_end.len() - 3);
     vec![
-        ("garbage", b"\x00\x01 definitely not an AI-BMI message \xff\xfe".to_vec()),
+        (
+            "garbage",
+            b"\x00\x01 definitely not an AI-BMI message \xff\xfe".to_vec(),
+        ),
         ("wrong_version", wrong_version),
         ("truncated", truncated),
         ("garbage", corrupt_body),
@@ -34,22 +53,49 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
     let keys = SessionKeys::new("bad").unwrap();
     let session = open_session(&ZenohConfig::default()).await.unwrap();
     let amplifier = AmplifierConfig {
-        source: SourceConfig::Sim { profile: "healthy".into(), seed: 9, day: 0, line_hz: 60.0, duration_s: 10.0 },
+        source: SourceConfig::Sim {
+            profile: "healthy".into(),
+            seed: 9,
+            day: 0,
+            line_hz: 60.0,
+            duration_s: 10.0,
+        },
         chunk_ms: 50.0,
         speed: Speed::Fast,
         wait_for: vec!["dsp".into(), "recorder".into(), "tester".into()],
     };
     let recording = dir.path().join("bad.mcap");
     let specs = vec![
-        NodeSpec { name: "amplifier".into(), factory: AmplifierNode::factory(amplifier), fault_at_sample: None },
-        NodeSpec { name: "dsp".into(), factory: DspNode::factory(DspConfig::default()), fault_at_sample: None },
-        NodeSpec { name: "recorder".into(), factory: RecorderNode::factory(RecorderConfig::new(recording.clone())), fault_at_sample: None },
+        NodeSpec {
+            name: "amplifier".into(),
+            factory: AmplifierNode::factory(amplifier),
+            fault_at_sample: None,
+        },
+        NodeSpec {
+            name: "dsp".into(),
+            factory: DspNode::factory(DspConfig::default()),
+            fault_at_sample: None,
+        },
+        NodeSpec {
+            name: "recorder".into(),
+            factory: RecorderNode::factory(RecorderConfig::new(recording.clone())),
+            fault_at_sample: None,
+        },
     ];
     let run = {
         let (session, keys) = (session.clone(), keys.clone());
-        tokio::spawn(async move { run_nodes(&session, &keys, specs, RestartPolicy::default()).await })
+        tokio::spawn(
+            async move { run_nodes(&session, &keys, specs, RestartPolicy::default()).await },
+        )
     };
-    wait_until_alive(&session, &keys, &["dsp".into(), "recorder".into()], Duration::from_secs(20)).await.unwrap();
+    wait_until_alive(
+        &session,
+        &keys,
+        &["dsp".into(), "recorder".into()],
+        Duration::from_secs(20),
+    )
+    .await
+    .unwrap();
     let mut sent = 0;
     for topic in ALL_TOPICS {
         let key = keys.topic_of(&topic, "intruder");
@@ -59,18 +105,50 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
         }
     }
     // a well-formed message of the wrong kind where raw EEG is expected
-    let header = Header { version: PROTOCOL_VERSION, kind: Kind::EndOfStream, sample_index: 0, wall_time_ns: 0, seq: 0, epoch: 0 };
-    let end = encode(&header, &EndOfStream { end_sample: 0, source: "intruder".into() }).unwrap();
-    publish_raw(&session, &keys.topic_of(&aibmi_proto::keys::EEG_RAW, "x"), end).await.unwrap();
+    let header = Header {
+        version: PROTOCOL_VERSION,
+        kind: Kind::EndOfStream,
+        sample_index: 0,
+        wall_time_ns: 0,
+        seq: 0,
+        epoch: 0,
+    };
+    let end = encode(
+        &header,
+        &EndOfStream {
+            end_sample: 0,
+            source: "intruder".into(),
+        },
+    )
+    .unwrap();
+    publish_raw(
+        &session,
+        &keys.topic_of(&aibmi_proto::keys::EEG_RAW, "x"),
+        end,
+    )
+    .await
+    .unwrap();
     // let the receivers work through the queue, then let the amplifier start
     tokio::time::sleep(Duration::from_millis(300)).await;
     // the amplifier waits for "tester" to appear before streaming and to vanish before it finishes
-    let token = session.liveliness().declare_token(keys.alive("tester")).await.unwrap();
+    let token = session
+        .liveliness()
+        .declare_token(keys.alive("tester"))
+        .await
+        .unwrap();
     tokio::time::sleep(Duration::from_millis(500)).await;
     drop(token);
-    let report = tokio::time::timeout(Duration::from_secs(60), run).await.expect("run hung").unwrap().unwrap();
+    let report = tokio::time::timeout(Duration::from_secs(60), run)
+        .await
+        .expect("run hung")
+        .unwrap()
+        .unwrap();
     assert!(report.gave_up.is_none());
-    assert!(report.restarts.iter().all(|(_, n)| *n == 0), "an actor was restarted: {:?}", report.restarts);
+    assert!(
+        report.restarts.iter().all(|(_, n)| *n == 0),
+        "an actor was restarted: {:?}",
+        report.restarts
+    );
 
     let ins = inspect(&recording);
     // nothing bad was recorded or passed on: the data are exactly the session's
@@ -78,7 +156,13 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
     assert!(ins["raw"]["discontinuities"].as_array().unwrap().is_empty());
     assert_eq!(ins["windows"]["count"], (10_000 - 1000) / 50 + 1);
     assert!(ins["gaps"].as_array().unwrap().is_empty());
-    assert!(!ins["topics"].as_array().unwrap().iter().any(|t| t["key"].as_str().unwrap().contains("intruder")));
+    assert!(
+        !ins["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["key"].as_str().unwrap().contains("intruder"))
+    );
     // every rejection was counted, by reason
     let rejections = ins["rejections"].as_array().unwrap();
     let total = |actor: &str, reason: &str| -> u64 {
@@ -90,7 +174,12 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
     };
     println!("rejections: {rejections:?}");
     // the recorder hears every topic: 4 bad messages on each of the topics plus the wrong kind
-    assert_eq!(total("recorder", "garbage") + total("recorder", "wrong_version") + total("recorder", "truncated"), sent as u64);
+    assert_eq!(
+        total("recorder", "garbage")
+            + total("recorder", "wrong_version")
+            + total("recorder", "truncated"),
+        sent as u64
+    );
     assert_eq!(total("recorder", "wrong_version"), ALL_TOPICS.len() as u64);
     assert_eq!(total("recorder", "wrong_kind"), 1);
     // the DSP hears its three inputs and the control topic

@@ -44,9 +44,14 @@ config = { path = "crash.mcap", flush_ms = 500 }
 
     let ins = inspect(&recording);
     let kept_s = ins["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
-    println!("streamed about {streamed_s:.2} s in real time; the killed recording kept {kept_s:.2} s");
+    println!(
+        "streamed about {streamed_s:.2} s in real time; the killed recording kept {kept_s:.2} s"
+    );
     assert!(ins["raw"]["discontinuities"].as_array().unwrap().is_empty());
     // at most one second lost (plus the start-up before streaming began)
-    assert!(kept_s >= streamed_s - 1.0 - 0.5, "kept only {kept_s} s of about {streamed_s} s");
+    assert!(
+        kept_s >= streamed_s - 1.0 - 0.5,
+        "kept only {kept_s} s of about {streamed_s} s"
+    );
     assert!(kept_s <= streamed_s + 0.1);
 }

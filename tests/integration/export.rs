@@ -21,7 +21,13 @@ kind = "recorder"
 config = { path = "export.mcap" }
 "#,
     );
-    run_ok(aibmi().args(["run", "--manifest"]).arg(&path).arg("--out").arg(dir.path()));
+    run_ok(
+        aibmi()
+            .args(["run", "--manifest"])
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.path()),
+    );
     let recording = dir.path().join("export.mcap");
     for (ext, flag, tolerance_uv) in [("edf", None, 2.0), ("bdf", Some("--bdf"), 0.01)] {
         let out = dir.path().join(format!("export.{ext}"));
@@ -45,14 +51,23 @@ print(json.dumps({{"names": raw.ch_names, "sfreq": raw.info["sfreq"], "n": int(r
         let v: serde_json::Value = serde_json::from_slice(&py.stdout).expect("mne printed no JSON");
         assert_eq!(v["sfreq"], 1000.0, "{ext}");
         assert_eq!(v["n"], 5000, "{ext}");
-        let names: Vec<&str> = v["names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+        let names: Vec<&str> = v["names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_str().unwrap())
+            .collect();
         assert_eq!(names.len(), 65, "{ext}: {names:?}");
         assert!(names.contains(&"Cz") && names.contains(&"EOG") && names.contains(&"TRIGGER"));
         // the first Cz samples as the recorder holds them
         let recorded = first_cz_samples(&recording);
         for (i, got) in v["cz"].as_array().unwrap().iter().enumerate() {
             let got = got.as_f64().unwrap();
-            assert!((got - recorded[i]).abs() <= tolerance_uv, "{ext} Cz[{i}]: {got} vs {}", recorded[i]);
+            assert!(
+                (got - recorded[i]).abs() <= tolerance_uv,
+                "{ext} Cz[{i}]: {got} vs {}",
+                recorded[i]
+            );
         }
     }
 }
@@ -61,7 +76,9 @@ fn first_cz_samples(recording: &std::path::Path) -> Vec<f64> {
     let mut out = Vec::new();
     let mut cz = None;
     aibmi_recorder::read_messages(recording, |m| match &m.message.body {
-        aibmi_proto::AnyMessage::StreamInfo(i) if cz.is_none() => cz = i.channels.iter().position(|c| c.label == "Cz"),
+        aibmi_proto::AnyMessage::StreamInfo(i) if cz.is_none() => {
+            cz = i.channels.iter().position(|c| c.label == "Cz")
+        }
         aibmi_proto::AnyMessage::RawChunk(c) if out.is_empty() => {
             let ch = cz.expect("stream info after raw chunk");
             out = (0..5).map(|t| c.frame(t)[ch] as f64).collect();

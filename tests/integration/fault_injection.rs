@@ -25,9 +25,18 @@ config = {{ path = "fault.mcap" }}
 "#
         ),
     );
-    let out = run_ok(aibmi().args(["run", "--manifest"]).arg(&path).arg("--out").arg(dir.path()));
+    let out = run_ok(
+        aibmi()
+            .args(["run", "--manifest"])
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.path()),
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("(\"dsp\", 1)"), "dsp was not restarted exactly once: {stdout}");
+    assert!(
+        stdout.contains("(\"dsp\", 1)"),
+        "dsp was not restarted exactly once: {stdout}"
+    );
 
     let ins = inspect(&dir.path().join("fault.mcap"));
     // every raw sample is there
@@ -35,10 +44,24 @@ config = {{ path = "fault.mcap" }}
     assert!(ins["raw"]["discontinuities"].as_array().unwrap().is_empty());
     // the failure and the restart were recorded, and the restart took < 100 ms
     let events = ins["actor_events"].as_array().unwrap();
-    let failed = events.iter().find(|e| e["actor"] == "dsp" && e["event"].get("Failed").is_some()).expect("no failure event");
-    assert!(failed["event"]["Failed"].as_str().unwrap().contains("fault injected"), "{failed}");
-    let restarted = events.iter().find(|e| e["actor"] == "dsp" && e["event"].get("Restarted").is_some()).expect("no restart event");
-    let downtime_us = restarted["event"]["Restarted"]["downtime_us"].as_u64().unwrap();
+    let failed = events
+        .iter()
+        .find(|e| e["actor"] == "dsp" && e["event"].get("Failed").is_some())
+        .expect("no failure event");
+    assert!(
+        failed["event"]["Failed"]
+            .as_str()
+            .unwrap()
+            .contains("fault injected"),
+        "{failed}"
+    );
+    let restarted = events
+        .iter()
+        .find(|e| e["actor"] == "dsp" && e["event"].get("Restarted").is_some())
+        .expect("no restart event");
+    let downtime_us = restarted["event"]["Restarted"]["downtime_us"]
+        .as_u64()
+        .unwrap();
     println!("DSP restarted after {downtime_us} us");
     assert!(downtime_us < 100_000, "restart took {downtime_us} us");
     assert_eq!(restarted["epoch"], 1);
@@ -48,14 +71,30 @@ config = {{ path = "fault.mcap" }}
     assert_eq!(gaps[0]["reason"], "Restart");
     let from = gaps[0]["from_sample"].as_u64().unwrap();
     let to = gaps[0]["to_sample"].as_u64().unwrap();
-    assert!(from <= fault_at && fault_at <= to, "gap {from}..{to} does not cover the fault at {fault_at}");
+    assert!(
+        from <= fault_at && fault_at <= to,
+        "gap {from}..{to} does not cover the fault at {fault_at}"
+    );
     let w = &ins["windows"];
-    assert!(w["unmarked_gaps"].as_array().unwrap().is_empty(), "an unmarked gap: {w}");
+    assert!(
+        w["unmarked_gaps"].as_array().unwrap().is_empty(),
+        "an unmarked gap: {w}"
+    );
     assert_eq!(w["in_order"], true);
     let expected_without_gap = (60_000 - 1000) / 50 + 1;
     let lost = expected_without_gap - w["count"].as_u64().unwrap();
     // windows lost: those overlapping the gap plus one second of refill, no more
-    assert!(lost <= (to - from) / 50 + 21, "lost {lost} windows for a gap of {} samples", to - from);
-    assert!(ins["topics"].as_array().unwrap().iter().any(|t| t["key"].as_str().unwrap().ends_with("dsp/window")
-        && t["sample_range"][1].as_u64().unwrap() == 60_000), "windows did not resume to the end");
+    assert!(
+        lost <= (to - from) / 50 + 21,
+        "lost {lost} windows for a gap of {} samples",
+        to - from
+    );
+    assert!(
+        ins["topics"].as_array().unwrap().iter().any(|t| t["key"]
+            .as_str()
+            .unwrap()
+            .ends_with("dsp/window")
+            && t["sample_range"][1].as_u64().unwrap() == 60_000),
+        "windows did not resume to the end"
+    );
 }

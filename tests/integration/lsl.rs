@@ -36,7 +36,16 @@ fn lsl_inlet_reads_a_pylsl_outlet_in_a_private_network_namespace() {
         bin = env!("CARGO_BIN_EXE_aibmi"),
         lib = liblsl(),
     );
-    let out = run_ok(Command::new("unshare").args(["--net", "sh", "-c", &shell]).env("RUST_LOG", "warn"));
+    // root makes the namespace directly; anyone else through a user namespace where they are root
+    let is_root = run_ok(Command::new("id").arg("-u"))
+        .stdout
+        .starts_with(b"0\n");
+    let mut unshare = Command::new("unshare");
+    unshare.arg("--net");
+    if !is_root {
+        unshare.arg("--map-root-user");
+    }
+    let out = run_ok(unshare.args(["sh", "-c", &shell]).env("RUST_LOG", "warn"));
     let stdout = String::from_utf8_lossy(&out.stdout);
     let line = stdout.lines().last().expect("no output");
     let v: serde_json::Value = serde_json::from_str(line).expect("no JSON");
@@ -48,7 +57,11 @@ fn lsl_inlet_reads_a_pylsl_outlet_in_a_private_network_namespace() {
     let first = v["first_frame"].as_array().unwrap();
     let last = v["last_frame"].as_array().unwrap();
     let (a, b) = (first[0].as_f64().unwrap(), last[0].as_f64().unwrap());
-    assert_eq!(b - a, 299.0, "frames missing or repeated between {a} and {b}");
+    assert_eq!(
+        b - a,
+        299.0,
+        "frames missing or repeated between {a} and {b}"
+    );
     assert_eq!(first[1].as_f64().unwrap(), -a);
     assert_eq!(last[2].as_f64().unwrap(), 7.0);
 }

@@ -41,7 +41,10 @@ pub fn inspect(path: &Path) -> serde_json::Value {
 
 /// A TCP port on 127.0.0.1 that was free a moment ago.
 pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("no free port")
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("no free port")
 }
 
 /// Writes a manifest into `dir` and returns its path.
@@ -73,7 +76,10 @@ pub fn count(ins: &serde_json::Value, suffix: &str) -> u64 {
 /// Logs of in-process runs go to the test's output (shown on failure); `RUST_LOG` picks the level.
 pub fn init_logs() {
     let _ = tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,zenoh=warn".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,zenoh=warn".into()),
+        )
         .with_test_writer()
         .try_init();
 }

@@ -70,12 +70,22 @@ config = {{ path = "two.mcap" }}
     let wall = started.elapsed().as_secs_f64();
 
     let ins = inspect(&dir.path().join("two.mcap"));
-    println!("10 simulated minutes over two processes in {wall:.1} s ({:.0}x real time)", 600.0 / wall);
+    println!(
+        "10 simulated minutes over two processes in {wall:.1} s ({:.0}x real time)",
+        600.0 / wall
+    );
     let raw = &ins["raw"];
-    assert_eq!(raw["samples_per_channel"], 600_000, "raw samples per channel");
+    assert_eq!(
+        raw["samples_per_channel"], 600_000,
+        "raw samples per channel"
+    );
     assert_eq!(raw["channels"], 65);
     assert_eq!(raw["span"], serde_json::json!([0, 600_000]));
-    assert_eq!(raw["discontinuities"].as_array().unwrap().len(), 0, "raw stream has holes");
+    assert_eq!(
+        raw["discontinuities"].as_array().unwrap().len(),
+        0,
+        "raw stream has holes"
+    );
     assert_eq!(count(&ins, "/eeg/raw"), 12_000);
     let w = &ins["windows"];
     // one window every 50 samples from 1000 to 600000

@@ -19,14 +19,26 @@ const LIVE_POLL: Duration = Duration::from_millis(2);
 /// Builds the configured source.
 pub fn open_source(config: &SourceConfig) -> Result<Box<dyn Source>, String> {
     Ok(match config {
-        SourceConfig::Sim { profile, seed, day, line_hz, duration_s } => {
-            let profile = Profile::named(profile).ok_or_else(|| format!("unknown profile {profile:?} (healthy, low-snr)"))?;
+        SourceConfig::Sim {
+            profile,
+            seed,
+            day,
+            line_hz,
+            duration_s,
+        } => {
+            let profile = Profile::named(profile)
+                .ok_or_else(|| format!("unknown profile {profile:?} (healthy, low-snr)"))?;
             Box::new(SimSource::new(profile, *seed, *day, *line_hz, *duration_s))
         }
         SourceConfig::Edf { path } => Box::new(EdfSource::open(path).map_err(|e| e.to_string())?),
-        SourceConfig::Lsl { name, library, resolve_timeout_s } => {
-            Box::new(LslSource::open(name, library.as_deref(), *resolve_timeout_s).map_err(|e| e.to_string())?)
-        }
+        SourceConfig::Lsl {
+            name,
+            library,
+            resolve_timeout_s,
+        } => Box::new(
+            LslSource::open(name, library.as_deref(), *resolve_timeout_s)
+                .map_err(|e| e.to_string())?,
+        ),
     })
 }
 
@@ -45,7 +57,11 @@ pub struct AmplifierNode {
 impl AmplifierNode {
     /// A node for `config`; after a restart (`resume_at` from the checkpoint) the source is fast-forwarded
     /// to the sample where the previous life stopped, so the stream continues without repeating samples.
-    pub fn new(ctx: &NodeContext, config: AmplifierConfig, resume_at: Option<u64>) -> Result<AmplifierNode, String> {
+    pub fn new(
+        ctx: &NodeContext,
+        config: AmplifierConfig,
+        resume_at: Option<u64>,
+    ) -> Result<AmplifierNode, String> {
         let mut source = open_source(&config.source)?;
         let rate = source.info().rate_hz;
         let chunk_frames = ((config.chunk_ms * rate / 1000.0).round() as usize).max(1);
@@ -113,10 +129,20 @@ impl Node for AmplifierNode {
             self.next_info = self.next_sample + rate.round() as u64;
         }
         self.buffer.clear();
-        let outcome = self.source.read(self.chunk_frames, &mut self.buffer).map_err(|e| NodeError::Fatal(e.to_string()))?;
+        let outcome = self
+            .source
+            .read(self.chunk_frames, &mut self.buffer)
+            .map_err(|e| NodeError::Fatal(e.to_string()))?;
         match outcome {
             ReadOutcome::End => {
-                out.publish(&EEG_END, self.next_sample, &EndOfStream { end_sample: self.next_sample, source: self.name.clone() });
+                out.publish(
+                    &EEG_END,
+                    self.next_sample,
+                    &EndOfStream {
+                        end_sample: self.next_sample,
+                        source: self.name.clone(),
+                    },
+                );
                 tracing::info!(actor = %self.name, samples = self.next_sample, "end of stream");
                 Ok(Flow::Done)
             }

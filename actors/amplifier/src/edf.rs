@@ -42,7 +42,8 @@ fn digital_to_physical(d: i32, s: &SignalHeader) -> f64 {
     if span == 0.0 {
         return s.physical_minimum;
     }
-    s.physical_minimum + (d - s.digital_minimum) as f64 * (s.physical_maximum - s.physical_minimum) / span
+    s.physical_minimum
+        + (d - s.digital_minimum) as f64 * (s.physical_maximum - s.physical_minimum) / span
 }
 
 /// The channel kind a label suggests.
@@ -62,23 +63,34 @@ pub fn kind_of_label(label: &str) -> ChannelKind {
 /// Reads a whole EDF, EDF+, BDF or BDF+ file. All data signals must share one sampling rate.
 pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
     let name = path.display().to_string();
-    let open_err = |e: edf_rs::error::edf_error::EDFError| SourceError::Open(format!("{name}: {e}"));
+    let open_err =
+        |e: edf_rs::error::edf_error::EDFError| SourceError::Open(format!("{name}: {e}"));
     let mut edf = EDFFile::open(path).map_err(open_err)?;
     let signals: Vec<SignalHeader> = edf.header.get_signals().clone();
     let duration = edf.header.get_record_duration();
-    let data_signals: Vec<usize> = (0..signals.len()).filter(|&i| !signals[i].is_annotation()).collect();
+    let data_signals: Vec<usize> = (0..signals.len())
+        .filter(|&i| !signals[i].is_annotation())
+        .collect();
     if data_signals.is_empty() {
         return Err(SourceError::Open(format!("{name}: no data signals")));
     }
-    let rates: Vec<f64> = data_signals.iter().map(|&i| signals[i].samples_count as f64 / duration).collect();
+    let rates: Vec<f64> = data_signals
+        .iter()
+        .map(|&i| signals[i].samples_count as f64 / duration)
+        .collect();
     if rates.iter().any(|r| (r - rates[0]).abs() > 1e-9) {
-        return Err(SourceError::Open(format!("{name}: signals have different rates {rates:?}; resample first")));
+        return Err(SourceError::Open(format!(
+            "{name}: signals have different rates {rates:?}; resample first"
+        )));
     }
     let per_record = signals[data_signals[0]].samples_count;
     let c = data_signals.len();
     let mut data = Vec::new();
     let mut annotations = Vec::new();
-    while let Some(record) = edf.read_record().map_err(|e| SourceError::Read(format!("{name}: {e}")))? {
+    while let Some(record) = edf
+        .read_record()
+        .map_err(|e| SourceError::Read(format!("{name}: {e}")))?
+    {
         let start = data.len();
         data.resize(start + per_record * c, 0.0);
         for (k, &si) in data_signals.iter().enumerate() {
@@ -93,9 +105,17 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
         }
         for tals in &record.annotations {
             for tal in tals {
-                let texts = if tal.is_time_keeping() { &tal.annotations[1..] } else { &tal.annotations[..] };
+                let texts = if tal.is_time_keeping() {
+                    &tal.annotations[1..]
+                } else {
+                    &tal.annotations[..]
+                };
                 for text in texts.iter().filter(|t| !t.is_empty()) {
-                    annotations.push(Annotation { onset_s: tal.onset, duration_s: tal.duration, text: text.clone() });
+                    annotations.push(Annotation {
+                        onset_s: tal.onset,
+                        duration_s: tal.duration,
+                        text: text.clone(),
+                    });
                 }
             }
         }
@@ -104,11 +124,26 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
         .iter()
         .map(|&i| {
             let label = signals[i].label.trim().to_owned();
-            ChannelInfo { kind: kind_of_label(&label), unit: signals[i].physical_dimension.trim().to_owned(), label }
+            ChannelInfo {
+                kind: kind_of_label(&label),
+                unit: signals[i].physical_dimension.trim().to_owned(),
+                label,
+            }
         })
         .collect();
-    let file = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or(name);
-    Ok(EdfRecording { info: StreamInfo { source: format!("edf:{file}"), rate_hz: rates[0], channels }, data, annotations })
+    let file = path
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or(name);
+    Ok(EdfRecording {
+        info: StreamInfo {
+            source: format!("edf:{file}"),
+            rate_hz: rates[0],
+            channels,
+        },
+        data,
+        annotations,
+    })
 }
 
 /// Replays an EDF recording at its own rate.
@@ -120,7 +155,10 @@ pub struct EdfSource {
 impl EdfSource {
     /// Opens and reads the file.
     pub fn open(path: &Path) -> Result<EdfSource, SourceError> {
-        Ok(EdfSource { recording: read_edf(path)?, next_frame: 0 })
+        Ok(EdfSource {
+            recording: read_edf(path)?,
+            next_frame: 0,
+        })
     }
 }
 
@@ -136,7 +174,11 @@ impl Source for EdfSource {
         }
         let n = max_frames.min(total - self.next_frame);
         let c = self.recording.info.channels.len();
-        out.extend(self.recording.data[self.next_frame * c..(self.next_frame + n) * c].iter().map(|&v| v as f32));
+        out.extend(
+            self.recording.data[self.next_frame * c..(self.next_frame + n) * c]
+                .iter()
+                .map(|&v| v as f32),
+        );
         self.next_frame += n;
         Ok(ReadOutcome::Frames(n))
     }
@@ -148,7 +190,8 @@ mod tests {
 
     #[test]
     fn reads_the_shared_eegmmidb_run() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/eegmmidb-s001/S001R04.edf");
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../../shared/data/eegmmidb-s001/S001R04.edf");
         if !path.exists() {
             panic!("shared data missing at {}", path.display());
         }
@@ -156,10 +199,17 @@ mod tests {
         assert_eq!(rec.info.rate_hz, 160.0);
         assert_eq!(rec.info.channels.len(), 64);
         assert_eq!(rec.info.channels[0].label, "Fc5.");
-        assert!(rec.info.channels.iter().all(|c| c.kind == ChannelKind::Eeg), "{:?}", rec.info.channels);
+        assert!(
+            rec.info.channels.iter().all(|c| c.kind == ChannelKind::Eeg),
+            "{:?}",
+            rec.info.channels
+        );
         assert!(rec.n_frames() >= 19_000, "{} frames", rec.n_frames());
         let t: Vec<&str> = rec.annotations.iter().map(|a| a.text.as_str()).collect();
-        assert!(t.contains(&"T1") && t.contains(&"T2") && t.contains(&"T0"), "{t:?}");
+        assert!(
+            t.contains(&"T1") && t.contains(&"T2") && t.contains(&"T0"),
+            "{t:?}"
+        );
         let rms = (rec.data.iter().map(|v| v * v).sum::<f64>() / rec.data.len() as f64).sqrt();
         assert!(rms > 5.0 && rms < 500.0, "rms {rms} uV");
     }

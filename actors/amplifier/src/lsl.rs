@@ -16,7 +16,14 @@ pub const LIBLSL_ENV: &str = "AIBMI_LIBLSL";
 
 struct Api {
     _lib: Library,
-    resolve_byprop: unsafe extern "C" fn(*mut StreamInfoPtr, u32, *const c_char, *const c_char, i32, c_double) -> i32,
+    resolve_byprop: unsafe extern "C" fn(
+        *mut StreamInfoPtr,
+        u32,
+        *const c_char,
+        *const c_char,
+        i32,
+        c_double,
+    ) -> i32,
     create_inlet: unsafe extern "C" fn(StreamInfoPtr, i32, i32, i32) -> InletPtr,
     destroy_inlet: unsafe extern "C" fn(InletPtr),
     destroy_streaminfo: unsafe extern "C" fn(StreamInfoPtr),
@@ -30,7 +37,15 @@ struct Api {
     next_sibling_n: unsafe extern "C" fn(XmlPtr, *const c_char) -> XmlPtr,
     child_value_n: unsafe extern "C" fn(XmlPtr, *const c_char) -> *const c_char,
     empty: unsafe extern "C" fn(XmlPtr) -> c_int,
-    pull_chunk_f: unsafe extern "C" fn(InletPtr, *mut f32, *mut c_double, c_ulong, c_ulong, c_double, *mut i32) -> c_ulong,
+    pull_chunk_f: unsafe extern "C" fn(
+        InletPtr,
+        *mut f32,
+        *mut c_double,
+        c_ulong,
+        c_ulong,
+        c_double,
+        *mut i32,
+    ) -> c_ulong,
 }
 
 macro_rules! sym {
@@ -107,15 +122,30 @@ unsafe impl Send for LslSource {}
 impl LslSource {
     /// Resolves the stream named `name` (waiting up to `timeout_s`), opens an inlet and reads its channel
     /// labels and units from the stream's `desc/channels` metadata.
-    pub fn open(name: &str, library: Option<&Path>, timeout_s: f64) -> Result<LslSource, SourceError> {
+    pub fn open(
+        name: &str,
+        library: Option<&Path>,
+        timeout_s: f64,
+    ) -> Result<LslSource, SourceError> {
         let api = Api::load(library)?;
         let prop = CString::new("name").map_err(|e| SourceError::Open(e.to_string()))?;
         let value = CString::new(name).map_err(|e| SourceError::Open(e.to_string()))?;
         let mut found: [StreamInfoPtr; 4] = [std::ptr::null_mut(); 4];
         // SAFETY: buffer of 4 stream-info pointers, as declared.
-        let n = unsafe { (api.resolve_byprop)(found.as_mut_ptr(), 4, prop.as_ptr(), value.as_ptr(), 1, timeout_s) };
+        let n = unsafe {
+            (api.resolve_byprop)(
+                found.as_mut_ptr(),
+                4,
+                prop.as_ptr(),
+                value.as_ptr(),
+                1,
+                timeout_s,
+            )
+        };
         if n <= 0 {
-            return Err(SourceError::Open(format!("no LSL stream named {name:?} within {timeout_s} s")));
+            return Err(SourceError::Open(format!(
+                "no LSL stream named {name:?} within {timeout_s} s"
+            )));
         }
         // SAFETY: found[0] is a valid stream info; the others are released.
         let inlet = unsafe { (api.create_inlet)(found[0], 360, 0, 1) };
@@ -130,16 +160,25 @@ impl LslSource {
         unsafe { (api.open_stream)(inlet, timeout_s, &mut ec) };
         if ec != 0 {
             unsafe { (api.destroy_inlet)(inlet) };
-            return Err(SourceError::Open(format!("cannot open LSL stream {name:?} (error {ec})")));
+            return Err(SourceError::Open(format!(
+                "cannot open LSL stream {name:?} (error {ec})"
+            )));
         }
         let full = unsafe { (api.get_fullinfo)(inlet, timeout_s, &mut ec) };
         if ec != 0 || full.is_null() {
             unsafe { (api.destroy_inlet)(inlet) };
-            return Err(SourceError::Open(format!("no full info for LSL stream {name:?} (error {ec})")));
+            return Err(SourceError::Open(format!(
+                "no full info for LSL stream {name:?} (error {ec})"
+            )));
         }
         let info = unsafe { Self::describe(&api, full) };
         unsafe { (api.destroy_streaminfo)(full) };
-        Ok(LslSource { api, inlet, info, timestamps: Vec::new() })
+        Ok(LslSource {
+            api,
+            inlet,
+            info,
+            timestamps: Vec::new(),
+        })
     }
 
     /// Reads name, rate and channel metadata. SAFETY: `full` must be a valid stream info.
@@ -148,23 +187,42 @@ impl LslSource {
         let rate = unsafe { (api.nominal_srate)(full) };
         let name = c_str(unsafe { (api.get_name)(full) });
         let key = |s: &str| CString::new(s).unwrap_or_default();
-        let (k_channels, k_channel, k_label, k_unit) = (key("channels"), key("channel"), key("label"), key("unit"));
+        let (k_channels, k_channel, k_label, k_unit) =
+            (key("channels"), key("channel"), key("label"), key("unit"));
         let mut labels = Vec::new();
         unsafe {
-            let mut ch = (api.child)((api.child)((api.get_desc)(full), k_channels.as_ptr()), k_channel.as_ptr());
+            let mut ch = (api.child)(
+                (api.child)((api.get_desc)(full), k_channels.as_ptr()),
+                k_channel.as_ptr(),
+            );
             while labels.len() < n && (api.empty)(ch) == 0 {
-                labels.push((c_str((api.child_value_n)(ch, k_label.as_ptr())), c_str((api.child_value_n)(ch, k_unit.as_ptr()))));
+                labels.push((
+                    c_str((api.child_value_n)(ch, k_label.as_ptr())),
+                    c_str((api.child_value_n)(ch, k_unit.as_ptr())),
+                ));
                 ch = (api.next_sibling_n)(ch, k_channel.as_ptr());
             }
         }
         let channels = (0..n)
             .map(|i| {
                 let (label, unit) = labels.get(i).cloned().unwrap_or_default();
-                let label = if label.is_empty() { format!("ch{}", i + 1) } else { label };
-                ChannelInfo { kind: crate::edf::kind_of_label(&label), unit: if unit.is_empty() { "uV".into() } else { unit }, label }
+                let label = if label.is_empty() {
+                    format!("ch{}", i + 1)
+                } else {
+                    label
+                };
+                ChannelInfo {
+                    kind: crate::edf::kind_of_label(&label),
+                    unit: if unit.is_empty() { "uV".into() } else { unit },
+                    label,
+                }
             })
             .collect();
-        StreamInfo { source: format!("lsl:{name}"), rate_hz: rate, channels }
+        StreamInfo {
+            source: format!("lsl:{name}"),
+            rate_hz: rate,
+            channels,
+        }
     }
 }
 
@@ -201,11 +259,19 @@ impl Source for LslSource {
         if ec != 0 {
             out.truncate(start);
             // liblsl's lost-connection error is -2 (lsl_lost_error)
-            return if ec == -2 { Ok(ReadOutcome::End) } else { Err(SourceError::Read(format!("liblsl error {ec}"))) };
+            return if ec == -2 {
+                Ok(ReadOutcome::End)
+            } else {
+                Err(SourceError::Read(format!("liblsl error {ec}")))
+            };
         }
         let frames = got / c.max(1);
         out.truncate(start + frames * c);
-        Ok(if frames == 0 { ReadOutcome::Pending } else { ReadOutcome::Frames(frames) })
+        Ok(if frames == 0 {
+            ReadOutcome::Pending
+        } else {
+            ReadOutcome::Frames(frames)
+        })
     }
 
     fn is_live(&self) -> bool {

@@ -50,10 +50,16 @@ impl Source for SimSource {
             return Ok(ReadOutcome::End);
         }
         let n = (max_frames as u64).min(self.end_sample - at) as usize;
-        if at % FIXATION_SAMPLES == 0 {
-            self.gaze = [self.gaze_rng.gen_range(-0.05..0.05), self.gaze_rng.gen_range(-0.05..0.05)];
+        if at.is_multiple_of(FIXATION_SAMPLES) {
+            self.gaze = [
+                self.gaze_rng.gen_range(-0.05..0.05),
+                self.gaze_rng.gen_range(-0.05..0.05),
+            ];
         }
-        self.sim.set_intent(Intent { class: self.schedule.class_at(at), gaze_au: self.gaze });
+        self.sim.set_intent(Intent {
+            class: self.schedule.class_at(at),
+            gaze_au: self.gaze,
+        });
         self.sim.generate(n, out);
         Ok(ReadOutcome::Frames(n))
     }

@@ -1,9 +1,13 @@
 //! The DSP actor shell: raw chunks in, decoder windows, artefact flags and gap marks out.
 
 use crate::{Chain, DspConfig};
-use aibmi_proto::keys::{DSP_ARTEFACTS, DSP_END, DSP_GAP, DSP_INFO, DSP_WINDOW, EEG_END, EEG_INFO, EEG_RAW};
+use aibmi_proto::keys::{
+    DSP_ARTEFACTS, DSP_END, DSP_GAP, DSP_INFO, DSP_WINDOW, EEG_END, EEG_INFO, EEG_RAW,
+};
 use aibmi_proto::{AnyMessage, EndOfStream, StreamInfo, Topic};
-use aibmi_runtime::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_runtime::{
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
 use std::sync::Arc;
 
 /// What a restarted DSP needs: the stream it was processing and where it had got to.
@@ -26,7 +30,13 @@ impl DspNode {
     /// Factory for the runtime.
     pub fn factory(config: DspConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
-            let mut node = DspNode { name: ctx.name.clone(), config: config.clone(), info: None, chain: None, resume_at: None };
+            let mut node = DspNode {
+                name: ctx.name.clone(),
+                config: config.clone(),
+                info: None,
+                chain: None,
+                resume_at: None,
+            };
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DspCheckpoint>().cloned()) {
                 node.resume_at = cp.next_sample;
                 node.build(cp.info).map_err(|e| e.to_string())?;
@@ -37,8 +47,10 @@ impl DspNode {
     }
 
     fn build(&mut self, info: Arc<StreamInfo>) -> Result<(), NodeError> {
-        let mut chain = Chain::new(&self.config, &info.channels, info.rate_hz, true)
-            .map_err(|e| NodeError::Rejected(format!("stream {} cannot be processed: {e}", info.source)))?;
+        let mut chain =
+            Chain::new(&self.config, &info.channels, info.rate_hz, true).map_err(|e| {
+                NodeError::Rejected(format!("stream {} cannot be processed: {e}", info.source))
+            })?;
         for skipped in &chain.design().skipped {
             tracing::warn!(actor = %self.name, "{skipped}");
         }
@@ -78,7 +90,9 @@ impl Node for DspNode {
             }
             AnyMessage::RawChunk(chunk) => {
                 let (Some(chain), Some(info)) = (self.chain.as_mut(), self.info.as_ref()) else {
-                    return Err(NodeError::Rejected("raw chunk before any stream info".into()));
+                    return Err(NodeError::Rejected(
+                        "raw chunk before any stream info".into(),
+                    ));
                 };
                 if chunk.n_channels as usize != info.channels.len() {
                     return Err(NodeError::Rejected(format!(
@@ -87,7 +101,9 @@ impl Node for DspNode {
                         info.channels.len()
                     )));
                 }
-                let output = chain.push(chunk.first_sample, &chunk.samples).map_err(|e| NodeError::Rejected(e.to_string()))?;
+                let output = chain
+                    .push(chunk.first_sample, &chunk.samples)
+                    .map_err(|e| NodeError::Rejected(e.to_string()))?;
                 if let Some(gap) = &output.gap {
                     tracing::warn!(actor = %self.name, from = gap.from_sample, to = gap.to_sample, reason = ?gap.reason, "gap in the DSP output");
                     out.publish(&DSP_GAP, gap.to_sample, gap);
@@ -101,7 +117,14 @@ impl Node for DspNode {
                 Ok(Flow::Wait)
             }
             AnyMessage::EndOfStream(end) => {
-                out.publish(&DSP_END, end.end_sample, &EndOfStream { end_sample: end.end_sample, source: self.name.clone() });
+                out.publish(
+                    &DSP_END,
+                    end.end_sample,
+                    &EndOfStream {
+                        end_sample: end.end_sample,
+                        source: self.name.clone(),
+                    },
+                );
                 Ok(Flow::Done)
             }
             other => Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
@@ -110,6 +133,9 @@ impl Node for DspNode {
 
     fn checkpoint(&self) -> Option<Checkpoint> {
         let info = self.info.clone()?;
-        Some(Arc::new(DspCheckpoint { info, next_sample: self.chain.as_ref().and_then(|c| c.expected_next()) }))
+        Some(Arc::new(DspCheckpoint {
+            info,
+            next_sample: self.chain.as_ref().and_then(|c| c.expected_next()),
+        }))
     }
 }

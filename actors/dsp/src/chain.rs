@@ -4,12 +4,12 @@
 use crate::design::{FilterDesign, design};
 use crate::laplacian::Laplacian;
 use crate::montage::laplacian_neighbours;
-use aibmi_proto::montage::{normalize_label, position};
 use crate::normalize::RunningRms;
 use crate::resample::Resampler;
 use crate::sos_bank::SosBank;
 use crate::window_ring::WindowRing;
 use crate::{DspConfig, DspError};
+use aibmi_proto::montage::{normalize_label, position};
 use aibmi_proto::{Artefacts, ChannelInfo, ChannelKind, DspInfo, EegWindow, GapReason, StreamGap};
 
 /// Filter taps per side of the resampler per unit of the larger rate factor (40 ms delay at 1000 -> 100 Hz).
@@ -69,24 +69,41 @@ pub struct Chain {
 impl Chain {
     /// Builds the chain for a stream. With `decoding_channels`, EOG and trigger channels and the
     /// configured `drop_channels` are dropped (the decoder's input); without, every channel is kept.
-    pub fn new(config: &DspConfig, channels: &[ChannelInfo], rate_hz: f64, decoding_channels: bool) -> Result<Chain, DspError> {
-        let dropped: Vec<String> = config.drop_channels.iter().map(|l| normalize_label(l)).collect();
+    pub fn new(
+        config: &DspConfig,
+        channels: &[ChannelInfo],
+        rate_hz: f64,
+        decoding_channels: bool,
+    ) -> Result<Chain, DspError> {
+        let dropped: Vec<String> = config
+            .drop_channels
+            .iter()
+            .map(|l| normalize_label(l))
+            .collect();
         let selected: Vec<usize> = channels
             .iter()
             .enumerate()
             .filter(|(_, ch)| {
                 !decoding_channels
-                    || (ch.kind == ChannelKind::Eeg && !dropped.contains(&normalize_label(&ch.label)))
+                    || (ch.kind == ChannelKind::Eeg
+                        && !dropped.contains(&normalize_label(&ch.label)))
             })
             .map(|(i, _)| i)
             .collect();
         if selected.is_empty() {
-            return Err(DspError::Config("no channel left after dropping the non-decoding ones".into()));
+            return Err(DspError::Config(
+                "no channel left after dropping the non-decoding ones".into(),
+            ));
         }
-        let labels: Vec<String> = selected.iter().map(|&i| normalize_label(&channels[i].label)).collect();
+        let labels: Vec<String> = selected
+            .iter()
+            .map(|&i| normalize_label(&channels[i].label))
+            .collect();
         let design = design(config, rate_hz)?;
         let n = selected.len();
-        let laplacian = config.laplacian.then(|| Laplacian::new(laplacian_neighbours(&labels, config.laplacian_ring)));
+        let laplacian = config
+            .laplacian
+            .then(|| Laplacian::new(laplacian_neighbours(&labels, config.laplacian_ring)));
         let window_samples = (config.window_ms * config.window_rate_hz / 1000.0).round() as usize;
         let stride_raw = (config.stride_ms * rate_hz / 1000.0).round() as u64;
         if window_samples == 0 || stride_raw == 0 {
@@ -98,9 +115,14 @@ impl Chain {
         Ok(Chain {
             rate_hz,
             n_raw: channels.len(),
-            checked: channels.iter().map(|c| matches!(c.kind, ChannelKind::Eeg | ChannelKind::Eog)).collect(),
+            checked: channels
+                .iter()
+                .map(|c| matches!(c.kind, ChannelKind::Eeg | ChannelKind::Eog))
+                .collect(),
             bank: SosBank::new(design.sections(), n),
-            rms: config.normalize.then(|| RunningRms::new(n, config.normalize_floor)),
+            rms: config
+                .normalize
+                .then(|| RunningRms::new(n, config.normalize_floor)),
             resampler: Resampler::new(rate_hz, config.window_rate_hz, n, RESAMPLE_HALF_TAPS)?,
             ring: WindowRing::new(n, window_samples),
             window_samples,
@@ -132,7 +154,11 @@ impl Chain {
 
     /// Kept channels whose label has no 10-10 position (the Laplacian leaves them as they are).
     pub fn unplaced_channels(&self) -> Vec<&str> {
-        self.labels.iter().filter(|l| position(l).is_none()).map(|s| s.as_str()).collect()
+        self.labels
+            .iter()
+            .filter(|l| position(l).is_none())
+            .map(|s| s.as_str())
+            .collect()
     }
 
     /// Description of the windows this chain cuts.
@@ -164,9 +190,9 @@ impl Chain {
         self.history_start = at;
     }
 
-    /// Runs the stages up to `until` over frame-major `frames` (one whole recording), in place for the
-    /// filter stages; returns the output frames (resampled for [`Until::Resample`]) and their rate.
-    pub fn run_offline(&mut self, frames: &mut Vec<f64>, until: Until) -> (Vec<f64>, f64) {
+    /// Runs the stages up to `until` over frame-major `frames` (one whole recording); returns the output
+    /// frames (resampled for [`Until::Resample`]) and their rate.
+    pub fn run_offline(&mut self, frames: &[f64], until: Until) -> (Vec<f64>, f64) {
         let kept = self.select(frames);
         let mut x = kept;
         self.filter_stages(&mut x, until);
@@ -182,7 +208,10 @@ impl Chain {
         if self.selected.len() == self.n_raw {
             return frames.to_vec();
         }
-        frames.chunks_exact(self.n_raw).flat_map(|f| self.selected.iter().map(move |&i| f[i])).collect()
+        frames
+            .chunks_exact(self.n_raw)
+            .flat_map(|f| self.selected.iter().map(move |&i| f[i]))
+            .collect()
     }
 
     fn filter_stages(&mut self, x: &mut [f64], until: Until) {
@@ -202,8 +231,12 @@ impl Chain {
     /// Pushes one raw chunk (frame-major, all stream channels) and returns what it produced. A chunk that
     /// does not start where the previous one ended restarts the filters and is reported as a gap.
     pub fn push(&mut self, first_sample: u64, samples: &[f32]) -> Result<ChainOutput, DspError> {
-        if samples.len() % self.n_raw != 0 {
-            return Err(DspError::Shape(format!("{} values are not whole {}-channel frames", samples.len(), self.n_raw)));
+        if !samples.len().is_multiple_of(self.n_raw) {
+            return Err(DspError::Shape(format!(
+                "{} values are not whole {}-channel frames",
+                samples.len(),
+                self.n_raw
+            )));
         }
         let n_frames = samples.len() / self.n_raw;
         let mut output = ChainOutput::default();
@@ -240,8 +273,11 @@ impl Chain {
             let part = &mut frames[offset * c..(offset + len) * c];
             self.filter_stages(part, Until::Normalize);
             if let Some(over) = self.over_threshold(part) {
-                let a = output.artefacts.get_or_insert_with(|| empty_artefacts(first_sample, n_frames));
-                a.over_threshold.extend(over.into_iter().map(|i| self.selected[i] as u16));
+                let a = output
+                    .artefacts
+                    .get_or_insert_with(|| empty_artefacts(first_sample, n_frames));
+                a.over_threshold
+                    .extend(over.into_iter().map(|i| self.selected[i] as u16));
             }
             self.resampled.clear();
             self.resampler.process(part, &mut self.resampled);
@@ -249,15 +285,18 @@ impl Chain {
             if stop == boundary
                 && let Some(samples) = self.ring.window_channel_major()
             {
-                let bad_channels =
-                    (0..c).filter(|&i| self.bad_until[i] > stop).map(|i| i as u16).collect();
+                let bad_channels = (0..c)
+                    .filter(|&i| self.bad_until[i] > stop)
+                    .map(|i| i as u16)
+                    .collect();
                 output.windows.push(EegWindow {
                     end_sample: stop,
                     n_channels: c as u16,
                     n_samples: self.window_samples as u16,
                     samples,
                     bad_channels,
-                    after_gap: self.history_start > 0 && stop - self.history_start < 2 * self.window_raw,
+                    after_gap: self.history_start > 0
+                        && stop - self.history_start < 2 * self.window_raw,
                 });
             }
             offset += len;
@@ -278,13 +317,23 @@ impl Chain {
 
     /// Fills `self.frames` with the selected channels as f64 (non-finite values replaced by 0) and flags
     /// non-finite and flat raw channels. One frame-major pass, so the loops run across channels.
-    fn flag_and_convert(&mut self, first_sample: u64, samples: &[f32], n_frames: usize) -> Option<Artefacts> {
+    fn flag_and_convert(
+        &mut self,
+        first_sample: u64,
+        samples: &[f32],
+        n_frames: usize,
+    ) -> Option<Artefacts> {
         let c = self.n_raw;
         let mut lo = vec![f32::INFINITY; c];
         let mut hi = vec![f32::NEG_INFINITY; c];
         let mut bad = vec![false; c];
         for frame in samples.chunks_exact(c) {
-            for (((v, lo), hi), bad) in frame.iter().zip(lo.iter_mut()).zip(hi.iter_mut()).zip(bad.iter_mut()) {
+            for (((v, lo), hi), bad) in frame
+                .iter()
+                .zip(lo.iter_mut())
+                .zip(hi.iter_mut())
+                .zip(bad.iter_mut())
+            {
                 *bad |= !v.is_finite();
                 *lo = lo.min(*v);
                 *hi = hi.max(*v);
@@ -339,5 +388,11 @@ impl Chain {
 }
 
 fn empty_artefacts(first_sample: u64, n_frames: usize) -> Artefacts {
-    Artefacts { first_sample, n_frames: n_frames as u32, non_finite: vec![], flat: vec![], over_threshold: vec![] }
+    Artefacts {
+        first_sample,
+        n_frames: n_frames as u32,
+        non_finite: vec![],
+        flat: vec![],
+        over_threshold: vec![],
+    }
 }

@@ -8,7 +8,11 @@ fn channels() -> Vec<ChannelInfo> {
         .iter()
         .map(|l| ChannelInfo {
             label: l.to_string(),
-            kind: if *l == "EOG" { ChannelKind::Eog } else { ChannelKind::Eeg },
+            kind: if *l == "EOG" {
+                ChannelKind::Eog
+            } else {
+                ChannelKind::Eeg
+            },
             unit: "uV".into(),
         })
         .collect()
@@ -16,7 +20,11 @@ fn channels() -> Vec<ChannelInfo> {
 
 fn signal(n_frames: usize, start: usize, c: usize) -> Vec<f32> {
     (start..start + n_frames)
-        .flat_map(|t| (0..c).map(move |ch| (10.0 * ((t as f32) * 0.0628 * (ch as f32 + 1.0)).sin()) + (t % 7) as f32))
+        .flat_map(|t| {
+            (0..c).map(move |ch| {
+                (10.0 * ((t as f32) * 0.0628 * (ch as f32 + 1.0)).sin()) + (t % 7) as f32
+            })
+        })
         .collect()
 }
 
@@ -38,7 +46,11 @@ fn windows_land_on_every_stride_after_one_second_and_chunking_does_not_matter() 
         windows_b.extend(b.push(at, chunk).unwrap().windows);
         at += (chunk.len() / c) as u64;
     }
-    assert_eq!(a.labels(), ["C3", "Cz", "C4", "FC3", "CP3", "C1", "C5"], "Fp1 and EOG dropped");
+    assert_eq!(
+        a.labels(),
+        ["C3", "Cz", "C4", "FC3", "CP3", "C1", "C5"],
+        "Fp1 and EOG dropped"
+    );
     let ends: Vec<u64> = windows_a.iter().map(|w| w.end_sample).collect();
     assert_eq!(ends.first(), Some(&1000));
     assert_eq!(ends.len(), 41, "windows at 1000, 1050, ..., 3000");
@@ -60,8 +72,14 @@ fn a_jump_in_the_sample_index_is_a_marked_gap_and_restarts_the_windows() {
     }
     let out = chain.push(2000, &signal(50, 2000, c)).unwrap();
     let gap = out.gap.expect("gap not reported");
-    assert_eq!((gap.from_sample, gap.to_sample, gap.reason), (1500, 2000, GapReason::MissingInput));
-    assert!(out.windows.is_empty(), "a window straddling a gap was emitted");
+    assert_eq!(
+        (gap.from_sample, gap.to_sample, gap.reason),
+        (1500, 2000, GapReason::MissingInput)
+    );
+    assert!(
+        out.windows.is_empty(),
+        "a window straddling a gap was emitted"
+    );
     let mut first_after = None;
     for k in 41..70u64 {
         let out = chain.push(k * 50, &signal(50, k as usize * 50, c)).unwrap();
@@ -72,7 +90,10 @@ fn a_jump_in_the_sample_index_is_a_marked_gap_and_restarts_the_windows() {
         }
     }
     let w = first_after.unwrap();
-    assert_eq!(w.end_sample, 3000, "first window after the gap needs a full second of new data");
+    assert_eq!(
+        w.end_sample, 3000,
+        "first window after the gap needs a full second of new data"
+    );
     assert!(w.after_gap);
 }
 
@@ -80,8 +101,15 @@ fn a_jump_in_the_sample_index_is_a_marked_gap_and_restarts_the_windows() {
 fn a_restart_is_reported_even_without_missing_samples() {
     let mut chain = Chain::new(&DspConfig::default(), &channels(), 1000.0, true).unwrap();
     chain.resume_after_restart(500);
-    let gap = chain.push(500, &signal(50, 500, channels().len())).unwrap().gap.unwrap();
-    assert_eq!((gap.from_sample, gap.to_sample, gap.reason), (500, 500, GapReason::Restart));
+    let gap = chain
+        .push(500, &signal(50, 500, channels().len()))
+        .unwrap()
+        .gap
+        .unwrap();
+    assert_eq!(
+        (gap.from_sample, gap.to_sample, gap.reason),
+        (500, 500, GapReason::Restart)
+    );
 }
 
 #[test]
@@ -106,7 +134,10 @@ fn nan_and_flat_channels_are_flagged_and_never_passed_on_as_numbers() {
         windows.extend(out.windows);
     }
     let after = windows.iter().find(|w| w.end_sample == 1550).unwrap();
-    assert!(after.samples.iter().all(|v| v.is_finite()), "NaN leaked into a window");
+    assert!(
+        after.samples.iter().all(|v| v.is_finite()),
+        "NaN leaked into a window"
+    );
     // kept channels: C3 Cz C4 ... -> Cz is 1, C4 is 2
     assert_eq!(after.bad_channels, vec![1, 2]);
     let before = windows.iter().find(|w| w.end_sample == 1500).unwrap();

@@ -88,10 +88,22 @@ impl Default for DspConfig {
             highpass_order: 5,
             line_hz: 60.0,
             notches: vec![
-                NotchConfig { harmonic: 1, quality: 10.0 },
-                NotchConfig { harmonic: 1, quality: 4.0 },
-                NotchConfig { harmonic: 2, quality: 5.0 },
-                NotchConfig { harmonic: 3, quality: 2.0 },
+                NotchConfig {
+                    harmonic: 1,
+                    quality: 10.0,
+                },
+                NotchConfig {
+                    harmonic: 1,
+                    quality: 4.0,
+                },
+                NotchConfig {
+                    harmonic: 2,
+                    quality: 5.0,
+                },
+                NotchConfig {
+                    harmonic: 3,
+                    quality: 2.0,
+                },
             ],
             bandpass: true,
             bandpass_hz: [4.0, 40.0],
@@ -104,7 +116,9 @@ impl Default for DspConfig {
             resample: ResampleMethod::Polyphase,
             window_ms: 1000.0,
             stride_ms: 50.0,
-            drop_channels: ["EOG", "Fp1", "Fpz", "Fp2", "M1", "M2"].map(String::from).to_vec(),
+            drop_channels: ["EOG", "Fp1", "Fpz", "Fp2", "M1", "M2"]
+                .map(String::from)
+                .to_vec(),
             flat_ptp: 0.01,
             amplitude_threshold: 150.0,
         }

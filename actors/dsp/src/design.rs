@@ -34,19 +34,36 @@ pub struct FilterDesign {
 impl FilterDesign {
     /// All sections of all stages, in order.
     pub fn sections(&self) -> Vec<Biquad> {
-        self.stages.iter().flat_map(|s| s.sections.iter().copied()).collect()
+        self.stages
+            .iter()
+            .flat_map(|s| s.sections.iter().copied())
+            .collect()
     }
 }
 
-fn butter(order: usize, wn: Vec<f64>, band: FilterBandType, fs: f64) -> Result<Vec<Biquad>, DspError> {
+fn butter(
+    order: usize,
+    wn: Vec<f64>,
+    band: FilterBandType,
+    fs: f64,
+) -> Result<Vec<Biquad>, DspError> {
     let nyquist = fs / 2.0;
     if order == 0 {
         return Err(DspError::Design("Butterworth order 0".into()));
     }
     if let Some(bad) = wn.iter().find(|&&w| !(w > 0.0 && w < nyquist)) {
-        return Err(DspError::Design(format!("cut-off {bad} Hz outside (0, {nyquist}) at {fs} Hz")));
+        return Err(DspError::Design(format!(
+            "cut-off {bad} Hz outside (0, {nyquist}) at {fs} Hz"
+        )));
     }
-    match butter_dyn(order, wn, Some(band), Some(false), Some(FilterOutputType::Sos), Some(fs)) {
+    match butter_dyn(
+        order,
+        wn,
+        Some(band),
+        Some(false),
+        Some(FilterOutputType::Sos),
+        Some(fs),
+    ) {
         DigitalFilter::Sos(sos) => Ok(sos
             .sos
             .iter()
@@ -55,24 +72,34 @@ fn butter(order: usize, wn: Vec<f64>, band: FilterBandType, fs: f64) -> Result<V
                 a: [s.a[1] / s.a[0], s.a[2] / s.a[0]],
             })
             .collect()),
-        _ => Err(DspError::Design("sci-rs returned no second-order sections".into())),
+        _ => Err(DspError::Design(
+            "sci-rs returned no second-order sections".into(),
+        )),
     }
 }
 
 /// `scipy.signal.iirnotch(f0, q, fs)` as one section.
 pub fn notch(f0_hz: f64, quality: f64, fs: f64) -> Result<Biquad, DspError> {
     if !(f0_hz > 0.0 && f0_hz < fs / 2.0) {
-        return Err(DspError::Design(format!("notch {f0_hz} Hz outside (0, {}) Hz", fs / 2.0)));
+        return Err(DspError::Design(format!(
+            "notch {f0_hz} Hz outside (0, {}) Hz",
+            fs / 2.0
+        )));
     }
-    if !(quality > 0.0) {
-        return Err(DspError::Design(format!("notch quality {quality} is not positive")));
+    if quality.is_nan() || quality <= 0.0 {
+        return Err(DspError::Design(format!(
+            "notch quality {quality} is not positive"
+        )));
     }
     let w0 = 2.0 * f0_hz / fs * std::f64::consts::PI;
     let bw = w0 / quality;
     // scipy: gb = 1/sqrt(2); beta = sqrt(1 - gb^2)/gb * tan(bw/2) = tan(bw/2)
     let beta = (bw / 2.0).tan();
     let gain = 1.0 / (1.0 + beta);
-    Ok(Biquad { b: [gain, -2.0 * gain * w0.cos(), gain], a: [-2.0 * gain * w0.cos(), 2.0 * gain - 1.0] })
+    Ok(Biquad {
+        b: [gain, -2.0 * gain * w0.cos(), gain],
+        a: [-2.0 * gain * w0.cos(), 2.0 * gain - 1.0],
+    })
 }
 
 /// Designs the cascade of SPEC section 2 steps 1-4 for sampling rate `fs`. A notch at or above Nyquist is
@@ -83,28 +110,56 @@ pub fn design(config: &DspConfig, fs: f64) -> Result<FilterDesign, DspError> {
     }
     let mut stages = vec![
         Stage {
-            name: format!("lowpass {} Hz order {}", config.lowpass_hz, config.lowpass_order),
-            sections: butter(config.lowpass_order, vec![config.lowpass_hz], FilterBandType::Lowpass, fs)?,
+            name: format!(
+                "lowpass {} Hz order {}",
+                config.lowpass_hz, config.lowpass_order
+            ),
+            sections: butter(
+                config.lowpass_order,
+                vec![config.lowpass_hz],
+                FilterBandType::Lowpass,
+                fs,
+            )?,
         },
         Stage {
-            name: format!("highpass {} Hz order {}", config.highpass_hz, config.highpass_order),
-            sections: butter(config.highpass_order, vec![config.highpass_hz], FilterBandType::Highpass, fs)?,
+            name: format!(
+                "highpass {} Hz order {}",
+                config.highpass_hz, config.highpass_order
+            ),
+            sections: butter(
+                config.highpass_order,
+                vec![config.highpass_hz],
+                FilterBandType::Highpass,
+                fs,
+            )?,
         },
     ];
     let mut skipped = Vec::new();
     for n in &config.notches {
         let f0 = config.line_hz * n.harmonic as f64;
         if f0 >= fs / 2.0 {
-            skipped.push(format!("notch {f0} Hz (Q {}) skipped: at or above Nyquist {} Hz", n.quality, fs / 2.0));
+            skipped.push(format!(
+                "notch {f0} Hz (Q {}) skipped: at or above Nyquist {} Hz",
+                n.quality,
+                fs / 2.0
+            ));
             continue;
         }
-        stages.push(Stage { name: format!("notch {f0} Hz Q {}", n.quality), sections: vec![notch(f0, n.quality, fs)?] });
+        stages.push(Stage {
+            name: format!("notch {f0} Hz Q {}", n.quality),
+            sections: vec![notch(f0, n.quality, fs)?],
+        });
     }
     if config.bandpass {
         let [lo, hi] = config.bandpass_hz;
         stages.push(Stage {
             name: format!("bandpass {lo}-{hi} Hz order {}", config.bandpass_order),
-            sections: butter(config.bandpass_order, vec![lo, hi], FilterBandType::Bandpass, fs)?,
+            sections: butter(
+                config.bandpass_order,
+                vec![lo, hi],
+                FilterBandType::Bandpass,
+                fs,
+            )?,
         });
     }
     Ok(FilterDesign { stages, skipped })
@@ -118,13 +173,14 @@ mod tests {
     #[test]
     fn notch_matches_scipy() {
         let q = notch(60.0, 10.0, 1000.0).unwrap();
-        let b = [0.981_497_025_475_107_6, -1.825_145_710_512_034_3, 0.981_497_025_475_107_6];
+        let b = [
+            0.981_497_025_475_107_6,
+            -1.825_145_710_512_034_3,
+            0.981_497_025_475_107_6,
+        ];
         let a = [-1.825_145_710_512_034_3, 0.962_994_050_950_215_3];
-        for i in 0..3 {
-            assert!((q.b[i] - b[i]).abs() < 1e-12, "b{i} {} vs {}", q.b[i], b[i]);
-        }
-        for i in 0..2 {
-            assert!((q.a[i] - a[i]).abs() < 1e-12, "a{} {} vs {}", i + 1, q.a[i], a[i]);
+        for (got, want) in q.b.iter().zip(b).chain(q.a.iter().zip(a)) {
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
         }
     }
 
@@ -146,7 +202,10 @@ mod tests {
 
     #[test]
     fn impossible_cutoffs_are_errors() {
-        let config = DspConfig { lowpass_hz: 60.0, ..DspConfig::default() };
+        let config = DspConfig {
+            lowpass_hz: 60.0,
+            ..DspConfig::default()
+        };
         assert!(matches!(design(&config, 100.0), Err(DspError::Design(_))));
     }
 }

@@ -13,8 +13,21 @@ impl Laplacian {
     /// From neighbour sets (indices into the same channel list); a channel with none is left as it is.
     pub fn new(neighbours: Vec<Vec<usize>>) -> Laplacian {
         let n = neighbours.len();
-        let weights = neighbours.iter().map(|v| if v.is_empty() { 0.0 } else { 1.0 / v.len() as f64 }).collect();
-        Laplacian { neighbours, weights, scratch: vec![0.0; n] }
+        let weights = neighbours
+            .iter()
+            .map(|v| {
+                if v.is_empty() {
+                    0.0
+                } else {
+                    1.0 / v.len() as f64
+                }
+            })
+            .collect();
+        Laplacian {
+            neighbours,
+            weights,
+            scratch: vec![0.0; n],
+        }
     }
 
     /// Neighbour sets.

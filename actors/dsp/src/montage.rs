@@ -22,7 +22,9 @@ pub fn laplacian_neighbours(labels: &[String], ring: LaplacianRing) -> Vec<Vec<u
     let points: Vec<Option<[f64; 2]>> = labels.iter().map(|l| position(l).map(projected)).collect();
     (0..labels.len())
         .map(|i| {
-            let Some(pi) = points[i] else { return Vec::new() };
+            let Some(pi) = points[i] else {
+                return Vec::new();
+            };
             let mut best: [Option<(f64, usize)>; 4] = [None; 4];
             for (j, pj) in points.iter().enumerate() {
                 let Some(pj) = pj else { continue };
@@ -54,8 +56,9 @@ mod tests {
 
     #[test]
     fn large_laplacian_of_c3_is_the_textbook_one() {
-        let labels: Vec<String> =
-            ["C3", "C1", "C5", "Cz", "T7", "FC3", "F3", "CP3", "P3", "C4"].map(String::from).to_vec();
+        let labels: Vec<String> = ["C3", "C1", "C5", "Cz", "T7", "FC3", "F3", "CP3", "P3", "C4"]
+            .map(String::from)
+            .to_vec();
         let n = laplacian_neighbours(&labels, LaplacianRing::NextNearest);
         let names: Vec<&str> = n[0].iter().map(|&j| labels[j].as_str()).collect();
         let mut sorted = names.clone();

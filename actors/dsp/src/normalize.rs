@@ -19,7 +19,13 @@ pub struct RunningRms {
 impl RunningRms {
     /// Statistics for `n_channels`; the RMS used for division is never below `floor`.
     pub fn new(n_channels: usize, floor: f64) -> RunningRms {
-        RunningRms { count: 0, mean: vec![0.0; n_channels], m2: vec![0.0; n_channels], inv_rms: vec![1.0 / floor; n_channels], floor }
+        RunningRms {
+            count: 0,
+            mean: vec![0.0; n_channels],
+            m2: vec![0.0; n_channels],
+            inv_rms: vec![1.0 / floor; n_channels],
+            floor,
+        }
     }
 
     /// Samples seen per channel.
@@ -32,7 +38,9 @@ impl RunningRms {
         if self.count == 0 {
             return self.floor;
         }
-        (self.m2[c] / self.count as f64 + self.mean[c] * self.mean[c]).sqrt().max(self.floor)
+        (self.m2[c] / self.count as f64 + self.mean[c] * self.mean[c])
+            .sqrt()
+            .max(self.floor)
     }
 
     /// Updates the statistics with each frame, then divides the frame by the running RMS (refreshed on
@@ -65,7 +73,7 @@ fn welford(s: &mut RunningRms, frames: &mut [f64]) {
             *mean += delta * inv_n;
             *m2 += delta * (*x - *mean);
         }
-        if s.count <= EVERY_FRAME_UNTIL || s.count % REFRESH_EVERY == 0 {
+        if s.count <= EVERY_FRAME_UNTIL || s.count.is_multiple_of(REFRESH_EVERY) {
             for ((inv, mean), m2) in s.inv_rms.iter_mut().zip(&s.mean).zip(&s.m2) {
                 *inv = 1.0 / (*m2 * inv_n + *mean * *mean).sqrt().max(s.floor);
             }
@@ -84,7 +92,9 @@ mod tests {
     fn output_tends_to_unit_rms_whatever_the_scale() {
         for scale in [1e-3, 1.0, 250.0] {
             let mut n = RunningRms::new(1, 1e-12);
-            let mut x: Vec<f64> = (0..20_000).map(|i| scale * ((i as f64) * 0.37).sin()).collect();
+            let mut x: Vec<f64> = (0..20_000)
+                .map(|i| scale * ((i as f64) * 0.37).sin())
+                .collect();
             n.process(&mut x);
             let tail = &x[10_000..];
             let rms = (tail.iter().map(|v| v * v).sum::<f64>() / tail.len() as f64).sqrt();

@@ -27,7 +27,11 @@ pub fn firwin_kaiser(n: usize, cutoff: f64, beta: f64) -> Vec<f64> {
     let mut h: Vec<f64> = (0..n)
         .map(|i| {
             let t = i as f64 - m;
-            let sinc = if t == 0.0 { 1.0 } else { (std::f64::consts::PI * cutoff * t).sin() / (std::f64::consts::PI * cutoff * t) };
+            let sinc = if t == 0.0 {
+                1.0
+            } else {
+                (std::f64::consts::PI * cutoff * t).sin() / (std::f64::consts::PI * cutoff * t)
+            };
             let r = if m > 0.0 { (i as f64 - m) / m } else { 0.0 };
             let w = bessel_i0(beta * (1.0 - r * r).max(0.0).sqrt()) / bessel_i0(beta);
             cutoff * sinc * w
@@ -61,23 +65,38 @@ impl Resampler {
     /// A resampler for rates that are whole numbers of Hz (or whose ratio is rational at 1e-6 Hz).
     /// `half_taps_per_rate` sets the filter length: `2 * half_taps_per_rate * max(up, down) + 1` taps
     /// (scipy's default is 10; 4 keeps the delay at 40 ms for 1000 -> 100 Hz).
-    pub fn new(rate_in: f64, rate_out: f64, n_channels: usize, half_taps_per_rate: usize) -> Result<Resampler, DspError> {
+    pub fn new(
+        rate_in: f64,
+        rate_out: f64,
+        n_channels: usize,
+        half_taps_per_rate: usize,
+    ) -> Result<Resampler, DspError> {
         let scale = 1e6;
-        let (a, b) = ((rate_in * scale).round() as u64, (rate_out * scale).round() as u64);
+        let (a, b) = (
+            (rate_in * scale).round() as u64,
+            (rate_out * scale).round() as u64,
+        );
         if a == 0 || b == 0 {
-            return Err(DspError::Config(format!("cannot resample {rate_in} Hz to {rate_out} Hz")));
+            return Err(DspError::Config(format!(
+                "cannot resample {rate_in} Hz to {rate_out} Hz"
+            )));
         }
         let g = gcd(a, b);
         let (up, down) = ((b / g) as usize, (a / g) as usize);
         if up > 1000 || down > 1000 {
-            return Err(DspError::Config(format!("resampling ratio {up}/{down} is too fine")));
+            return Err(DspError::Config(format!(
+                "resampling ratio {up}/{down} is too fine"
+            )));
         }
         let max_rate = up.max(down);
         let half_len = half_taps_per_rate.max(1) * max_rate;
         let taps: Vec<f64> = if up == 1 && down == 1 {
             vec![1.0]
         } else {
-            firwin_kaiser(2 * half_len + 1, 1.0 / max_rate as f64, 5.0).into_iter().map(|h| h * up as f64).collect()
+            firwin_kaiser(2 * half_len + 1, 1.0 / max_rate as f64, 5.0)
+                .into_iter()
+                .map(|h| h * up as f64)
+                .collect()
         };
         let hist_len = taps.len().div_ceil(up);
         Ok(Resampler {
@@ -181,10 +200,20 @@ mod tests {
     #[test]
     fn kaiser_design_matches_scipy_firwin() {
         // scipy.signal.firwin(9, 0.5, window=('kaiser', 5.0))
-        let expected = [0.0, -0.024_371_974_377_369_248, 0.0, 0.275_287_077_246_544_4, 0.498_169_794_261_649_6];
+        let expected = [
+            0.0,
+            -0.024_371_974_377_369_248,
+            0.0,
+            0.275_287_077_246_544_4,
+            0.498_169_794_261_649_6,
+        ];
         let h = firwin_kaiser(9, 0.5, 5.0);
         for (i, e) in expected.iter().enumerate() {
-            assert!((h[i] - e).abs() < 1e-12 && (h[8 - i] - e).abs() < 1e-12, "tap {i}: {} vs {e}", h[i]);
+            assert!(
+                (h[i] - e).abs() < 1e-12 && (h[8 - i] - e).abs() < 1e-12,
+                "tap {i}: {} vs {e}",
+                h[i]
+            );
         }
     }
 
@@ -192,9 +221,14 @@ mod tests {
     /// shifted by the filter's delay, within 1 % of its amplitude.
     #[test]
     fn decimation_preserves_in_band_signals() {
-        let signal = |t: f64| (2.0 * std::f64::consts::PI * 10.0 * t).sin() + 0.5 * (2.0 * std::f64::consts::PI * 23.0 * t + 1.0).sin();
+        let signal = |t: f64| {
+            (2.0 * std::f64::consts::PI * 10.0 * t).sin()
+                + 0.5 * (2.0 * std::f64::consts::PI * 23.0 * t + 1.0).sin()
+        };
         let mut r = Resampler::new(1000.0, 100.0, 2, 4).unwrap();
-        let x: Vec<f64> = (0..3000).flat_map(|n| [signal(n as f64 / 1000.0), -signal(n as f64 / 1000.0)]).collect();
+        let x: Vec<f64> = (0..3000)
+            .flat_map(|n| [signal(n as f64 / 1000.0), -signal(n as f64 / 1000.0)])
+            .collect();
         let mut out = Vec::new();
         for chunk in x.chunks(2 * 50) {
             r.process(chunk, &mut out);
@@ -204,7 +238,9 @@ mod tests {
         let mut worst: f64 = 0.0;
         for m in 20..300 {
             let expected = signal(m as f64 / 100.0 - delay_s);
-            worst = worst.max((out[2 * m] - expected).abs()).max((out[2 * m + 1] + expected).abs());
+            worst = worst
+                .max((out[2 * m] - expected).abs())
+                .max((out[2 * m + 1] + expected).abs());
         }
         assert!(worst < 0.015, "worst error {worst}");
     }

@@ -21,7 +21,12 @@ impl SosBank {
     /// A bank of `sections` applied to each of `n_channels` channels.
     pub fn new(sections: Vec<Biquad>, n_channels: usize) -> SosBank {
         let n = sections.len() * n_channels;
-        SosBank { sections, n_channels, z1: vec![0.0; n], z2: vec![0.0; n] }
+        SosBank {
+            sections,
+            n_channels,
+            z1: vec![0.0; n],
+            z2: vec![0.0; n],
+        }
     }
 
     /// Channels per frame.
@@ -41,16 +46,36 @@ impl SosBank {
         #[cfg(target_arch = "x86_64")]
         if crate::dispatch::has_avx2() {
             // SAFETY: the CPU supports AVX2 (checked at run time).
-            unsafe { cascade_avx2(&self.sections, self.n_channels, &mut self.z1, &mut self.z2, frames) };
+            unsafe {
+                cascade_avx2(
+                    &self.sections,
+                    self.n_channels,
+                    &mut self.z1,
+                    &mut self.z2,
+                    frames,
+                )
+            };
             return;
         }
-        cascade(&self.sections, self.n_channels, &mut self.z1, &mut self.z2, frames);
+        cascade(
+            &self.sections,
+            self.n_channels,
+            &mut self.z1,
+            &mut self.z2,
+            frames,
+        );
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn cascade_avx2(sections: &[Biquad], c: usize, z1: &mut [f64], z2: &mut [f64], frames: &mut [f64]) {
+unsafe fn cascade_avx2(
+    sections: &[Biquad],
+    c: usize,
+    z1: &mut [f64],
+    z2: &mut [f64],
+    frames: &mut [f64],
+) {
     cascade(sections, c, z1, z2, frames)
 }
 
@@ -74,7 +99,9 @@ fn cascade(sections: &[Biquad], c: usize, z1: &mut [f64], z2: &mut [f64], frames
             s1.copy_from_slice(&z1[at..at + BLOCK]);
             s2.copy_from_slice(&z2[at..at + BLOCK]);
             for frame in frames.chunks_exact_mut(c) {
-                let x: &mut [f64; BLOCK] = (&mut frame[at..at + BLOCK]).try_into().expect("block inside the frame");
+                let x: &mut [f64; BLOCK] = (&mut frame[at..at + BLOCK])
+                    .try_into()
+                    .expect("block inside the frame");
                 for k in 0..BLOCK {
                     let input = x[k];
                     let y = b0 * input + s1[k];
@@ -89,7 +116,11 @@ fn cascade(sections: &[Biquad], c: usize, z1: &mut [f64], z2: &mut [f64], frames
         // the remaining channels, one state array in memory
         let rest = blocks * BLOCK;
         for frame in frames.chunks_exact_mut(c) {
-            for ((x, z1), z2) in frame[rest..].iter_mut().zip(z1[rest..].iter_mut()).zip(z2[rest..].iter_mut()) {
+            for ((x, z1), z2) in frame[rest..]
+                .iter_mut()
+                .zip(z1[rest..].iter_mut())
+                .zip(z2[rest..].iter_mut())
+            {
                 let input = *x;
                 let y = b0 * input + *z1;
                 *z1 = b1 * input - a1 * y + *z2;
@@ -106,8 +137,14 @@ mod tests {
 
     fn one_pole_like() -> Vec<Biquad> {
         vec![
-            Biquad { b: [0.2, 0.3, 0.1], a: [-0.5, 0.1] },
-            Biquad { b: [1.0, -1.0, 0.25], a: [0.3, 0.2] },
+            Biquad {
+                b: [0.2, 0.3, 0.1],
+                a: [-0.5, 0.1],
+            },
+            Biquad {
+                b: [1.0, -1.0, 0.25],
+                a: [0.3, 0.2],
+            },
         ]
     }
 
@@ -119,7 +156,9 @@ mod tests {
             for n in 0..signal.len() {
                 let xm = |k: usize| if n >= k { signal[n - k] } else { 0.0 };
                 let ym = |k: usize, y: &Vec<f64>| if n >= k { y[n - k] } else { 0.0 };
-                y[n] = q.b[0] * xm(0) + q.b[1] * xm(1) + q.b[2] * xm(2) - q.a[0] * ym(1, &y) - q.a[1] * ym(2, &y);
+                y[n] = q.b[0] * xm(0) + q.b[1] * xm(1) + q.b[2] * xm(2)
+                    - q.a[0] * ym(1, &y)
+                    - q.a[1] * ym(2, &y);
             }
             signal = y;
         }
@@ -130,7 +169,9 @@ mod tests {
     fn matches_the_difference_equation_and_chunking_does_not_matter() {
         let channels = 19; // one register block and a remainder
         let n = 200;
-        let x: Vec<f64> = (0..n * channels).map(|i| ((i * 7919) % 101) as f64 - 50.0).collect();
+        let x: Vec<f64> = (0..n * channels)
+            .map(|i| ((i * 7919) % 101) as f64 - 50.0)
+            .collect();
         let mut whole = x.clone();
         SosBank::new(one_pole_like(), channels).process(&mut whole);
 
@@ -145,7 +186,10 @@ mod tests {
             let column: Vec<f64> = (0..n).map(|t| x[t * channels + ch]).collect();
             let expected = reference(&one_pole_like(), &column);
             for t in 0..n {
-                assert!((whole[t * channels + ch] - expected[t]).abs() < 1e-9, "ch {ch} t {t}");
+                assert!(
+                    (whole[t * channels + ch] - expected[t]).abs() < 1e-9,
+                    "ch {ch} t {t}"
+                );
             }
         }
     }

@@ -14,7 +14,13 @@ pub struct WindowRing {
 impl WindowRing {
     /// A ring holding `capacity` frames of `n_channels`.
     pub fn new(n_channels: usize, capacity: usize) -> WindowRing {
-        WindowRing { n_channels, capacity, data: vec![0.0; 2 * capacity * n_channels], pos: 0, filled: 0 }
+        WindowRing {
+            n_channels,
+            capacity,
+            data: vec![0.0; 2 * capacity * n_channels],
+            pos: 0,
+            filled: 0,
+        }
     }
 
     /// Frames pushed since creation or the last reset.
@@ -68,6 +74,9 @@ mod tests {
         r.push(&[1.0, 10.0, 2.0, 20.0]);
         assert!(r.window_channel_major().is_none());
         r.push(&[3.0, 30.0, 4.0, 40.0, 5.0, 50.0]);
-        assert_eq!(r.window_channel_major().unwrap(), vec![3.0, 4.0, 5.0, 30.0, 40.0, 50.0]);
+        assert_eq!(
+            r.window_channel_major().unwrap(),
+            vec![3.0, 4.0, 5.0, 30.0, 40.0, 50.0]
+        );
     }
 }

@@ -2,7 +2,9 @@
 
 use crate::{McapSink, RecorderConfig};
 use aibmi_proto::{AnyMessage, Topic};
-use aibmi_runtime::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_runtime::{
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -23,7 +25,10 @@ pub fn part_path(path: &std::path::Path, part: u32) -> PathBuf {
     if part == 0 {
         return path.to_owned();
     }
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "recording".into());
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording".into());
     path.with_file_name(format!("{stem}.part{part}.mcap"))
 }
 
@@ -32,7 +37,9 @@ impl RecorderNode {
     /// holds everything up to its last flush); it continues in the next part file.
     pub fn factory(config: RecorderConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
-            let part = cp.and_then(|c| c.downcast_ref::<u32>().copied()).map_or(0, |p| p + 1);
+            let part = cp
+                .and_then(|c| c.downcast_ref::<u32>().copied())
+                .map_or(0, |p| p + 1);
             let path = part_path(&config.path, part);
             let sink = McapSink::create(&path).map_err(|e| e.to_string())?;
             tracing::info!(actor = %ctx.name, path = %path.display(), "recording");
@@ -66,12 +73,21 @@ impl Node for RecorderNode {
     }
 
     fn on_message(&mut self, input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
-        self.sink.write(input.key, &input.message.header, input.bytes).map_err(|e| NodeError::Fatal(e.to_string()))?;
-        self.sink.flush_if_due(self.flush_every()).map_err(|e| NodeError::Fatal(e.to_string()))?;
+        self.sink
+            .write(input.key, &input.message.header, input.bytes)
+            .map_err(|e| NodeError::Fatal(e.to_string()))?;
+        self.sink
+            .flush_if_due(self.flush_every())
+            .map_err(|e| NodeError::Fatal(e.to_string()))?;
         if let AnyMessage::EndOfStream(_) = &input.message.body {
             self.ended.insert(input.topic.suffix.to_owned());
             self.first_end.get_or_insert_with(Instant::now);
-            if self.config.end_topics.iter().all(|t| self.ended.contains(t)) {
+            if self
+                .config
+                .end_topics
+                .iter()
+                .all(|t| self.ended.contains(t))
+            {
                 return Ok(Flow::Done);
             }
         }
@@ -79,11 +95,18 @@ impl Node for RecorderNode {
     }
 
     fn tick(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
-        self.sink.flush_if_due(self.flush_every()).map_err(|e| NodeError::Fatal(e.to_string()))?;
+        self.sink
+            .flush_if_due(self.flush_every())
+            .map_err(|e| NodeError::Fatal(e.to_string()))?;
         if let Some(t) = self.first_end
             && t.elapsed().as_secs_f64() > self.config.end_grace_s
         {
-            let missing: Vec<&String> = self.config.end_topics.iter().filter(|t| !self.ended.contains(*t)).collect();
+            let missing: Vec<&String> = self
+                .config
+                .end_topics
+                .iter()
+                .filter(|t| !self.ended.contains(*t))
+                .collect();
             tracing::warn!(actor = %self.name, "no end of stream on {missing:?} within {} s: stopping", self.config.end_grace_s);
             return Ok(Flow::Done);
         }
@@ -95,7 +118,9 @@ impl Node for RecorderNode {
     }
 
     fn finish(&mut self, _out: &mut Outbox) -> Result<(), NodeError> {
-        self.sink.finish().map_err(|e| NodeError::Fatal(e.to_string()))?;
+        self.sink
+            .finish()
+            .map_err(|e| NodeError::Fatal(e.to_string()))?;
         tracing::info!(actor = %self.name, messages = self.sink.messages(), path = %self.sink.path().display(), "recording finished");
         Ok(())
     }

@@ -35,6 +35,11 @@ fn default_grace() -> f64 {
 impl RecorderConfig {
     /// Defaults for a file.
     pub fn new(path: PathBuf) -> RecorderConfig {
-        RecorderConfig { path, flush_ms: default_flush(), end_topics: default_end_topics(), end_grace_s: default_grace() }
+        RecorderConfig {
+            path,
+            flush_ms: default_flush(),
+            end_topics: default_end_topics(),
+            end_grace_s: default_grace(),
+        }
     }
 }

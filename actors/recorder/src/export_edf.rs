@@ -43,46 +43,93 @@ pub fn export_edf(recording: &Path, out: &Path, bdf: bool) -> Result<ExportSumma
         AnyMessage::StreamInfo(i) if info.is_none() => info = Some(i.clone()),
         AnyMessage::RawChunk(c) => {
             if next.is_some_and(|n| n != c.first_sample) && problem.is_none() {
-                problem = Some(format!("raw stream jumps from sample {} to {}", next.unwrap_or(0), c.first_sample));
+                problem = Some(format!(
+                    "raw stream jumps from sample {} to {}",
+                    next.unwrap_or(0),
+                    c.first_sample
+                ));
             }
             next = Some(c.end_sample());
             frames.extend_from_slice(&c.samples);
         }
-        AnyMessage::StreamGap(g) => marks.push((g.to_sample as f64, format!("gap in {} ({:?})", g.stream, g.reason))),
+        AnyMessage::StreamGap(g) => marks.push((
+            g.to_sample as f64,
+            format!("gap in {} ({:?})", g.stream, g.reason),
+        )),
         _ => {}
     })?;
     if let Some(p) = problem {
         return Err(RecorderError::Content(p));
     }
-    let info = info.ok_or_else(|| RecorderError::Content("no stream info in the recording".into()))?;
+    let info =
+        info.ok_or_else(|| RecorderError::Content("no stream info in the recording".into()))?;
     let c = info.channels.len();
     let rate = info.rate_hz.round() as usize;
     if (info.rate_hz - rate as f64).abs() > 1e-9 || rate == 0 {
-        return Err(RecorderError::Content(format!("rate {} Hz is not a whole number", info.rate_hz)));
+        return Err(RecorderError::Content(format!(
+            "rate {} Hz is not a whole number",
+            info.rate_hz
+        )));
     }
     let records = frames.len() / c / rate;
     if records == 0 {
-        return Err(RecorderError::Content("less than one second of raw EEG".into()));
+        return Err(RecorderError::Content(
+            "less than one second of raw EEG".into(),
+        ));
     }
     if out.exists() {
-        std::fs::remove_file(out).map_err(|source| RecorderError::Io { path: out.display().to_string(), source })?;
+        std::fs::remove_file(out).map_err(|source| RecorderError::Io {
+            path: out.display().to_string(),
+            source,
+        })?;
     }
-    let spec = if bdf { EDFSpecifications::BDFPlus } else { EDFSpecifications::EDFPlus };
-    let (dmin, dmax) = if bdf { (-8_388_608, 8_388_607) } else { (-32_768, 32_767) };
+    let spec = if bdf {
+        EDFSpecifications::BDFPlus
+    } else {
+        EDFSpecifications::EDFPlus
+    };
+    let (dmin, dmax) = if bdf {
+        (-8_388_608, 8_388_607)
+    } else {
+        (-32_768, 32_767)
+    };
     let mut edf = EDFFile::new(out).map_err(edf_err)?;
-    edf.header.with_specification(spec.clone()).with_is_continuous(true).with_record_duration(1.0);
+    edf.header
+        .with_specification(spec.clone())
+        .with_is_continuous(true)
+        .with_record_duration(1.0);
     let mut headers = Vec::with_capacity(c);
     for (ch, ci) in info.channels.iter().enumerate() {
-        let column = frames.chunks_exact(c).take(records * rate).map(|f| f[ch] as f64);
+        let column = frames
+            .chunks_exact(c)
+            .take(records * rate)
+            .map(|f| f[ch] as f64);
         let (lo, hi) = column.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            if v.is_finite() { (lo.min(v), hi.max(v)) } else { (lo, hi) }
+            if v.is_finite() {
+                (lo.min(v), hi.max(v))
+            } else {
+                (lo, hi)
+            }
         });
-        let (lo, hi) = if lo.is_finite() { (edf_limit(lo, false), edf_limit(hi, true)) } else { (-1.0, 1.0) };
+        let (lo, hi) = if lo.is_finite() {
+            (edf_limit(lo, false), edf_limit(hi, true))
+        } else {
+            (-1.0, 1.0)
+        };
         let hi = if hi <= lo { lo + 1.0 } else { hi };
         let mut s = SignalHeader::new();
-        let label: String = ci.label.chars().filter(|ch| ch.is_ascii()).take(16).collect();
+        let label: String = ci
+            .label
+            .chars()
+            .filter(|ch| ch.is_ascii())
+            .take(16)
+            .collect();
         let unit: String = ci.unit.chars().filter(|ch| ch.is_ascii()).take(8).collect();
-        s.with_label(label).with_physical_dimension(unit).with_physical_range(lo, hi).with_digital_range(dmin, dmax).with_samples_count(rate);
+        s.with_label(label)
+            .with_physical_dimension(unit)
+            .with_physical_range(lo, hi)
+            .with_digital_range(dmin, dmax)
+            .with_samples_count(rate);
         edf.insert_signal(ch, s.clone()).map_err(edf_err)?;
         headers.push(s);
     }
@@ -92,21 +139,29 @@ pub fn export_edf(recording: &Path, out: &Path, bdf: bool) -> Result<ExportSumma
     for r in 0..records {
         let mut record = edf.header.create_record();
         for (ch, s) in headers.iter().enumerate() {
-            let k = (s.digital_maximum - s.digital_minimum) as f64 / (s.physical_maximum - s.physical_minimum);
+            let k = (s.digital_maximum - s.digital_minimum) as f64
+                / (s.physical_maximum - s.physical_minimum);
             let digital = (0..rate).map(|t| {
                 let v = frames[(r * rate + t) * c + ch] as f64;
                 let v = if v.is_finite() { v } else { s.physical_minimum };
-                (((v - s.physical_minimum) * k + s.digital_minimum as f64).round() as i32).clamp(s.digital_minimum, s.digital_maximum)
+                (((v - s.physical_minimum) * k + s.digital_minimum as f64).round() as i32)
+                    .clamp(s.digital_minimum, s.digital_maximum)
             });
-            record.raw_signal_samples[ch] =
-                if bdf { Samples::Values24Bit(digital.collect()) } else { Samples::Values16Bit(digital.map(|d| d as i16).collect()) };
+            record.raw_signal_samples[ch] = if bdf {
+                Samples::Values24Bit(digital.collect())
+            } else {
+                Samples::Values16Bit(digital.map(|d| d as i16).collect())
+            };
         }
         let t0 = r as f64;
         let mut tals = vec![AnnotationList::new_time_keeping(t0)];
         for (sample, text) in &marks {
             let onset = sample / info.rate_hz;
             if onset >= t0 && onset < t0 + 1.0 {
-                tals.push(AnnotationList::new((onset * 1000.0).round() / 1000.0, 0.0, vec![text.clone()]).map_err(edf_err)?);
+                tals.push(
+                    AnnotationList::new((onset * 1000.0).round() / 1000.0, 0.0, vec![text.clone()])
+                        .map_err(edf_err)?,
+                );
             }
         }
         record.annotations[0] = tals;
@@ -118,10 +173,20 @@ pub fn export_edf(recording: &Path, out: &Path, bdf: bool) -> Result<ExportSumma
         let mut f = std::fs::OpenOptions::new()
             .write(true)
             .open(out)
-            .map_err(|source| RecorderError::Io { path: out.display().to_string(), source })?;
+            .map_err(|source| RecorderError::Io {
+                path: out.display().to_string(),
+                source,
+            })?;
         f.seek(SeekFrom::Start(0))
             .and_then(|_| f.write_all(b"\xFFBIOSEMI"))
-            .map_err(|source| RecorderError::Io { path: out.display().to_string(), source })?;
+            .map_err(|source| RecorderError::Io {
+                path: out.display().to_string(),
+                source,
+            })?;
     }
-    Ok(ExportSummary { channels: c, records, rate_hz: info.rate_hz })
+    Ok(ExportSummary {
+        channels: c,
+        records,
+        rate_hz: info.rate_hz,
+    })
 }

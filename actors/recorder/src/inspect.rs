@@ -121,17 +121,29 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
         }
     })?;
     ins.topics = topics.into_values().collect();
-    ins.wall_span_s = if ins.messages > 0 { (last_log - first_log) as f64 / 1e9 } else { 0.0 };
+    ins.wall_span_s = if ins.messages > 0 {
+        (last_log - first_log) as f64 / 1e9
+    } else {
+        0.0
+    };
     ins.rejections = rejections
         .into_iter()
-        .flat_map(|(actor, counts)| counts.into_iter().map(move |(k, r, n)| (actor.clone(), k, r, n)))
+        .flat_map(|(actor, counts)| {
+            counts
+                .into_iter()
+                .map(move |(k, r, n)| (actor.clone(), k, r, n))
+        })
         .collect();
     ins.windows = summarise_windows(&window_ends, &ins.gaps);
     Ok(ins)
 }
 
 fn summarise_windows(ends: &[u64], gaps: &[StreamGap]) -> WindowSummary {
-    let mut w = WindowSummary { count: ends.len() as u64, in_order: true, ..WindowSummary::default() };
+    let mut w = WindowSummary {
+        count: ends.len() as u64,
+        in_order: true,
+        ..WindowSummary::default()
+    };
     let mut diffs: BTreeMap<u64, u64> = BTreeMap::new();
     for p in ends.windows(2) {
         if p[1] <= p[0] {
@@ -140,10 +152,17 @@ fn summarise_windows(ends: &[u64], gaps: &[StreamGap]) -> WindowSummary {
             *diffs.entry(p[1] - p[0]).or_insert(0) += 1;
         }
     }
-    w.stride = diffs.iter().max_by_key(|(_, n)| **n).map(|(d, _)| *d).unwrap_or(0);
+    w.stride = diffs
+        .iter()
+        .max_by_key(|(_, n)| **n)
+        .map(|(d, _)| *d)
+        .unwrap_or(0);
     for p in ends.windows(2) {
         if p[1] > p[0] + w.stride {
-            if gaps.iter().any(|g| g.to_sample > p[0] && g.to_sample <= p[1]) {
+            if gaps
+                .iter()
+                .any(|g| g.to_sample > p[0] && g.to_sample <= p[1])
+            {
                 w.marked_gaps += 1;
             } else {
                 w.unmarked_gaps.push([p[0], p[1]]);
@@ -155,11 +174,23 @@ fn summarise_windows(ends: &[u64], gaps: &[StreamGap]) -> WindowSummary {
 
 impl std::fmt::Display for Inspection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "{:<40} {:<16} {:>10} {:>24}", "key", "kind", "messages", "sample range")?;
+        writeln!(
+            f,
+            "{:<40} {:<16} {:>10} {:>24}",
+            "key", "kind", "messages", "sample range"
+        )?;
         for t in &self.topics {
-            writeln!(f, "{:<40} {:<16} {:>10} {:>11}..{:<11}", t.key, t.kind, t.messages, t.sample_range[0], t.sample_range[1])?;
+            writeln!(
+                f,
+                "{:<40} {:<16} {:>10} {:>11}..{:<11}",
+                t.key, t.kind, t.messages, t.sample_range[0], t.sample_range[1]
+            )?;
         }
-        writeln!(f, "{} messages over {:.3} s of wall time", self.messages, self.wall_span_s)?;
+        writeln!(
+            f,
+            "{} messages over {:.3} s of wall time",
+            self.messages, self.wall_span_s
+        )?;
         let r = &self.raw;
         writeln!(
             f,
@@ -167,10 +198,18 @@ impl std::fmt::Display for Inspection {
             r.channels,
             r.rate_hz,
             r.samples_per_channel,
-            if r.rate_hz > 0.0 { r.samples_per_channel as f64 / r.rate_hz } else { 0.0 },
+            if r.rate_hz > 0.0 {
+                r.samples_per_channel as f64 / r.rate_hz
+            } else {
+                0.0
+            },
             r.span[0],
             r.span[1],
-            if r.discontinuities.is_empty() { "contiguous".to_string() } else { format!("{} discontinuities", r.discontinuities.len()) }
+            if r.discontinuities.is_empty() {
+                "contiguous".to_string()
+            } else {
+                format!("{} discontinuities", r.discontinuities.len())
+            }
         )?;
         let w = &self.windows;
         writeln!(
@@ -178,12 +217,20 @@ impl std::fmt::Display for Inspection {
             "windows: {} every {} samples, {}, {} marked gaps, {} unmarked gaps",
             w.count,
             w.stride,
-            if w.in_order { "in order" } else { "OUT OF ORDER" },
+            if w.in_order {
+                "in order"
+            } else {
+                "OUT OF ORDER"
+            },
             w.marked_gaps,
             w.unmarked_gaps.len()
         )?;
         for g in &self.gaps {
-            writeln!(f, "gap in {}: samples {}..{} ({:?})", g.stream, g.from_sample, g.to_sample, g.reason)?;
+            writeln!(
+                f,
+                "gap in {}: samples {}..{} ({:?})",
+                g.stream, g.from_sample, g.to_sample, g.reason
+            )?;
         }
         for e in &self.actor_events {
             writeln!(f, "actor {} (epoch {}): {:?}", e.actor, e.epoch, e.event)?;

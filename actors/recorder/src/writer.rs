@@ -23,11 +23,18 @@ pub struct McapSink {
 impl McapSink {
     /// Creates the file (its folder too). An existing file is never overwritten.
     pub fn create(path: &Path) -> Result<McapSink, RecorderError> {
-        let io = |source| RecorderError::Io { path: path.display().to_string(), source };
+        let io = |source| RecorderError::Io {
+            path: path.display().to_string(),
+            source,
+        };
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(io)?;
         }
-        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(io)?;
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(path)
+            .map_err(io)?;
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
             .chunk_size(Some(4 << 20))
@@ -56,11 +63,18 @@ impl McapSink {
 
     /// Writes one message as received on `key`.
     pub fn write(&mut self, key: &str, header: &Header, bytes: &[u8]) -> Result<(), RecorderError> {
-        let writer = self.writer.as_mut().ok_or_else(|| RecorderError::Content("recording already finished".into()))?;
+        let writer = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| RecorderError::Content("recording already finished".into()))?;
         let schema_id = match self.schemas.get(&header.kind) {
             Some(id) => *id,
             None => {
-                let id = writer.add_schema(header.kind.schema_name(), schema::ENCODING, schema::describe(header.kind).as_bytes())?;
+                let id = writer.add_schema(
+                    header.kind.schema_name(),
+                    schema::ENCODING,
+                    schema::describe(header.kind).as_bytes(),
+                )?;
                 self.schemas.insert(header.kind, id);
                 id
             }
@@ -73,9 +87,17 @@ impl McapSink {
                 id
             }
         };
-        let now = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0);
+        let now = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
         writer.write_to_known_channel(
-            &MessageHeader { channel_id, sequence: header.seq as u32, log_time: now, publish_time: header.wall_time_ns },
+            &MessageHeader {
+                channel_id,
+                sequence: header.seq as u32,
+                log_time: now,
+                publish_time: header.wall_time_ns,
+            },
             bytes,
         )?;
         self.messages += 1;
@@ -110,7 +132,10 @@ impl McapSink {
                 path: self.path.display().to_string(),
                 source: e.into_error(),
             })?;
-            file.sync_all().map_err(|source| RecorderError::Io { path: self.path.display().to_string(), source })?;
+            file.sync_all().map_err(|source| RecorderError::Io {
+                path: self.path.display().to_string(),
+                source,
+            })?;
         }
         Ok(())
     }

@@ -22,7 +22,9 @@ mod session;
 mod supervisor;
 
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
-pub use node::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Received};
+pub use node::{
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Received,
+};
 pub use session::{ZenohConfig, open_session};
 pub use supervisor::{RestartPolicy, RunReport, run_nodes};
 
@@ -51,7 +53,10 @@ pub async fn subscribe_raw(
     let sub = session
         .declare_subscriber(key_expr.to_owned())
         .callback(move |s: zenoh::sample::Sample| {
-            let _ = tx.send((s.key_expr().as_str().to_owned(), s.payload().to_bytes().into_owned()));
+            let _ = tx.send((
+                s.key_expr().as_str().to_owned(),
+                s.payload().to_bytes().into_owned(),
+            ));
         })
         .await
         .map_err(|e| e.to_string())?;

@@ -4,8 +4,17 @@ use aibmi_proto::SessionKeys;
 use std::time::Duration;
 
 /// Names of the actors whose tokens are alive now (answered by the network within `timeout`).
-pub async fn alive_actors(session: &zenoh::Session, keys: &SessionKeys, timeout: Duration) -> Vec<String> {
-    let Ok(replies) = session.liveliness().get(keys.alive_all()).timeout(timeout).await else {
+pub async fn alive_actors(
+    session: &zenoh::Session,
+    keys: &SessionKeys,
+    timeout: Duration,
+) -> Vec<String> {
+    let Ok(replies) = session
+        .liveliness()
+        .get(keys.alive_all())
+        .timeout(timeout)
+        .await
+    else {
         return Vec::new();
     };
     let prefix = keys.alive("");
@@ -32,7 +41,11 @@ pub async fn wait_until_alive(
     let deadline = tokio::time::Instant::now() + timeout;
     loop {
         let alive = alive_actors(session, keys, Duration::from_millis(500)).await;
-        let missing: Vec<String> = names.iter().filter(|n| !alive.contains(n)).cloned().collect();
+        let missing: Vec<String> = names
+            .iter()
+            .filter(|n| !alive.contains(n))
+            .cloned()
+            .collect();
         if missing.is_empty() {
             return Ok(());
         }
@@ -53,7 +66,11 @@ pub async fn wait_until_gone(
     let deadline = tokio::time::Instant::now() + timeout;
     loop {
         let alive = alive_actors(session, keys, Duration::from_millis(500)).await;
-        let left: Vec<String> = names.iter().filter(|n| alive.contains(n)).cloned().collect();
+        let left: Vec<String> = names
+            .iter()
+            .filter(|n| alive.contains(n))
+            .cloned()
+            .collect();
         if left.is_empty() {
             return Ok(());
         }

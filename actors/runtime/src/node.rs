@@ -67,7 +67,12 @@ impl Outbox {
     /// Queues `body` on `topic`, stamped with `sample_index` (the session clock).
     pub fn publish<T: Message>(&mut self, topic: &Topic, sample_index: u64, body: &T) {
         if topic.kind != T::KIND {
-            self.error = Some(format!("{:?} published on {} which carries {:?}", T::KIND, topic.suffix, topic.kind));
+            self.error = Some(format!(
+                "{:?} published on {} which carries {:?}",
+                T::KIND,
+                topic.suffix,
+                topic.kind
+            ));
             return;
         }
         let header = aibmi_proto::Header {
@@ -150,7 +155,8 @@ pub trait Node: Send + 'static {
 }
 
 /// Builds a node for one life: the context and the checkpoint of the previous life, if any.
-pub type NodeFactory = Arc<dyn Fn(&NodeContext, Option<Checkpoint>) -> Result<Box<dyn Node>, String> + Send + Sync>;
+pub type NodeFactory =
+    Arc<dyn Fn(&NodeContext, Option<Checkpoint>) -> Result<Box<dyn Node>, String> + Send + Sync>;
 
 /// How to run one actor.
 #[derive(Clone)]
@@ -165,6 +171,9 @@ pub struct NodeSpec {
 
 impl std::fmt::Debug for NodeSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("NodeSpec").field("name", &self.name).field("fault_at_sample", &self.fault_at_sample).finish()
+        f.debug_struct("NodeSpec")
+            .field("name", &self.name)
+            .field("fault_at_sample", &self.fault_at_sample)
+            .finish()
     }
 }

@@ -1,7 +1,9 @@
 //! The ractor actor that runs one [`Node`]: subscriptions in, publications out, fault injection,
 //! rejection counting, liveliness.
 
-use crate::node::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received};
+use crate::node::{
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received,
+};
 use crate::rejections::Rejections;
 use aibmi_proto::keys::{CONTROL_FAULT, STATUS_REJECTIONS, topic_by_suffix};
 use aibmi_proto::{AnyMessage, SessionKeys, Topic, decode_any};
@@ -37,7 +39,11 @@ pub(crate) struct NodeArgs {
 }
 
 pub(crate) enum NodeMsg {
-    Input { key: String, bytes: Vec<u8>, done: RpcReplyPort<()> },
+    Input {
+        key: String,
+        bytes: Vec<u8>,
+        done: RpcReplyPort<()>,
+    },
     Tick,
     FlushReport,
 }
@@ -73,17 +79,27 @@ impl Drop for AbortOnDrop {
 pub(crate) struct NodeActor;
 
 fn now_ns() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
 }
 
 impl NodeState {
-    fn publisher_for(&mut self, topic: &Topic) -> Result<&zenoh::pubsub::Publisher<'static>, ActorProcessingErr> {
+    fn publisher_for(
+        &mut self,
+        topic: &Topic,
+    ) -> Result<&zenoh::pubsub::Publisher<'static>, ActorProcessingErr> {
         let key = self.keys.topic_of(topic, &self.name);
         if !self.publishers.contains_key(&key) {
             let p = self
                 .session
                 .declare_publisher(key.clone())
-                .congestion_control(if topic.qos.block { CongestionControl::Block } else { CongestionControl::Drop })
+                .congestion_control(if topic.qos.block {
+                    CongestionControl::Block
+                } else {
+                    CongestionControl::Drop
+                })
                 .express(topic.qos.express)
                 .wait()?;
             self.publishers.insert(key.clone(), p);
@@ -109,12 +125,27 @@ impl NodeState {
             // A full local subscriber queue blocks inside put: let Tokio move other tasks off this thread.
             tokio::task::block_in_place(|| publisher.put(bytes.clone()).wait())?;
             if self.hears_everything {
-                let message = decode_any(&bytes).map_err(|e| format!("own message does not decode: {e}"))?;
+                let message =
+                    decode_any(&bytes).map_err(|e| format!("own message does not decode: {e}"))?;
                 let mut echo = Outbox::default();
-                let received = Received { key: &key, topic, bytes: &bytes, message: &message };
-                flow = merge(flow, self.node.on_message(&received, &mut echo).map_err(|e| e.to_string())?);
+                let received = Received {
+                    key: &key,
+                    topic,
+                    bytes: &bytes,
+                    message: &message,
+                };
+                flow = merge(
+                    flow,
+                    self.node
+                        .on_message(&received, &mut echo)
+                        .map_err(|e| e.to_string())?,
+                );
                 if !echo.items.is_empty() {
-                    return Err(format!("{}: a node that hears everything published while hearing itself", self.name).into());
+                    return Err(format!(
+                        "{}: a node that hears everything published while hearing itself",
+                        self.name
+                    )
+                    .into());
                 }
             }
         }
@@ -123,7 +154,7 @@ impl NodeState {
 
     fn reject(&mut self, key: &str, reason: &str, detail: &str) {
         let n = self.rejections.count(key, reason);
-        if n.is_power_of_two() || n % 1000 == 0 {
+        if n.is_power_of_two() || n.is_multiple_of(1000) {
             tracing::warn!(actor = %self.name, %key, %reason, count = n, "rejected input: {detail}");
         }
     }
@@ -148,7 +179,10 @@ impl NodeState {
 
     fn save_checkpoint(&mut self) {
         if let Some(cp) = self.node.checkpoint() {
-            self.shared.lock().unwrap_or_else(|p| p.into_inner()).checkpoint = Some(cp);
+            self.shared
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .checkpoint = Some(cp);
         }
     }
 
@@ -161,11 +195,18 @@ impl NodeState {
         {
             shared.fault_at = None;
             drop(shared);
-            panic!("fault injected into {} at sample {sample} (asked for {at})", self.name);
+            panic!(
+                "fault injected into {} at sample {sample} (asked for {at})",
+                self.name
+            );
         }
     }
 
-    fn schedule(&mut self, myself: &ActorRef<NodeMsg>, flow: Flow) -> Result<(), ActorProcessingErr> {
+    fn schedule(
+        &mut self,
+        myself: &ActorRef<NodeMsg>,
+        flow: Flow,
+    ) -> Result<(), ActorProcessingErr> {
         match flow {
             Flow::Continue if !self.tick_scheduled => {
                 self.tick_scheduled = true;
@@ -183,7 +224,12 @@ impl NodeState {
                 let wait = self.node.wait_for();
                 if !wait.is_empty() {
                     let (session, keys) = (self.session.clone(), self.keys.clone());
-                    if let Err(left) = crate::liveliness::wait_until_gone_blocking(&session, &keys, &wait, WAIT_FOR_CONSUMERS) {
+                    if let Err(left) = crate::liveliness::wait_until_gone_blocking(
+                        &session,
+                        &keys,
+                        &wait,
+                        WAIT_FOR_CONSUMERS,
+                    ) {
                         tracing::warn!(actor = %self.name, "consumers still alive after the stream ended: {left:?}");
                     }
                 }
@@ -218,11 +264,30 @@ impl Actor for NodeActor {
     type State = NodeState;
     type Arguments = NodeArgs;
 
-    async fn pre_start(&self, myself: ActorRef<NodeMsg>, args: NodeArgs) -> Result<NodeState, ActorProcessingErr> {
-        let NodeArgs { spec, session, keys, epoch, shared } = args;
-        let checkpoint = shared.lock().unwrap_or_else(|p| p.into_inner()).checkpoint.clone();
-        let context = NodeContext { name: spec.name.clone(), session: keys.session().to_owned(), epoch };
-        let node = (spec.factory)(&context, checkpoint).map_err(|e| format!("{}: {e}", spec.name))?;
+    async fn pre_start(
+        &self,
+        myself: ActorRef<NodeMsg>,
+        args: NodeArgs,
+    ) -> Result<NodeState, ActorProcessingErr> {
+        let NodeArgs {
+            spec,
+            session,
+            keys,
+            epoch,
+            shared,
+        } = args;
+        let checkpoint = shared
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .checkpoint
+            .clone();
+        let context = NodeContext {
+            name: spec.name.clone(),
+            session: keys.session().to_owned(),
+            epoch,
+        };
+        let node =
+            (spec.factory)(&context, checkpoint).map_err(|e| format!("{}: {e}", spec.name))?;
 
         let inputs = node.inputs();
         let hears_everything = inputs == Inputs::Everything;
@@ -245,7 +310,11 @@ impl Actor for NodeActor {
         let mut subscribers = Vec::new();
         for key in input_keys {
             let tx = tx.clone();
-            let skip = if hears_everything { own_keys.clone() } else { Vec::new() };
+            let skip = if hears_everything {
+                own_keys.clone()
+            } else {
+                Vec::new()
+            };
             let sub = session
                 .declare_subscriber(key.clone())
                 .callback(move |s: zenoh::sample::Sample| {
@@ -261,13 +330,19 @@ impl Actor for NodeActor {
         let actor = myself.clone();
         let forwarder = tokio::spawn(async move {
             while let Ok((key, bytes)) = rx.recv_async().await {
-                match actor.call(|done| NodeMsg::Input { key, bytes, done }, None).await {
+                match actor
+                    .call(|done| NodeMsg::Input { key, bytes, done }, None)
+                    .await
+                {
                     Ok(r) if r.is_success() => {}
                     _ => break,
                 }
             }
         });
-        let token = session.liveliness().declare_token(keys.alive(&spec.name)).wait()?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.alive(&spec.name))
+            .wait()?;
         let mut state = NodeState {
             name: spec.name.clone(),
             node,
@@ -293,21 +368,35 @@ impl Actor for NodeActor {
         Ok(state)
     }
 
-    async fn post_start(&self, myself: ActorRef<NodeMsg>, state: &mut NodeState) -> Result<(), ActorProcessingErr> {
+    async fn post_start(
+        &self,
+        myself: ActorRef<NodeMsg>,
+        state: &mut NodeState,
+    ) -> Result<(), ActorProcessingErr> {
         let wait = state.node.wait_for();
         if !wait.is_empty() {
             tracing::info!(actor = %state.name, "waiting for {wait:?}");
             crate::liveliness::wait_until_alive(&state.session, &state.keys, &wait, WAIT_FOR_PEERS)
                 .await
-                .map_err(|missing| format!("{}: actors never came alive: {missing:?}", state.name))?;
+                .map_err(|missing| {
+                    format!("{}: actors never came alive: {missing:?}", state.name)
+                })?;
         }
         let mut out = Outbox::default();
-        let flow = state.node.start(&mut out).map_err(|e| format!("{}: {e}", state.name))?;
+        let flow = state
+            .node
+            .start(&mut out)
+            .map_err(|e| format!("{}: {e}", state.name))?;
         let flow = merge(flow, state.flush(out)?);
         state.schedule(&myself, flow)
     }
 
-    async fn handle(&self, myself: ActorRef<NodeMsg>, msg: NodeMsg, state: &mut NodeState) -> Result<(), ActorProcessingErr> {
+    async fn handle(
+        &self,
+        myself: ActorRef<NodeMsg>,
+        msg: NodeMsg,
+        state: &mut NodeState,
+    ) -> Result<(), ActorProcessingErr> {
         match msg {
             NodeMsg::Input { key, bytes, done } => {
                 let flow = self.on_input(state, &key, &bytes)?;
@@ -318,7 +407,10 @@ impl Actor for NodeActor {
             NodeMsg::Tick => {
                 state.tick_scheduled = false;
                 let mut out = Outbox::default();
-                let flow = state.node.tick(&mut out).map_err(|e| format!("{}: {e}", state.name))?;
+                let flow = state
+                    .node
+                    .tick(&mut out)
+                    .map_err(|e| format!("{}: {e}", state.name))?;
                 let flow = merge(flow, state.flush(out)?);
                 state.save_checkpoint();
                 if let Some(position) = state.node.position() {
@@ -336,7 +428,12 @@ impl Actor for NodeActor {
 }
 
 impl NodeActor {
-    fn on_input(&self, state: &mut NodeState, key: &str, bytes: &[u8]) -> Result<Flow, ActorProcessingErr> {
+    fn on_input(
+        &self,
+        state: &mut NodeState,
+        key: &str,
+        bytes: &[u8],
+    ) -> Result<Flow, ActorProcessingErr> {
         let Some(topic) = state.keys.suffix_of(key).and_then(topic_by_suffix) else {
             state.reject(key, "unknown_topic", "no such topic");
             return Ok(Flow::Wait);
@@ -344,7 +441,11 @@ impl NodeActor {
         let message = match decode_any(bytes) {
             Ok(m) if m.header.kind == topic.kind => m,
             Ok(m) => {
-                state.reject(key, "wrong_kind", &format!("{:?} on a {:?} topic", m.header.kind, topic.kind));
+                state.reject(
+                    key,
+                    "wrong_kind",
+                    &format!("{:?} on a {:?} topic", m.header.kind, topic.kind),
+                );
                 return Ok(Flow::Wait);
             }
             Err(e) => {
@@ -356,7 +457,11 @@ impl NodeActor {
             && f.actor == state.name
         {
             tracing::warn!(actor = %state.name, at = f.at_sample, "fault injection armed");
-            state.shared.lock().unwrap_or_else(|p| p.into_inner()).fault_at = Some(f.at_sample);
+            state
+                .shared
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .fault_at = Some(f.at_sample);
             if !state.hears_everything {
                 return Ok(Flow::Wait);
             }
@@ -367,7 +472,12 @@ impl NodeActor {
             state.check_fault(message.header.sample_index);
         }
         let mut out = Outbox::default();
-        let received = Received { key, topic, bytes, message: &message };
+        let received = Received {
+            key,
+            topic,
+            bytes,
+            message: &message,
+        };
         let flow = match state.node.on_message(&received, &mut out) {
             Ok(flow) => flow,
             Err(NodeError::Rejected(why)) => {

@@ -13,7 +13,10 @@ impl Rejections {
     /// Counts one rejection; returns the new total for that key and reason.
     pub fn count(&mut self, key: &str, reason: &str) -> u64 {
         self.dirty = true;
-        let n = self.counts.entry((key.to_owned(), reason.to_owned())).or_insert(0);
+        let n = self
+            .counts
+            .entry((key.to_owned(), reason.to_owned()))
+            .or_insert(0);
         *n += 1;
         *n
     }
@@ -28,7 +31,11 @@ impl Rejections {
         self.dirty = false;
         aibmi_proto::RejectionReport {
             actor: actor.to_owned(),
-            counts: self.counts.iter().map(|((k, r), n)| (k.clone(), r.clone(), *n)).collect(),
+            counts: self
+                .counts
+                .iter()
+                .map(|((k, r), n)| (k.clone(), r.clone(), *n))
+                .collect(),
         }
     }
 }

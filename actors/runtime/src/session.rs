@@ -3,19 +3,13 @@
 use serde::{Deserialize, Serialize};
 
 /// Where a process's Zenoh peer listens and whom it connects to.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ZenohConfig {
     /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447` (default none: a single-process run needs no socket).
     pub listen: Vec<String>,
     /// Endpoints of other peers to connect to (default none).
     pub connect: Vec<String>,
-}
-
-impl Default for ZenohConfig {
-    fn default() -> Self {
-        ZenohConfig { listen: Vec::new(), connect: Vec::new() }
-    }
 }
 
 fn json_list(v: &[String]) -> String {
@@ -26,13 +20,22 @@ fn json_list(v: &[String]) -> String {
 /// the configured endpoints. Must run inside a multi-threaded Tokio runtime.
 pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, String> {
     let mut c = zenoh::Config::default();
-    let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(|e| format!("zenoh config {k}: {e}"));
+    let set = |c: &mut zenoh::Config, k: &str, v: &str| {
+        c.insert_json5(k, v)
+            .map_err(|e| format!("zenoh config {k}: {e}"))
+    };
     set(&mut c, "mode", "\"peer\"")?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "listen/endpoints", &json_list(&config.listen))?;
     set(&mut c, "connect/endpoints", &json_list(&config.connect))?;
     set(&mut c, "open/return_conditions/connect_scouted", "false")?;
     // Reconnect quickly when a peer restarts.
-    set(&mut c, "connect/retry", r#"{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }"#)?;
-    zenoh::open(c).await.map_err(|e| format!("cannot open zenoh session: {e}"))
+    set(
+        &mut c,
+        "connect/retry",
+        r#"{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }"#,
+    )?;
+    zenoh::open(c)
+        .await
+        .map_err(|e| format!("cannot open zenoh session: {e}"))
 }

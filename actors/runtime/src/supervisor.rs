@@ -4,7 +4,9 @@
 use crate::node::NodeSpec;
 use crate::node_actor::{ChildShared, NodeActor, NodeArgs};
 use aibmi_proto::keys::STATUS_ACTORS;
-use aibmi_proto::{ActorEvent, ActorEventKind, Header, Kind, PROTOCOL_VERSION, SessionKeys, encode};
+use aibmi_proto::{
+    ActorEvent, ActorEventKind, Header, Kind, PROTOCOL_VERSION, SessionKeys, encode,
+};
 use ractor::{Actor, ActorId, ActorProcessingErr, ActorRef, SupervisionEvent};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, VecDeque};
@@ -28,7 +30,12 @@ pub struct RestartPolicy {
 
 impl Default for RestartPolicy {
     fn default() -> Self {
-        RestartPolicy { max_restarts: 5, window_s: 10.0, backoff_initial_ms: 2.0, backoff_max_ms: 1000.0 }
+        RestartPolicy {
+            max_restarts: 5,
+            window_s: 10.0,
+            backoff_initial_ms: 2.0,
+            backoff_max_ms: 1000.0,
+        }
     }
 }
 
@@ -79,19 +86,39 @@ struct Supervisor;
 
 impl SupervisorState {
     fn publish(&self, actor: &str, epoch: u32, event: ActorEventKind) {
-        let body = ActorEvent { actor: actor.to_owned(), epoch, event };
-        let header = Header { version: PROTOCOL_VERSION, kind: Kind::ActorEvent, sample_index: 0, wall_time_ns: 0, seq: 0, epoch };
-        let Ok(bytes) = encode(&header, &body) else { return };
+        let body = ActorEvent {
+            actor: actor.to_owned(),
+            epoch,
+            event,
+        };
+        let header = Header {
+            version: PROTOCOL_VERSION,
+            kind: Kind::ActorEvent,
+            sample_index: 0,
+            wall_time_ns: 0,
+            seq: 0,
+            epoch,
+        };
+        let Ok(bytes) = encode(&header, &body) else {
+            return;
+        };
         let key = self.keys.topic_of(&STATUS_ACTORS, actor);
         let put = tokio::task::block_in_place(|| {
-            self.session.put(key, bytes).congestion_control(zenoh::qos::CongestionControl::Block).wait()
+            self.session
+                .put(key, bytes)
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .wait()
         });
         if let Err(e) = put {
             tracing::warn!("cannot publish actor event: {e}");
         }
     }
 
-    async fn spawn(&mut self, name: &str, supervisor: &ActorRef<()>) -> Result<(), ActorProcessingErr> {
+    async fn spawn(
+        &mut self,
+        name: &str,
+        supervisor: &ActorRef<()>,
+    ) -> Result<(), ActorProcessingErr> {
         let child = &self.children[name];
         let args = NodeArgs {
             spec: child.spec.clone(),
@@ -109,10 +136,17 @@ impl SupervisorState {
     }
 
     fn report(&mut self) {
-        let mut restarts: Vec<(String, u32)> = self.children.iter().map(|(n, c)| (n.clone(), c.epoch)).collect();
+        let mut restarts: Vec<(String, u32)> = self
+            .children
+            .iter()
+            .map(|(n, c)| (n.clone(), c.epoch))
+            .collect();
         restarts.sort();
         if let Some(done) = self.done.take() {
-            let _ = done.send(RunReport { restarts, gave_up: self.gave_up.clone() });
+            let _ = done.send(RunReport {
+                restarts,
+                gave_up: self.gave_up.clone(),
+            });
         }
     }
 }
@@ -122,7 +156,11 @@ impl Actor for Supervisor {
     type State = SupervisorState;
     type Arguments = SupervisorArgs;
 
-    async fn pre_start(&self, myself: ActorRef<()>, args: SupervisorArgs) -> Result<SupervisorState, ActorProcessingErr> {
+    async fn pre_start(
+        &self,
+        myself: ActorRef<()>,
+        args: SupervisorArgs,
+    ) -> Result<SupervisorState, ActorProcessingErr> {
         let mut state = SupervisorState {
             children: HashMap::new(),
             by_id: HashMap::new(),
@@ -133,14 +171,26 @@ impl Actor for Supervisor {
             gave_up: None,
         };
         for spec in &args.specs {
-            let shared = Arc::new(Mutex::new(ChildShared { checkpoint: None, fault_at: spec.fault_at_sample }));
-            let child = Child { spec: spec.clone(), shared, epoch: 0, failures: VecDeque::new(), running: false };
+            let shared = Arc::new(Mutex::new(ChildShared {
+                checkpoint: None,
+                fault_at: spec.fault_at_sample,
+            }));
+            let child = Child {
+                spec: spec.clone(),
+                shared,
+                epoch: 0,
+                failures: VecDeque::new(),
+                running: false,
+            };
             if state.children.insert(spec.name.clone(), child).is_some() {
                 return Err(format!("two actors named {}", spec.name).into());
             }
         }
         for spec in &args.specs {
-            state.spawn(&spec.name, &myself).await.map_err(|e| format!("{} did not start: {e}", spec.name))?;
+            state
+                .spawn(&spec.name, &myself)
+                .await
+                .map_err(|e| format!("{} did not start: {e}", spec.name))?;
             state.publish(&spec.name, 0, ActorEventKind::Started);
         }
         Ok(state)
@@ -154,7 +204,9 @@ impl Actor for Supervisor {
     ) -> Result<(), ActorProcessingErr> {
         match event {
             SupervisionEvent::ActorFailed(cell, err) => {
-                let Some(name) = state.by_id.remove(&cell.get_id()) else { return Ok(()) };
+                let Some(name) = state.by_id.remove(&cell.get_id()) else {
+                    return Ok(());
+                };
                 let failed_at = Instant::now();
                 let epoch = state.children[&name].epoch;
                 tracing::error!(actor = %name, epoch, "failed: {err}");
@@ -195,7 +247,9 @@ impl Actor for Supervisor {
                 }
             }
             SupervisionEvent::ActorTerminated(cell, _, reason) => {
-                let Some(name) = state.by_id.remove(&cell.get_id()) else { return Ok(()) };
+                let Some(name) = state.by_id.remove(&cell.get_id()) else {
+                    return Ok(());
+                };
                 tracing::info!(actor = %name, "stopped: {}", reason.as_deref().unwrap_or("-"));
                 if let Some(child) = state.children.get_mut(&name) {
                     child.running = false;
@@ -222,12 +276,25 @@ pub async fn run_nodes(
     policy: RestartPolicy,
 ) -> Result<RunReport, String> {
     if specs.is_empty() {
-        return Ok(RunReport { restarts: Vec::new(), gave_up: None });
+        return Ok(RunReport {
+            restarts: Vec::new(),
+            gave_up: None,
+        });
     }
     let (done, finished) = tokio::sync::oneshot::channel();
-    let args = SupervisorArgs { specs, session: session.clone(), keys: keys.clone(), policy, done };
-    let (supervisor, handle) = Actor::spawn(None, Supervisor, args).await.map_err(|e| e.to_string())?;
-    let report = finished.await.map_err(|_| "supervisor ended without a report".to_string());
+    let args = SupervisorArgs {
+        specs,
+        session: session.clone(),
+        keys: keys.clone(),
+        policy,
+        done,
+    };
+    let (supervisor, handle) = Actor::spawn(None, Supervisor, args)
+        .await
+        .map_err(|e| e.to_string())?;
+    let report = finished
+        .await
+        .map_err(|_| "supervisor ended without a report".to_string());
     supervisor.stop(None);
     let _ = handle.await;
     report

@@ -23,10 +23,19 @@ pub fn dsp(seconds: f64, with_scipy: bool) -> Result<()> {
     let mut raw = Vec::with_capacity(frames * 65);
     sim.generate(frames, &mut raw);
     // 64 channels: the 63 scalp electrodes and the EOG (the trigger is dropped).
-    let channels: Vec<_> = sim.info().channels.iter().filter(|c| c.kind != ChannelKind::Trigger).cloned().collect();
+    let channels: Vec<_> = sim
+        .info()
+        .channels
+        .iter()
+        .filter(|c| c.kind != ChannelKind::Trigger)
+        .cloned()
+        .collect();
     let c = channels.len();
     let all = sim.info().channels.len();
-    let data: Vec<f32> = raw.chunks_exact(all).flat_map(|f| f[..c].iter().copied()).collect();
+    let data: Vec<f32> = raw
+        .chunks_exact(all)
+        .flat_map(|f| f[..c].iter().copied())
+        .collect();
 
     let mut chain = Chain::new(&DspConfig::default(), &channels, rate, false)?;
     let chunk = 50;
@@ -36,8 +45,13 @@ pub fn dsp(seconds: f64, with_scipy: bool) -> Result<()> {
         windows += chain.push((k * chunk) as u64, part)?.windows.len();
     }
     let ours = started.elapsed().as_secs_f64();
-    println!("aibmi DSP chain, {c} channels at {rate} Hz, {seconds} s of signal in {chunk}-sample chunks, one core:");
-    println!("  filters + Laplacian + normalisation + resampling + {windows} windows: {ours:.3} s = {:.0}x real time", seconds / ours);
+    println!(
+        "aibmi DSP chain, {c} channels at {rate} Hz, {seconds} s of signal in {chunk}-sample chunks, one core:"
+    );
+    println!(
+        "  filters + Laplacian + normalisation + resampling + {windows} windows: {ours:.3} s = {:.0}x real time",
+        seconds / ours
+    );
     if !with_scipy {
         return Ok(());
     }
@@ -64,7 +78,10 @@ pub fn dsp(seconds: f64, with_scipy: bool) -> Result<()> {
         .context("running python3 (install numpy and scipy: scripts/setup.sh)")?;
     let _ = std::fs::remove_dir_all(&dir);
     if !output.status.success() {
-        bail!("scipy reference failed: {}", String::from_utf8_lossy(&output.stderr));
+        bail!(
+            "scipy reference failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
     }
     let v: serde_json::Value = serde_json::from_slice(&output.stdout).context("scipy output")?;
     let theirs = v["seconds"].as_f64().unwrap_or(f64::NAN);
@@ -73,6 +90,9 @@ pub fn dsp(seconds: f64, with_scipy: bool) -> Result<()> {
         v["scipy"].as_str().unwrap_or("?"),
         seconds / theirs
     );
-    println!("ratio: aibmi streaming chain is {:.2}x scipy's time", ours / theirs);
+    println!(
+        "ratio: aibmi streaming chain is {:.2}x scipy's time",
+        ours / theirs
+    );
     Ok(())
 }

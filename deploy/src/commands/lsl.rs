@@ -14,7 +14,10 @@ pub fn pull(name: &str, frames: usize, library: Option<&Path>, timeout_s: f64) -
     let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
     while data.len() < frames * c {
         if Instant::now() > deadline {
-            bail!("only {} of {frames} frames within {timeout_s} s", data.len() / c);
+            bail!(
+                "only {} of {frames} frames within {timeout_s} s",
+                data.len() / c
+            );
         }
         match source.read(frames - data.len() / c, &mut data)? {
             aibmi_amplifier::ReadOutcome::Frames(_) => {}
@@ -24,7 +27,11 @@ pub fn pull(name: &str, frames: usize, library: Option<&Path>, timeout_s: f64) -
     }
     let info = source.info();
     let first: Vec<f32> = data.iter().take(c).copied().collect();
-    let last: Vec<f32> = data.iter().skip(data.len().saturating_sub(c)).copied().collect();
+    let last: Vec<f32> = data
+        .iter()
+        .skip(data.len().saturating_sub(c))
+        .copied()
+        .collect();
     let out = serde_json::json!({
         "source": info.source,
         "rate_hz": info.rate_hz,

@@ -5,7 +5,8 @@ use std::path::Path;
 
 /// Prints what a recording holds.
 pub fn inspect(file: &Path, json: bool) -> Result<()> {
-    let ins = aibmi_recorder::inspect(file).with_context(|| format!("inspecting {}", file.display()))?;
+    let ins =
+        aibmi_recorder::inspect(file).with_context(|| format!("inspecting {}", file.display()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&ins)?);
     } else {

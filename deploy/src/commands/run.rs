@@ -16,7 +16,11 @@ fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64>) -> NodeS
         ActorConfig::Dsp(c) => DspNode::factory(c.clone()),
         ActorConfig::Recorder(c) => RecorderNode::factory(c.clone()),
     };
-    NodeSpec { name: name.to_owned(), factory, fault_at_sample }
+    NodeSpec {
+        name: name.to_owned(),
+        factory,
+        fault_at_sample,
+    }
 }
 
 /// Simulated samples the run will stream, if known (for the progress bar).
@@ -31,15 +35,22 @@ fn expected_samples(manifest: &Manifest, names: &[String]) -> Option<u64> {
 }
 
 /// Shows streaming progress from the stream info the amplifier re-publishes every second.
-async fn progress(session: &aibmi_runtime::Session, keys: &SessionKeys, total: u64) -> Result<impl Sized> {
+async fn progress(
+    session: &aibmi_runtime::Session,
+    keys: &SessionKeys,
+    total: u64,
+) -> Result<impl Sized> {
     let bar = ProgressBar::new(total);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} simulated {pos}/{len} samples [{bar:30}] {percent}% {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{spinner} simulated {pos}/{len} samples [{bar:30}] {percent}% {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let (guard, rx) = aibmi_runtime::subscribe_raw(session, &keys.topic(&aibmi_proto::keys::EEG_INFO))
-        .await
-        .map_err(anyhow::Error::msg)?;
+    let (guard, rx) =
+        aibmi_runtime::subscribe_raw(session, &keys.topic(&aibmi_proto::keys::EEG_INFO))
+            .await
+            .map_err(anyhow::Error::msg)?;
     let task = tokio::spawn(async move {
         while let Ok((_, bytes)) = rx.recv_async().await {
             if let Ok(h) = aibmi_proto::decode_header(&bytes) {
@@ -52,7 +63,12 @@ async fn progress(session: &aibmi_runtime::Session, keys: &SessionKeys, total: u
 }
 
 /// Runs the actors of `host` (or all of them) until they finish; prints a summary of each recording.
-pub async fn run(manifest_path: &Path, host: Option<&str>, out: &Path, duration_s: Option<f64>) -> Result<()> {
+pub async fn run(
+    manifest_path: &Path,
+    host: Option<&str>,
+    out: &Path,
+    duration_s: Option<f64>,
+) -> Result<()> {
     let mut manifest = Manifest::load(manifest_path)?;
     manifest.place_outputs(out);
     if let Some(d) = duration_s {
@@ -70,7 +86,13 @@ pub async fn run(manifest_path: &Path, host: Option<&str>, out: &Path, duration_
     let session = open_session(&zenoh).await.map_err(anyhow::Error::msg)?;
     let specs: Vec<NodeSpec> = names
         .iter()
-        .map(|n| spec(n, &manifest.actors[n], manifest.file.actors[n].fault_at_sample))
+        .map(|n| {
+            spec(
+                n,
+                &manifest.actors[n],
+                manifest.file.actors[n].fault_at_sample,
+            )
+        })
         .collect();
     let _progress = match expected_samples(&manifest, &names) {
         Some(total) => Some(progress(&session, &keys, total).await?),
@@ -83,17 +105,31 @@ pub async fn run(manifest_path: &Path, host: Option<&str>, out: &Path, duration_
         .map_err(anyhow::Error::msg)?;
     let wall = started.elapsed().as_secs_f64();
     drop(_progress);
-    session.close().await.map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
-    println!("run finished in {wall:.1} s; restarts: {:?}", report.restarts);
+    session
+        .close()
+        .await
+        .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
+    println!(
+        "run finished in {wall:.1} s; restarts: {:?}",
+        report.restarts
+    );
     for path in manifest.recordings() {
-        if host.is_some() && !names.iter().any(|n| matches!(&manifest.actors[n], ActorConfig::Recorder(r) if r.path == path)) {
+        if host.is_some()
+            && !names
+                .iter()
+                .any(|n| matches!(&manifest.actors[n], ActorConfig::Recorder(r) if r.path == path))
+        {
             continue;
         }
         if path.exists() {
-            let ins = aibmi_recorder::inspect(&path).with_context(|| format!("inspecting {}", path.display()))?;
+            let ins = aibmi_recorder::inspect(&path)
+                .with_context(|| format!("inspecting {}", path.display()))?;
             println!("\nrecording {}:\n{ins}", path.display());
             let secs = ins.raw.samples_per_channel as f64 / ins.raw.rate_hz.max(1.0);
-            println!("simulated {secs:.1} s in {wall:.1} s of wall time: {:.0}x real time", secs / wall.max(1e-9));
+            println!(
+                "simulated {secs:.1} s in {wall:.1} s of wall time: {:.0}x real time",
+                secs / wall.max(1e-9)
+            );
         }
     }
     if let Some(actor) = report.gave_up {

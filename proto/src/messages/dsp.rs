@@ -51,7 +51,12 @@ impl Message for EegWindow {
     fn validate(&self) -> Result<(), String> {
         let expected = self.n_channels as usize * self.n_samples as usize;
         if self.samples.len() != expected {
-            return Err(format!("{} values for a {}x{} window", self.samples.len(), self.n_channels, self.n_samples));
+            return Err(format!(
+                "{} values for a {}x{} window",
+                self.samples.len(),
+                self.n_channels,
+                self.n_samples
+            ));
         }
         if let Some(bad) = self.bad_channels.iter().find(|&&c| c >= self.n_channels) {
             return Err(format!("bad channel {bad} out of range"));

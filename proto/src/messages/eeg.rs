@@ -88,7 +88,7 @@ impl Message for RawChunk {
         if self.n_channels == 0 {
             return Err("chunk with 0 channels".into());
         }
-        if self.samples.len() % self.n_channels as usize != 0 {
+        if !self.samples.len().is_multiple_of(self.n_channels as usize) {
             return Err(format!(
                 "{} samples are not a whole number of {}-channel frames",
                 self.samples.len(),

@@ -22,7 +22,12 @@ pub enum MotorClass {
 
 impl MotorClass {
     /// The four active classes in the order of the KF's velocity states' directions: right, left, up, down.
-    pub const ACTIVE: [MotorClass; 4] = [MotorClass::RightHand, MotorClass::LeftHand, MotorClass::BothHands, MotorClass::Feet];
+    pub const ACTIVE: [MotorClass; 4] = [
+        MotorClass::RightHand,
+        MotorClass::LeftHand,
+        MotorClass::BothHands,
+        MotorClass::Feet,
+    ];
 
     /// Code written on the trigger channel: 0 rest, 1 left, 2 right, 3 both, 4 feet.
     pub fn trigger_code(self) -> f32 {
@@ -58,7 +63,10 @@ pub struct Intent {
 
 impl Default for Intent {
     fn default() -> Self {
-        Intent { class: MotorClass::Rest, gaze_au: [0.0, 0.0] }
+        Intent {
+            class: MotorClass::Rest,
+            gaze_au: [0.0, 0.0],
+        }
     }
 }
 
@@ -73,7 +81,13 @@ pub struct OpenLoopSchedule {
 
 impl OpenLoopSchedule {
     /// A schedule for `n_trials` trials at `rate_hz`, drawn with `rng`.
-    pub fn new(rng: &mut impl Rng, rate_hz: f64, trial_s: f64, rest_s: f64, n_trials: usize) -> OpenLoopSchedule {
+    pub fn new(
+        rng: &mut impl Rng,
+        rate_hz: f64,
+        trial_s: f64,
+        rest_s: f64,
+        n_trials: usize,
+    ) -> OpenLoopSchedule {
         let mut order = Vec::with_capacity(n_trials + 4);
         while order.len() < n_trials {
             let mut group = MotorClass::ACTIVE;
@@ -133,7 +147,11 @@ impl CursorPolicy {
         if dx.abs() < 1e-9 && dy.abs() < 1e-9 {
             MotorClass::Rest
         } else if dx.abs() >= dy.abs() {
-            if dx > 0.0 { MotorClass::RightHand } else { MotorClass::LeftHand }
+            if dx > 0.0 {
+                MotorClass::RightHand
+            } else {
+                MotorClass::LeftHand
+            }
         } else if dy > 0.0 {
             MotorClass::BothHands
         } else {
@@ -142,7 +160,13 @@ impl CursorPolicy {
     }
 
     /// Updates the policy with what the user sees at `sample` and returns the action performed now.
-    pub fn step(&mut self, rng: &mut impl Rng, sample: u64, cursor: [f64; 2], goal: [f64; 2]) -> MotorClass {
+    pub fn step(
+        &mut self,
+        rng: &mut impl Rng,
+        sample: u64,
+        cursor: [f64; 2],
+        goal: [f64; 2],
+    ) -> MotorClass {
         let mut wanted = Self::best_action(cursor, goal);
         let decided = self.pending.map(|(_, c)| c).unwrap_or(self.current);
         if wanted != decided {
@@ -171,9 +195,19 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let s = OpenLoopSchedule::new(&mut rng, 1000.0, 20.0, 2.0, 12);
         for g in 0..3 {
-            let mut seen: Vec<MotorClass> = (0..4).map(|i| s.class_at((g * 4 + i) * 22_000 + 100)).collect();
+            let mut seen: Vec<MotorClass> = (0..4)
+                .map(|i| s.class_at((g * 4 + i) * 22_000 + 100))
+                .collect();
             seen.sort_by_key(|c| c.trigger_code() as u32);
-            assert_eq!(seen, vec![MotorClass::LeftHand, MotorClass::RightHand, MotorClass::BothHands, MotorClass::Feet]);
+            assert_eq!(
+                seen,
+                vec![
+                    MotorClass::LeftHand,
+                    MotorClass::RightHand,
+                    MotorClass::BothHands,
+                    MotorClass::Feet
+                ]
+            );
         }
         assert_eq!(s.class_at(20_500), MotorClass::Rest, "rest between trials");
         assert_eq!(s.total_samples(), 12 * 22_000);
@@ -183,9 +217,21 @@ mod tests {
     fn the_policy_reacts_after_its_delay() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
         let mut p = CursorPolicy::new(300.0, 1000.0, 0.0);
-        assert_eq!(p.step(&mut rng, 0, [0.0, 0.0], [0.5, 0.1]), MotorClass::Rest);
-        assert_eq!(p.step(&mut rng, 299, [0.0, 0.0], [0.5, 0.1]), MotorClass::Rest);
-        assert_eq!(p.step(&mut rng, 300, [0.0, 0.0], [0.5, 0.1]), MotorClass::RightHand);
-        assert_eq!(CursorPolicy::best_action([0.0, 0.0], [-0.1, -0.4]), MotorClass::Feet);
+        assert_eq!(
+            p.step(&mut rng, 0, [0.0, 0.0], [0.5, 0.1]),
+            MotorClass::Rest
+        );
+        assert_eq!(
+            p.step(&mut rng, 299, [0.0, 0.0], [0.5, 0.1]),
+            MotorClass::Rest
+        );
+        assert_eq!(
+            p.step(&mut rng, 300, [0.0, 0.0], [0.5, 0.1]),
+            MotorClass::RightHand
+        );
+        assert_eq!(
+            CursorPolicy::best_action([0.0, 0.0], [-0.1, -0.4]),
+            MotorClass::Feet
+        );
     }
 }

@@ -33,8 +33,15 @@ impl Resonator {
         let w = 2.0 * std::f64::consts::PI * freq_hz / fs;
         let (a1, a2) = (2.0 * r * w.cos(), -r * r);
         // stationary variance of y for unit white input
-        let var = (1.0 + r * r) / ((1.0 - r * r) * ((1.0 + r * r).powi(2) - 4.0 * r * r * w.cos().powi(2)));
-        Resonator { a1, a2, gain: 1.0 / var.sqrt(), y1: 0.0, y2: 0.0 }
+        let var = (1.0 + r * r)
+            / ((1.0 - r * r) * ((1.0 + r * r).powi(2) - 4.0 * r * r * w.cos().powi(2)));
+        Resonator {
+            a1,
+            a2,
+            gain: 1.0 / var.sqrt(),
+            y1: 0.0,
+            y2: 0.0,
+        }
     }
 
     /// Next sample from one white sample.
@@ -57,7 +64,9 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let fs = 1000.0;
         let mut r = Resonator::new(10.0, 0.99, fs);
-        let x: Vec<f64> = (0..100_000).map(|_| r.next(StandardNormal.sample(&mut rng))).collect();
+        let x: Vec<f64> = (0..100_000)
+            .map(|_| r.next(StandardNormal.sample(&mut rng)))
+            .collect();
         let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
         assert!((rms - 1.0).abs() < 0.1, "rms {rms}");
         let power = |f: f64| {
@@ -76,12 +85,21 @@ mod tests {
     fn pink_noise_has_more_power_at_low_frequencies() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
         let mut p = Pink::default();
-        let x: Vec<f64> = (0..50_000).map(|_| p.next(StandardNormal.sample(&mut rng))).collect();
+        let x: Vec<f64> = (0..50_000)
+            .map(|_| p.next(StandardNormal.sample(&mut rng)))
+            .collect();
         // compare variance of block means (low frequencies) to white noise's expectation
         let block = 100;
-        let means: Vec<f64> = x.chunks(block).map(|c| c.iter().sum::<f64>() / block as f64).collect();
+        let means: Vec<f64> = x
+            .chunks(block)
+            .map(|c| c.iter().sum::<f64>() / block as f64)
+            .collect();
         let var_means = means.iter().map(|m| m * m).sum::<f64>() / means.len() as f64;
         let var = x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64;
-        assert!(var_means > 5.0 * var / block as f64, "not 1/f-like: {var_means} vs {}", var / block as f64);
+        assert!(
+            var_means > 5.0 * var / block as f64,
+            "not 1/f-like: {var_means} vs {}",
+            var / block as f64
+        );
     }
 }

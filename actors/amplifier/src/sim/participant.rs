@@ -73,16 +73,22 @@ impl SimParticipant {
         // Anatomy and electrode properties of this participant: from the seed alone.
         let mut anatomy = ChaCha8Rng::seed_from_u64(seed ^ 0xA1B2_C3D4);
         // Day-to-day changes: from seed and day.
-        let mut daily = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9).wrapping_add(day as u64 + 1));
-        let scalp: Vec<[f64; 3]> = WAVEGUARD_64.iter().map(|l| position(l).unwrap_or([0.0, 0.0, 1.0])).collect();
+        let mut daily =
+            ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9).wrapping_add(day as u64 + 1));
+        let scalp: Vec<[f64; 3]> = WAVEGUARD_64
+            .iter()
+            .map(|l| position(l).unwrap_or([0.0, 0.0, 1.0]))
+            .collect();
         let n_scalp = scalp.len();
-        let sites = [position("C3"), position("C4"), position("Cz")].map(|p| p.unwrap_or([0.0, 0.0, 1.0]));
+        let sites =
+            [position("C3"), position("C4"), position("Cz")].map(|p| p.unwrap_or([0.0, 0.0, 1.0]));
         let occipital = position("Oz").unwrap_or([0.0, -1.0, 0.0]);
         let fs = SIM_RATE_HZ;
         let sources: Vec<CorticalSource> = scalp
             .iter()
             .map(|&p| {
-                let site_weight = sites.map(|s| (-chord(p, s).powi(2) / (2.0 * SITE_SIGMA * SITE_SIGMA)).exp());
+                let site_weight =
+                    sites.map(|s| (-chord(p, s).powi(2) / (2.0 * SITE_SIGMA * SITE_SIGMA)).exp());
                 let motor = site_weight.iter().copied().fold(0.0, f64::max);
                 let posterior = (-chord(p, occipital).powi(2) / (2.0 * 0.5 * 0.5)).exp();
                 let mu_hz = 10.5 + anatomy.gen_range(-1.0..1.0);
@@ -104,7 +110,8 @@ impl SimParticipant {
         for (e, pe) in scalp.iter().enumerate() {
             let row = &mut mixing[e * n_src..(e + 1) * n_src];
             for (k, pk) in scalp.iter().enumerate() {
-                row[k] = (-chord(*pe, *pk).powi(2) / (2.0 * CONDUCTION_SIGMA * CONDUCTION_SIGMA)).exp();
+                row[k] =
+                    (-chord(*pe, *pk).powi(2) / (2.0 * CONDUCTION_SIGMA * CONDUCTION_SIGMA)).exp();
             }
             let norm = row.iter().map(|w| w * w).sum::<f64>().sqrt();
             row.iter_mut().for_each(|w| *w /= norm);
@@ -112,12 +119,16 @@ impl SimParticipant {
         // EOG topography from positions: vertical strongest at the front pole, horizontal at the temples.
         let n_ch = n_scalp + 1; // + EOG electrode under the eye
         let mut eog_vertical: Vec<f64> = scalp.iter().map(|p| p[1].max(0.0).powi(4)).collect();
-        let mut eog_horizontal: Vec<f64> = scalp.iter().map(|p| p[0] * p[1].max(0.0).powi(2)).collect();
+        let mut eog_horizontal: Vec<f64> =
+            scalp.iter().map(|p| p[0] * p[1].max(0.0).powi(2)).collect();
         eog_vertical.push(-1.2);
         eog_horizontal.push(0.3);
-        let offsets = (0..n_ch).map(|_| profile.offset_uv * normal(&mut anatomy)).collect();
-        let gains =
-            (0..n_ch).map(|_| (1.0 + profile.gain_change_per_day * normal(&mut daily)).max(0.2)).collect();
+        let offsets = (0..n_ch)
+            .map(|_| profile.offset_uv * normal(&mut anatomy))
+            .collect();
+        let gains = (0..n_ch)
+            .map(|_| (1.0 + profile.gain_change_per_day * normal(&mut daily)).max(0.2))
+            .collect();
         let line_amp = (0..n_ch)
             .map(|_| {
                 let a = profile.line_noise_uv * anatomy.gen_range(0.3..1.0);
@@ -127,21 +138,37 @@ impl SimParticipant {
         let line_phase = (0..n_ch)
             .map(|_| [0; 3].map(|_| anatomy.gen_range(0.0..std::f64::consts::TAU)))
             .collect();
-        let erd_depth = (profile.erd_depth * (1.0 + profile.erd_change_per_day * normal(&mut daily))).clamp(0.0, 0.95);
+        let erd_depth = (profile.erd_depth
+            * (1.0 + profile.erd_change_per_day * normal(&mut daily)))
+        .clamp(0.0, 0.95);
 
         let mut channels: Vec<ChannelInfo> = WAVEGUARD_64
             .iter()
-            .map(|l| ChannelInfo { label: (*l).to_owned(), kind: ChannelKind::Eeg, unit: "uV".into() })
+            .map(|l| ChannelInfo {
+                label: (*l).to_owned(),
+                kind: ChannelKind::Eeg,
+                unit: "uV".into(),
+            })
             .collect();
-        channels.push(ChannelInfo { label: "EOG".into(), kind: ChannelKind::Eog, unit: "uV".into() });
-        channels.push(ChannelInfo { label: "TRIGGER".into(), kind: ChannelKind::Trigger, unit: "".into() });
+        channels.push(ChannelInfo {
+            label: "EOG".into(),
+            kind: ChannelKind::Eog,
+            unit: "uV".into(),
+        });
+        channels.push(ChannelInfo {
+            label: "TRIGGER".into(),
+            kind: ChannelKind::Trigger,
+            unit: "".into(),
+        });
         let info = StreamInfo {
             source: format!("sim:{}:seed={seed}:day={day}", profile.name),
             rate_hz: fs,
             channels,
         };
         SimParticipant {
-            rng: ChaCha8Rng::seed_from_u64(seed.wrapping_add(0x5EED).wrapping_add((day as u64) << 32)),
+            rng: ChaCha8Rng::seed_from_u64(
+                seed.wrapping_add(0x5EED).wrapping_add((day as u64) << 32),
+            ),
             sources,
             mixing,
             n_scalp,
@@ -228,11 +255,18 @@ impl SimParticipant {
                 *g += gaze_alpha * (t - *g);
             }
             for (k, s) in self.sources.iter_mut().enumerate() {
-                let drop: f64 = s.site_weight.iter().zip(self.erd_level).map(|(w, l)| w * l).sum();
+                let drop: f64 = s
+                    .site_weight
+                    .iter()
+                    .zip(self.erd_level)
+                    .map(|(w, l)| w * l)
+                    .sum();
                 let keep = (1.0 - self.erd_depth * drop.min(1.0)).max(0.05);
                 let v = p.background_uv * 4.0 * s.pink.next(normal(&mut self.rng))
                     + s.alpha_amp * s.alpha.next(normal(&mut self.rng))
-                    + keep * (s.mu_amp * s.mu.next(normal(&mut self.rng)) + s.beta_amp * s.beta.next(normal(&mut self.rng)));
+                    + keep
+                        * (s.mu_amp * s.mu.next(normal(&mut self.rng))
+                            + s.beta_amp * s.beta.next(normal(&mut self.rng)));
                 self.source_values[k] = v;
             }
             if self.blink_left == 0 && self.rng.gen_bool(blink_p.clamp(0.0, 1.0)) {
@@ -249,16 +283,22 @@ impl SimParticipant {
             for e in 0..n_ch {
                 let brain = if e < self.n_scalp {
                     let row = &self.mixing[e * n_src..(e + 1) * n_src];
-                    row.iter().zip(&self.source_values).map(|(w, v)| w * v).sum::<f64>()
+                    row.iter()
+                        .zip(&self.source_values)
+                        .map(|(w, v)| w * v)
+                        .sum::<f64>()
                 } else {
                     0.0
                 };
-                let eog = p.eog_uv_per_au * (self.eog_vertical[e] * self.gaze[1] + self.eog_horizontal[e] * self.gaze[0])
+                let eog = p.eog_uv_per_au
+                    * (self.eog_vertical[e] * self.gaze[1] + self.eog_horizontal[e] * self.gaze[0])
                     + blink * self.eog_vertical[e].abs();
                 let mut line = 0.0;
                 for h in 0..3 {
                     line += self.line_amp[e][h]
-                        * (std::f64::consts::TAU * self.line_hz * (h + 1) as f64 * t + self.line_phase[e][h]).sin();
+                        * (std::f64::consts::TAU * self.line_hz * (h + 1) as f64 * t
+                            + self.line_phase[e][h])
+                            .sin();
                 }
                 self.drift[e] += drift_step * normal(&mut self.rng);
                 self.gains[e] *= 1.0 + gain_step * normal(&mut self.rng);
@@ -298,7 +338,9 @@ mod tests {
     fn mu_power(x: &[f64]) -> f64 {
         let mean = x.iter().sum::<f64>() / x.len() as f64;
         let c: Vec<f64> = x.iter().map(|v| v - mean).collect();
-        (9..=12).map(|f| band_power(&c, SIM_RATE_HZ, f as f64)).sum()
+        (9..=12)
+            .map(|f| band_power(&c, SIM_RATE_HZ, f as f64))
+            .sum()
     }
 
     #[test]
@@ -322,12 +364,17 @@ mod tests {
         let mut sim = SimParticipant::new(Profile::healthy(), 11, 0, 60.0);
         let mut rest = Vec::new();
         sim.generate(8000, &mut rest);
-        sim.set_intent(Intent { class: MotorClass::RightHand, gaze_au: [0.0, 0.0] });
+        sim.set_intent(Intent {
+            class: MotorClass::RightHand,
+            gaze_au: [0.0, 0.0],
+        });
         let mut settle = Vec::new();
         sim.generate(1000, &mut settle);
         let mut right = Vec::new();
         sim.generate(8000, &mut right);
-        let ratio = |label: &str| mu_power(&channel(&right, n_ch, label)) / mu_power(&channel(&rest, n_ch, label));
+        let ratio = |label: &str| {
+            mu_power(&channel(&right, n_ch, label)) / mu_power(&channel(&rest, n_ch, label))
+        };
         let (c3, c4) = (ratio("C3"), ratio("C4"));
         assert!(c3 < 0.75, "no ERD at C3: {c3}");
         assert!(c3 < c4 * 0.8, "C3 {c3} vs C4 {c4}");
@@ -336,15 +383,25 @@ mod tests {
     #[test]
     fn gaze_moves_frontal_potentials_not_occipital_ones() {
         let n_ch = 65;
-        let profile = Profile { blink_rate_hz: 0.0, drift_uv_per_sqrt_s: 0.0, ..Profile::healthy() };
+        let profile = Profile {
+            blink_rate_hz: 0.0,
+            drift_uv_per_sqrt_s: 0.0,
+            ..Profile::healthy()
+        };
         let mut sim = SimParticipant::new(profile, 5, 0, 60.0);
         let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
         let mut centre = Vec::new();
         sim.generate(2000, &mut centre);
-        sim.set_intent(Intent { class: MotorClass::Rest, gaze_au: [0.0, 0.8] });
+        sim.set_intent(Intent {
+            class: MotorClass::Rest,
+            gaze_au: [0.0, 0.8],
+        });
         let mut up = Vec::new();
         sim.generate(2000, &mut up);
-        let shift = |label: &str| (mean(&channel(&up[200 * n_ch..], n_ch, label)) - mean(&channel(&centre, n_ch, label))).abs();
+        let shift = |label: &str| {
+            (mean(&channel(&up[200 * n_ch..], n_ch, label)) - mean(&channel(&centre, n_ch, label)))
+                .abs()
+        };
         assert!(shift("Fpz") > 40.0, "Fpz shift {}", shift("Fpz"));
         assert!(shift("Oz") < 10.0, "Oz shift {}", shift("Oz"));
     }
