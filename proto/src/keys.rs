@@ -5,12 +5,13 @@
 
 use crate::Kind;
 
-/// How a topic is delivered.
+/// How a topic is delivered. Links are TCP (or TLS), so no message is ever lost on the wire; what differs
+/// per topic is what happens under congestion. (Zenoh 1.x has a per-publisher reliability setting only in
+/// its unstable API, where it merely picks UDP over TCP links; AI-BMI deploys no UDP links.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Qos {
-    /// Retransmit lost messages (Zenoh reliability `Reliable`) rather than best effort.
-    pub reliable: bool,
-    /// Block the publisher when the network is congested (`true`, nothing lost) or drop (`false`).
+    /// Under congestion, block the publisher (`true`: reliable end to end, nothing lost) or drop the
+    /// message (`false`: best effort, the newest wins).
     pub block: bool,
     /// Send immediately without batching (lowest latency).
     pub express: bool,
@@ -19,13 +20,11 @@ pub struct Qos {
 impl Qos {
     /// EEG, commands, control: nothing may be lost; the publisher waits instead.
     pub const RELIABLE: Qos = Qos {
-        reliable: true,
         block: true,
         express: true,
     };
     /// Previews and status: newest wins, drop under congestion.
     pub const BEST_EFFORT: Qos = Qos {
-        reliable: false,
         block: false,
         express: false,
     };

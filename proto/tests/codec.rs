@@ -66,7 +66,7 @@ proptest! {
         roundtrip(header(s, 1), EndOfStream { end_sample: s, source: name.clone() });
         roundtrip(header(s, 1), FaultInjection { actor: name.clone(), at_sample: s });
         roundtrip(header(s, 1), RejectionReport { actor: name.clone(), counts: vec![(name.clone(), "garbage".into(), w)] });
-        roundtrip(header(s, 1), DspInfo { channels: vec![name.clone()], rate_hz: 100.0, window_samples: 100, raw_rate_hz: 1000.0 });
+        roundtrip(header(s, 1), DspInfo { channels: vec![name.clone()], rate_hz: 100.0, window_samples: 100, raw_rate_hz: 1000.0, delay_ms: 40.0 });
         for event in [ActorEventKind::Started, ActorEventKind::Failed(name.clone()), ActorEventKind::Restarted { downtime_us: w }, ActorEventKind::GaveUp, ActorEventKind::Stopped] {
             roundtrip(header(s, 1), ActorEvent { actor: name.clone(), epoch: n, event });
         }

@@ -15,6 +15,7 @@ use std::sync::Arc;
 struct DspCheckpoint {
     info: Arc<StreamInfo>,
     next_sample: Option<u64>,
+    normalizer: Option<crate::normalize::RunningRms>,
 }
 
 /// The DSP node.
@@ -40,6 +41,9 @@ impl DspNode {
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DspCheckpoint>().cloned()) {
                 node.resume_at = cp.next_sample;
                 node.build(cp.info).map_err(|e| e.to_string())?;
+                if let (Some(chain), Some(rms)) = (node.chain.as_mut(), cp.normalizer) {
+                    chain.restore_normalizer(rms);
+                }
                 tracing::warn!(actor = %ctx.name, resume_at = ?cp.next_sample, "DSP restarted from its checkpoint");
             }
             Ok(Box::new(node) as Box<dyn Node>)
@@ -136,6 +140,7 @@ impl Node for DspNode {
         Some(Arc::new(DspCheckpoint {
             info,
             next_sample: self.chain.as_ref().and_then(|c| c.expected_next()),
+            normalizer: self.chain.as_ref().and_then(|c| c.normalizer().cloned()),
         }))
     }
 }

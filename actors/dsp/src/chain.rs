@@ -58,6 +58,13 @@ pub struct Chain {
     window_samples: usize,
     stride_raw: u64,
     window_raw: u64,
+    /// Raw samples a window stays flagged after the chunk that made a channel bad: the window length
+    /// plus the resampler's delay.
+    bad_span: u64,
+    /// Settling time in raw samples.
+    settle_raw: u64,
+    /// Windows ending before this raw sample reach into a settling period.
+    settled_at: u64,
     expected_next: Option<u64>,
     history_start: u64,
     gap_pending: Option<(u64, GapReason)>,
@@ -112,7 +119,7 @@ impl Chain {
                 config.window_ms, config.window_rate_hz, config.stride_ms
             )));
         }
-        Ok(Chain {
+        let mut chain = Chain {
             rate_hz,
             n_raw: channels.len(),
             checked: channels
@@ -128,6 +135,9 @@ impl Chain {
             window_samples,
             stride_raw,
             window_raw: (config.window_ms * rate_hz / 1000.0).round() as u64,
+            bad_span: 0,
+            settle_raw: (config.settle_ms * rate_hz / 1000.0).round() as u64,
+            settled_at: 0,
             expected_next: None,
             history_start: 0,
             gap_pending: None,
@@ -139,7 +149,9 @@ impl Chain {
             design,
             laplacian,
             config: config.clone(),
-        })
+        };
+        chain.bad_span = chain.window_raw + chain.resampler.delay_in_samples().ceil() as u64;
+        Ok(chain)
     }
 
     /// The filter design in use (stages and skipped notches, for logging).
@@ -168,6 +180,19 @@ impl Chain {
             rate_hz: self.config.window_rate_hz,
             window_samples: self.window_samples as u32,
             raw_rate_hz: self.rate_hz,
+            delay_ms: self.resampler.delay_in_samples() / self.rate_hz * 1000.0,
+        }
+    }
+
+    /// The normalisation statistics (for a checkpoint), if normalisation is on.
+    pub fn normalizer(&self) -> Option<&RunningRms> {
+        self.rms.as_ref()
+    }
+
+    /// Puts back normalisation statistics from a previous life of the chain.
+    pub fn restore_normalizer(&mut self, rms: RunningRms) {
+        if self.rms.is_some() {
+            self.rms = Some(rms);
         }
     }
 
@@ -188,6 +213,14 @@ impl Chain {
         self.resampler.reset();
         self.ring.reset();
         self.history_start = at;
+        self.settled_at = at + self.settle_raw + self.window_raw;
+        if let Some(rms) = &mut self.rms {
+            if rms.count() > 0 {
+                rms.freeze_for(self.settle_raw);
+            } else {
+                rms.restart_after(self.settle_raw);
+            }
+        }
     }
 
     /// Runs the stages up to `until` over frame-major `frames` (one whole recording); returns the output
@@ -241,6 +274,14 @@ impl Chain {
         let n_frames = samples.len() / self.n_raw;
         let mut output = ChainOutput::default();
         if let Some(expected) = self.expected_next
+            && first_sample < expected
+            && self.gap_pending.is_none()
+        {
+            return Err(DspError::Shape(format!(
+                "chunk starts at sample {first_sample}, before {expected} which was already processed"
+            )));
+        }
+        if let Some(expected) = self.expected_next
             && (expected != first_sample || self.gap_pending.is_some())
         {
             let reason = match self.gap_pending.take() {
@@ -256,6 +297,10 @@ impl Chain {
             self.reset_history(first_sample);
         } else if self.expected_next.is_none() {
             self.history_start = first_sample;
+            self.settled_at = first_sample + self.settle_raw + self.window_raw;
+            if let Some(rms) = &mut self.rms {
+                rms.restart_after(self.settle_raw);
+            }
         }
         let end = first_sample + n_frames as u64;
         self.expected_next = Some(end);
@@ -276,8 +321,11 @@ impl Chain {
                 let a = output
                     .artefacts
                     .get_or_insert_with(|| empty_artefacts(first_sample, n_frames));
-                a.over_threshold
-                    .extend(over.into_iter().map(|i| self.selected[i] as u16));
+                for i in over {
+                    a.over_threshold.push(self.selected[i] as u16);
+                    // flagged before the window this part completes is cut
+                    self.bad_until[i] = self.bad_until[i].max(stop + self.bad_span);
+                }
             }
             self.resampled.clear();
             self.resampler.process(part, &mut self.resampled);
@@ -295,8 +343,7 @@ impl Chain {
                     n_samples: self.window_samples as u16,
                     samples,
                     bad_channels,
-                    after_gap: self.history_start > 0
-                        && stop - self.history_start < 2 * self.window_raw,
+                    after_gap: stop < self.settled_at,
                 });
             }
             offset += len;
@@ -306,11 +353,6 @@ impl Chain {
         if let Some(a) = &mut output.artefacts {
             a.over_threshold.sort_unstable();
             a.over_threshold.dedup();
-            for &raw in &a.over_threshold {
-                if let Some(i) = self.selected.iter().position(|&s| s as u16 == raw) {
-                    self.bad_until[i] = self.bad_until[i].max(end + self.window_raw);
-                }
-            }
         }
         Ok(output)
     }
@@ -351,7 +393,7 @@ impl Chain {
         let end = first_sample + n_frames as u64;
         for (i, &raw) in self.selected.iter().enumerate() {
             if (bad[raw] && self.checked[raw]) || flat.contains(&(raw as u16)) {
-                self.bad_until[i] = self.bad_until[i].max(end + self.window_raw);
+                self.bad_until[i] = self.bad_until[i].max(end + self.bad_span);
             }
         }
         self.frames.clear();

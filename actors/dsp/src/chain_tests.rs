@@ -56,10 +56,12 @@ fn windows_land_on_every_stride_after_one_second_and_chunking_does_not_matter() 
     assert_eq!(ends.len(), 41, "windows at 1000, 1050, ..., 3000");
     assert!(ends.windows(2).all(|p| p[1] - p[0] == 50));
     assert_eq!(windows_a, windows_b, "chunk size changed the windows");
-    let w = &windows_a[10];
+    let w = &windows_a[30];
     assert_eq!((w.n_channels, w.n_samples, w.samples.len()), (7, 100, 700));
     assert!(w.samples.iter().all(|v| v.is_finite()));
     assert!(!w.after_gap && w.bad_channels.is_empty());
+    // windows reaching into the first second (filters settling) are marked
+    assert!(windows_a[0].after_gap && windows_a[19].after_gap && !windows_a[20].after_gap);
 }
 
 #[test]
@@ -95,6 +97,7 @@ fn a_jump_in_the_sample_index_is_a_marked_gap_and_restarts_the_windows() {
         "first window after the gap needs a full second of new data"
     );
     assert!(w.after_gap);
+    assert!(chain.push(100, &signal(50, 100, c)).is_err(), "a chunk from the past was accepted");
 }
 
 #[test]
@@ -142,4 +145,33 @@ fn nan_and_flat_channels_are_flagged_and_never_passed_on_as_numbers() {
     assert_eq!(after.bad_channels, vec![1, 2]);
     let before = windows.iter().find(|w| w.end_sample == 1500).unwrap();
     assert!(before.bad_channels.is_empty());
+}
+
+#[test]
+fn an_amplitude_artefact_flags_the_very_window_that_holds_it() {
+    let mut chain = Chain::new(&DspConfig::default(), &channels(), 1000.0, true).unwrap();
+    let c = channels().len();
+    let mut flagged = Vec::new();
+    for k in 0..80u64 {
+        let mut x = signal(50, k as usize * 50, c);
+        if k == 50 {
+            for f in 0..50 {
+                x[f * c + 1] += if f % 2 == 0 { 5000.0 } else { -5000.0 }; // C3
+            }
+        }
+        let out = chain.push(k * 50, &x).unwrap();
+        if k == 50 {
+            assert_eq!(out.artefacts.as_ref().unwrap().over_threshold, vec![1]);
+        }
+        for w in out.windows {
+            if w.bad_channels.contains(&0) {
+                flagged.push(w.end_sample);
+            }
+        }
+    }
+    // the chunk ends at 2550: every window from it until the artefact has left the window (plus the
+    // resampler's delay) marks C3 (kept channel 0) bad
+    assert_eq!(flagged.first(), Some(&2550));
+    assert!(flagged.last().unwrap() >= &3550, "{flagged:?}");
+    assert!(flagged.windows(2).all(|p| p[1] - p[0] == 50));
 }

@@ -58,9 +58,12 @@ pub struct DspConfig {
     pub laplacian_ring: LaplacianRing,
     /// Normalise each channel to unit running RMS (default true).
     pub normalize: bool,
-    /// Samples of history before normalisation divides by the running RMS (default 100; before that the
-    /// running RMS of what has been seen is used, floored at `normalize_floor`).
+    /// Smallest RMS normalisation divides by, in the input's unit (default 1e-6).
     pub normalize_floor: f64,
+    /// Settling time of the filters after a stream starts or resumes after a gap, ms (default 1000):
+    /// the normalisation statistics of the first settle_ms of a stream are discarded, those after a gap
+    /// are not updated, and windows that reach into a settling period are marked `after_gap`.
+    pub settle_ms: f64,
     /// Rate the windows are resampled to, Hz (default 100).
     pub window_rate_hz: f64,
     /// Resampling method (default polyphase).
@@ -112,6 +115,7 @@ impl Default for DspConfig {
             laplacian_ring: LaplacianRing::NextNearest,
             normalize: true,
             normalize_floor: 1e-6,
+            settle_ms: 1000.0,
             window_rate_hz: 100.0,
             resample: ResampleMethod::Polyphase,
             window_ms: 1000.0,

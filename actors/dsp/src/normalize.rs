@@ -9,6 +9,10 @@ const REFRESH_EVERY: u64 = 16;
 /// Running mean and variance per channel (Welford), and the division by the running RMS.
 #[derive(Debug, Clone)]
 pub struct RunningRms {
+    /// Frames still to pass before the statistics are cleared (settling after a stream start).
+    provisional: u64,
+    /// Frames still to pass without updating the statistics (settling after a gap).
+    frozen: u64,
     count: u64,
     mean: Vec<f64>,
     m2: Vec<f64>,
@@ -20,12 +24,27 @@ impl RunningRms {
     /// Statistics for `n_channels`; the RMS used for division is never below `floor`.
     pub fn new(n_channels: usize, floor: f64) -> RunningRms {
         RunningRms {
+            provisional: 0,
+            frozen: 0,
             count: 0,
             mean: vec![0.0; n_channels],
             m2: vec![0.0; n_channels],
             inv_rms: vec![1.0 / floor; n_channels],
             floor,
         }
+    }
+
+    /// The statistics gathered over the next `frames` frames are provisional: used for division, then
+    /// cleared, so the filters' start-up transient does not stay in them for the whole session.
+    pub fn restart_after(&mut self, frames: u64) {
+        self.provisional = frames;
+        self.frozen = 0;
+    }
+
+    /// The next `frames` frames do not update the statistics (filters settling after a gap); division
+    /// goes on with the statistics as they are.
+    pub fn freeze_for(&mut self, frames: u64) {
+        self.frozen = frames;
     }
 
     /// Samples seen per channel.
@@ -66,6 +85,22 @@ unsafe fn welford_avx2(s: &mut RunningRms, frames: &mut [f64]) {
 fn welford(s: &mut RunningRms, frames: &mut [f64]) {
     let c = s.mean.len();
     for frame in frames.chunks_exact_mut(c) {
+        if s.frozen > 0 {
+            s.frozen -= 1;
+            for (x, inv) in frame.iter_mut().zip(&s.inv_rms) {
+                *x *= *inv;
+            }
+            continue;
+        }
+        if s.provisional > 0 {
+            s.provisional -= 1;
+            if s.provisional == 0 {
+                // settling over: start the statistics afresh (the divisor in use stays until refreshed)
+                s.count = 0;
+                s.mean.fill(0.0);
+                s.m2.fill(0.0);
+            }
+        }
         s.count += 1;
         let inv_n = 1.0 / s.count as f64;
         for ((x, mean), m2) in frame.iter().zip(s.mean.iter_mut()).zip(s.m2.iter_mut()) {
@@ -87,6 +122,26 @@ fn welford(s: &mut RunningRms, frames: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_start_transient_does_not_stay_in_the_statistics() {
+        let mut n = RunningRms::new(1, 1e-12);
+        n.restart_after(1000);
+        // a huge transient in the first 1000 frames, then a unit-RMS signal
+        let mut x: Vec<f64> = (0..1000).map(|i| 1e4 * (-(i as f64) / 100.0).exp()).collect();
+        x.extend((0..20_000).map(|i| 2f64.sqrt() * ((i as f64) * 0.37).sin()));
+        n.process(&mut x);
+        assert!((n.rms(0) - 1.0).abs() < 0.01, "rms {}", n.rms(0));
+        let tail = &x[15_000..];
+        let rms = (tail.iter().map(|v| v * v).sum::<f64>() / tail.len() as f64).sqrt();
+        assert!((rms - 1.0).abs() < 0.01, "output rms {rms}");
+        // frozen frames leave the statistics alone
+        let before = n.rms(0);
+        n.freeze_for(100);
+        let mut spike = vec![1e6; 100];
+        n.process(&mut spike);
+        assert_eq!(n.rms(0), before);
+    }
 
     #[test]
     fn output_tends_to_unit_rms_whatever_the_scale() {

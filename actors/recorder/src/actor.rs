@@ -18,6 +18,7 @@ pub struct RecorderNode {
     part: u32,
     ended: BTreeSet<String>,
     first_end: Option<Instant>,
+    finished: bool,
 }
 
 /// The file a recorder writes in its `part`th life (0: the configured path).
@@ -50,6 +51,7 @@ impl RecorderNode {
                 part,
                 ended: BTreeSet::new(),
                 first_end: None,
+                finished: false,
             }) as Box<dyn Node>)
         })
     }
@@ -73,6 +75,10 @@ impl Node for RecorderNode {
     }
 
     fn on_message(&mut self, input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        if self.finished {
+            tracing::warn!(actor = %self.name, key = input.key, "message after the recording was finished: not recorded");
+            return Ok(Flow::Done);
+        }
         self.sink
             .write(input.key, &input.message.header, input.bytes)
             .map_err(|e| NodeError::Fatal(e.to_string()))?;
@@ -118,6 +124,7 @@ impl Node for RecorderNode {
     }
 
     fn finish(&mut self, _out: &mut Outbox) -> Result<(), NodeError> {
+        self.finished = true;
         self.sink
             .finish()
             .map_err(|e| NodeError::Fatal(e.to_string()))?;

@@ -140,3 +140,61 @@ impl McapSink {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::read_messages;
+    use aibmi_proto::{PROTOCOL_VERSION, RawChunk, encode};
+
+    fn message(i: u64) -> (Header, Vec<u8>) {
+        let h = Header { version: PROTOCOL_VERSION, kind: Kind::RawChunk, sample_index: i * 10, wall_time_ns: 0, seq: i, epoch: 0 };
+        let body = RawChunk { first_sample: i * 10, n_channels: 2, samples: vec![i as f32; 20] };
+        (h, encode(&h, &body).unwrap())
+    }
+
+    #[test]
+    fn a_finished_file_reads_back_in_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.mcap");
+        let mut sink = McapSink::create(&path).unwrap();
+        for i in 0..100 {
+            let (h, b) = message(i);
+            sink.write("aibmi/t/eeg/raw", &h, &b).unwrap();
+        }
+        sink.finish().unwrap();
+        let mut seen = Vec::new();
+        let tail = read_messages(&path, |m| seen.push(m.message.header.sample_index)).unwrap();
+        assert!(tail.is_none());
+        assert_eq!(seen, (0..100).map(|i| i * 10).collect::<Vec<_>>());
+        assert!(McapSink::create(&path).is_err(), "an existing recording was overwritten");
+    }
+
+    #[test]
+    fn an_unfinished_file_keeps_everything_flushed() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("crash.mcap");
+        let mut sink = McapSink::create(&path).unwrap();
+        for i in 0..50 {
+            let (h, b) = message(i);
+            sink.write("aibmi/t/eeg/raw", &h, &b).unwrap();
+        }
+        sink.flush().unwrap();
+        for i in 50..60 {
+            let (h, b) = message(i);
+            sink.write("aibmi/t/eeg/raw", &h, &b).unwrap();
+        }
+        // a crash: no finish, no destructor
+        std::mem::forget(sink);
+        let mut n = 0;
+        read_messages(&path, |_| n += 1).unwrap();
+        assert!(n >= 50, "only {n} of the 50 flushed messages survived");
+    }
+
+    #[test]
+    fn parts_of_a_restarted_recorder_sit_beside_the_first_file() {
+        let p = Path::new("/x/session.mcap");
+        assert_eq!(crate::actor::part_path(p, 0), Path::new("/x/session.mcap"));
+        assert_eq!(crate::actor::part_path(p, 2), Path::new("/x/session.part2.mcap"));
+    }
+}

@@ -23,11 +23,21 @@ const WAIT_FOR_CONSUMERS: Duration = Duration::from_secs(600);
 /// Least time between two rejection reports of one actor.
 const REPORT_EVERY: Duration = Duration::from_millis(50);
 
-/// What a node's lives share with its supervisor: the newest checkpoint and the fault still to inject.
+/// A node's subscriptions and their queue. They outlive any one life of the node, so that what arrives
+/// while it is being restarted waits in the queue (and Zenoh waits when the queue is full): a restart
+/// loses at most the message that was being handled when the node failed.
+pub(crate) struct Inbox {
+    rx: flume::Receiver<(String, Vec<u8>)>,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+}
+
+/// What a node's lives share with its supervisor: the newest checkpoint, the fault still to inject and
+/// the inbox.
 #[derive(Default)]
 pub(crate) struct ChildShared {
     pub checkpoint: Option<Checkpoint>,
     pub fault_at: Option<u64>,
+    pub inbox: Option<Inbox>,
 }
 
 pub(crate) struct NodeArgs {
@@ -63,7 +73,6 @@ pub(crate) struct NodeState {
     last_report: Option<Instant>,
     report_scheduled: bool,
     tick_scheduled: bool,
-    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _forwarder: AbortOnDrop,
     _token: zenoh::liveliness::LivelinessToken,
 }
@@ -121,10 +130,11 @@ impl NodeState {
             bytes[23..31].copy_from_slice(&seq.to_le_bytes());
             bytes[31..35].copy_from_slice(&self.epoch.to_le_bytes());
             *seq += 1;
+            let echo = self.hears_everything.then(|| bytes.clone());
             let publisher = self.publisher_for(&topic)?;
             // A full local subscriber queue blocks inside put: let Tokio move other tasks off this thread.
-            tokio::task::block_in_place(|| publisher.put(bytes.clone()).wait())?;
-            if self.hears_everything {
+            tokio::task::block_in_place(|| publisher.put(bytes).wait())?;
+            if let Some(bytes) = echo {
                 let message =
                     decode_any(&bytes).map_err(|e| format!("own message does not decode: {e}"))?;
                 let mut echo = Outbox::default();
@@ -217,10 +227,11 @@ impl NodeState {
                 myself.send_after(d, || NodeMsg::Tick);
             }
             Flow::Done => {
+                // the last rejection report goes out (and to the recorder) before the node closes up
+                self.maybe_report_now()?;
                 let mut out = Outbox::default();
                 self.node.finish(&mut out).map_err(|e| e.to_string())?;
                 self.flush(out)?;
-                self.maybe_report_now()?;
                 let wait = self.node.wait_for();
                 if !wait.is_empty() {
                     let (session, keys) = (self.session.clone(), self.keys.clone());
@@ -305,28 +316,35 @@ impl Actor for NodeActor {
             .map(|t| keys.topic_of(t, &spec.name))
             .collect();
 
-        // One bounded queue for all inputs keeps their arrival order; Zenoh waits when it is full.
-        let (tx, rx) = flume::bounded::<(String, Vec<u8>)>(INPUT_QUEUE);
-        let mut subscribers = Vec::new();
-        for key in input_keys {
-            let tx = tx.clone();
-            let skip = if hears_everything {
-                own_keys.clone()
-            } else {
-                Vec::new()
-            };
-            let sub = session
-                .declare_subscriber(key.clone())
-                .callback(move |s: zenoh::sample::Sample| {
-                    let key = s.key_expr().as_str();
-                    if skip.iter().any(|k| k == key) {
-                        return;
+        // One bounded queue for all inputs keeps their arrival order; Zenoh waits when it is full. It is
+        // made by the first life and kept by the supervisor for the next ones.
+        let rx = {
+            let mut guard = shared.lock().unwrap_or_else(|p| p.into_inner());
+            match &guard.inbox {
+                Some(inbox) => inbox.rx.clone(),
+                None => {
+                    let (tx, rx) = flume::bounded::<(String, Vec<u8>)>(INPUT_QUEUE);
+                    let mut subscribers = Vec::new();
+                    for key in input_keys {
+                        let tx = tx.clone();
+                        let skip = if hears_everything { own_keys.clone() } else { Vec::new() };
+                        let sub = session
+                            .declare_subscriber(key.clone())
+                            .callback(move |s: zenoh::sample::Sample| {
+                                let key = s.key_expr().as_str();
+                                if skip.iter().any(|k| k == key) {
+                                    return;
+                                }
+                                let _ = tx.send((key.to_owned(), s.payload().to_bytes().into_owned()));
+                            })
+                            .wait()?;
+                        subscribers.push(sub);
                     }
-                    let _ = tx.send((key.to_owned(), s.payload().to_bytes().into_owned()));
-                })
-                .wait()?;
-            subscribers.push(sub);
-        }
+                    guard.inbox = Some(Inbox { rx: rx.clone(), _subscribers: subscribers });
+                    rx
+                }
+            }
+        };
         let actor = myself.clone();
         let forwarder = tokio::spawn(async move {
             while let Ok((key, bytes)) = rx.recv_async().await {
@@ -358,7 +376,6 @@ impl Actor for NodeActor {
             last_report: None,
             report_scheduled: false,
             tick_scheduled: false,
-            _subscribers: subscribers,
             _forwarder: AbortOnDrop(forwarder),
             _token: token,
         };
@@ -389,6 +406,13 @@ impl Actor for NodeActor {
             .map_err(|e| format!("{}: {e}", state.name))?;
         let flow = merge(flow, state.flush(out)?);
         state.schedule(&myself, flow)
+    }
+
+    async fn post_stop(&self, _myself: ActorRef<NodeMsg>, state: &mut NodeState) -> Result<(), ActorProcessingErr> {
+        // A node that finished normally has no next life: stop listening, or a full queue would make
+        // Zenoh wait for a reader that never comes.
+        state.shared.lock().unwrap_or_else(|p| p.into_inner()).inbox = None;
+        Ok(())
     }
 
     async fn handle(

@@ -171,10 +171,7 @@ impl Actor for Supervisor {
             gave_up: None,
         };
         for spec in &args.specs {
-            let shared = Arc::new(Mutex::new(ChildShared {
-                checkpoint: None,
-                fault_at: spec.fault_at_sample,
-            }));
+            let shared = Arc::new(Mutex::new(ChildShared { checkpoint: None, fault_at: spec.fault_at_sample, inbox: None }));
             let child = Child {
                 spec: spec.clone(),
                 shared,
@@ -223,6 +220,7 @@ impl Actor for Supervisor {
                     if recent > state.policy.max_restarts {
                         tracing::error!(actor = %name, "failed {recent} times in {window:?}: giving up");
                         let epoch = child.epoch;
+                        child.shared.lock().unwrap_or_else(|p| p.into_inner()).inbox = None;
                         state.publish(&name, epoch, ActorEventKind::GaveUp);
                         state.gave_up = Some(name.clone());
                         state.report();

@@ -15,6 +15,9 @@ pub struct DspInfo {
     pub window_samples: u32,
     /// Rate of the raw stream the windows are cut from, Hz.
     pub raw_rate_hz: f64,
+    /// Group delay of the causal resampler, ms: a window stamped with raw index `n` holds the signal up to
+    /// about `n - delay` (40 ms with the default polyphase filter at 1000 -> 100 Hz).
+    pub delay_ms: f64,
 }
 
 impl Message for DspInfo {
@@ -42,7 +45,8 @@ pub struct EegWindow {
     /// Indices (into the window's channels) of channels flagged bad anywhere in the window; their values
     /// are not to be trusted.
     pub bad_channels: Vec<u16>,
-    /// True when the window overlaps a marked gap (its history is incomplete: filters restarted).
+    /// True when the window reaches into a settling period: the first `settle_ms` of the stream or after a
+    /// marked gap (filters restarted), so its values are not to be trusted yet.
     pub after_gap: bool,
 }
 
