@@ -64,24 +64,32 @@ fn slerp(a: [f64; 3], b: [f64; 3], f: f64) -> [f64; 3] {
     ]
 }
 
-/// Position of a 10-10 electrode on the unit sphere (mastoids M1/M2 included) (x right, y nose, z up through Cz), or `None` if the
-/// label is not a 10-10 scalp site.
-pub fn position(label: &str) -> Option<[f64; 3]> {
-    let normal = normalize_label(label);
-    if let Some(p) = mastoid(&normal) {
-        return Some(p);
-    }
-    let upper = normal.to_ascii_uppercase();
+/// Grid coordinates of a 10-10 label: `(row, column)` in 10 % steps, row positive towards the nose
+/// (Cz row 0, Fz row 2, Oz row -4), column positive to the right (C4 column 2, T7 column -4).
+pub fn grid(label: &str) -> Option<(i32, i32)> {
+    let upper = normalize_label(label).to_ascii_uppercase();
     let split = upper.find(|c: char| c.is_ascii_digit() || c == 'Z')?;
     let (prefix, column) = upper.split_at(split);
     let row = row_of(prefix)?;
-    let (side, k) = match column {
-        "Z" => (1.0, 0),
+    let col = match column {
+        "Z" => 0,
         digits => {
             let n: i32 = digits.parse().ok().filter(|n| (1..=10).contains(n))?;
-            (if n % 2 == 1 { -1.0 } else { 1.0 }, (n + 1) / 2)
+            let k = (n + 1) / 2;
+            if n % 2 == 1 { -k } else { k }
         }
     };
+    Some((row, col))
+}
+
+/// Position of a 10-10 electrode on the unit sphere (x right, y nose, z up through Cz; mastoids M1/M2
+/// included), or `None` if the label is not a scalp site.
+pub fn position(label: &str) -> Option<[f64; 3]> {
+    if let Some(p) = mastoid(&normalize_label(label)) {
+        return Some(p);
+    }
+    let (row, col) = grid(label)?;
+    let (side, k) = (if col < 0 { -1.0 } else { 1.0 }, col.abs());
     let midline_polar = (row.abs() as f64 * GRID_DEG).min(90.0);
     let midline = unit(midline_polar, if row >= 0 { 0.0 } else { 180.0 });
     if row.abs() >= 5 {

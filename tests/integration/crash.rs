@@ -48,9 +48,9 @@ config = { path = "crash.mcap", flush_ms = 500 }
         "streamed about {streamed_s:.2} s in real time; the killed recording kept {kept_s:.2} s"
     );
     assert!(ins["raw"]["discontinuities"].as_array().unwrap().is_empty());
-    // at most one second lost (plus the start-up before streaming began)
+    // at most one second lost (flushes every 500 ms; 0.2 s for start-up and the kill itself)
     assert!(
-        kept_s >= streamed_s - 1.0 - 0.5,
+        kept_s >= streamed_s - 1.0 - 0.2,
         "kept only {kept_s} s of about {streamed_s} s"
     );
     assert!(kept_s <= streamed_s + 0.1);

@@ -42,8 +42,9 @@ config = { path = "export.mcap" }
             r#"
 import json, mne, numpy as np
 raw = mne.io.read_raw_{ext}(r"{out}", preload=True, verbose="error")
-d = raw.get_data(picks=["Cz", "C3", "EOG"], units="uV")
-print(json.dumps({{"names": raw.ch_names, "sfreq": raw.info["sfreq"], "n": int(raw.n_times), "cz": d[0, :5].tolist(), "c3_mean": float(d[1].mean())}}))
+d = raw.get_data(units="uV")
+print(json.dumps({{"names": raw.ch_names, "sfreq": raw.info["sfreq"], "n": int(raw.n_times),
+                  "mean": d.mean(axis=1).tolist(), "std": d.std(axis=1).tolist(), "cz": d[raw.ch_names.index("Cz"), :5].tolist()}}))
 "#,
             out = out.display()
         );
@@ -59,6 +60,26 @@ print(json.dumps({{"names": raw.ch_names, "sfreq": raw.info["sfreq"], "n": int(r
             .collect();
         assert_eq!(names.len(), 65, "{ext}: {names:?}");
         assert!(names.contains(&"Cz") && names.contains(&"EOG") && names.contains(&"TRIGGER"));
+        // every EEG/EOG channel's mean and spread as the recorder holds them (MNE reads TRIGGER as a stim channel)
+        let (means, stds) = channel_stats(&recording);
+        for ch in (0..65).filter(|&ch| names[ch] != "TRIGGER") {
+            let (m, sd) = (
+                v["mean"][ch].as_f64().unwrap(),
+                v["std"][ch].as_f64().unwrap(),
+            );
+            assert!(
+                (m - means[ch]).abs() <= tolerance_uv,
+                "{ext} {}: mean {m} vs {}",
+                names[ch],
+                means[ch]
+            );
+            assert!(
+                (sd - stds[ch]).abs() <= tolerance_uv,
+                "{ext} {}: std {sd} vs {}",
+                names[ch],
+                stds[ch]
+            );
+        }
         // the first Cz samples as the recorder holds them
         let recorded = first_cz_samples(&recording);
         for (i, got) in v["cz"].as_array().unwrap().iter().enumerate() {
@@ -87,4 +108,27 @@ fn first_cz_samples(recording: &std::path::Path) -> Vec<f64> {
     })
     .unwrap();
     out
+}
+
+fn channel_stats(recording: &std::path::Path) -> (Vec<f64>, Vec<f64>) {
+    let (mut sum, mut sq, mut n) = (vec![0.0f64; 65], vec![0.0f64; 65], 0usize);
+    aibmi_recorder::read_messages(recording, |m| {
+        if let aibmi_proto::AnyMessage::RawChunk(c) = &m.message.body {
+            for t in 0..c.n_frames() {
+                for (ch, v) in c.frame(t).iter().enumerate() {
+                    sum[ch] += *v as f64;
+                    sq[ch] += (*v as f64) * (*v as f64);
+                }
+                n += 1;
+            }
+        }
+    })
+    .unwrap();
+    let means: Vec<f64> = sum.iter().map(|s| s / n as f64).collect();
+    let stds = sq
+        .iter()
+        .zip(&means)
+        .map(|(q, m)| (q / n as f64 - m * m).max(0.0).sqrt())
+        .collect();
+    (means, stds)
 }

@@ -55,8 +55,10 @@ pub struct AmplifierNode {
 }
 
 impl AmplifierNode {
-    /// A node for `config`; after a restart (`resume_at` from the checkpoint) the source is fast-forwarded
-    /// to the sample where the previous life stopped, so the stream continues without repeating samples.
+    /// A node for `config`. After a restart (`resume_at` from the checkpoint) a replayable source is
+    /// fast-forwarded (regenerated or re-read, which takes time proportional to the position) to the sample
+    /// where the previous life stopped, so the stream continues without repeating samples; a live source
+    /// continues its numbering there (what the device sent meanwhile is lost to the inlet).
     pub fn new(
         ctx: &NodeContext,
         config: AmplifierConfig,
@@ -67,6 +69,10 @@ impl AmplifierNode {
         let chunk_frames = ((config.chunk_ms * rate / 1000.0).round() as usize).max(1);
         let mut next_sample = 0;
         if let Some(at) = resume_at {
+            if source.is_live() {
+                // a live device cannot be replayed: the clock goes on where it stopped
+                next_sample = at;
+            }
             let mut scratch = Vec::new();
             while next_sample < at {
                 scratch.clear();

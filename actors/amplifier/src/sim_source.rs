@@ -49,7 +49,11 @@ impl Source for SimSource {
         if at >= self.end_sample {
             return Ok(ReadOutcome::End);
         }
-        let n = (max_frames as u64).min(self.end_sample - at) as usize;
+        // stop at the next fixation change so that the samples do not depend on the chunk size
+        let to_fixation = FIXATION_SAMPLES - at % FIXATION_SAMPLES;
+        let n = (max_frames as u64)
+            .min(self.end_sample - at)
+            .min(to_fixation) as usize;
         if at.is_multiple_of(FIXATION_SAMPLES) {
             self.gaze = [
                 self.gaze_rng.gen_range(-0.05..0.05),
@@ -62,5 +66,25 @@ impl Source for SimSource {
         });
         self.sim.generate(n, out);
         Ok(ReadOutcome::Frames(n))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stream(chunk: usize) -> Vec<f32> {
+        let mut s = SimSource::new(Profile::healthy(), 3, 0, 60.0, 3.0);
+        let mut out = Vec::new();
+        while let Ok(ReadOutcome::Frames(_)) = s.read(chunk, &mut out) {}
+        out
+    }
+
+    #[test]
+    fn the_samples_do_not_depend_on_the_chunk_size() {
+        let a = stream(50);
+        assert_eq!(a.len(), 3000 * 65);
+        assert_eq!(a, stream(37));
+        assert_eq!(a, stream(1000));
     }
 }

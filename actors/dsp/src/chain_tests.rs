@@ -97,7 +97,10 @@ fn a_jump_in_the_sample_index_is_a_marked_gap_and_restarts_the_windows() {
         "first window after the gap needs a full second of new data"
     );
     assert!(w.after_gap);
-    assert!(chain.push(100, &signal(50, 100, c)).is_err(), "a chunk from the past was accepted");
+    assert!(
+        chain.push(100, &signal(50, 100, c)).is_err(),
+        "a chunk from the past was accepted"
+    );
 }
 
 #[test]

@@ -128,7 +128,9 @@ mod tests {
         let mut n = RunningRms::new(1, 1e-12);
         n.restart_after(1000);
         // a huge transient in the first 1000 frames, then a unit-RMS signal
-        let mut x: Vec<f64> = (0..1000).map(|i| 1e4 * (-(i as f64) / 100.0).exp()).collect();
+        let mut x: Vec<f64> = (0..1000)
+            .map(|i| 1e4 * (-(i as f64) / 100.0).exp())
+            .collect();
         x.extend((0..20_000).map(|i| 2f64.sqrt() * ((i as f64) * 0.37).sin()));
         n.process(&mut x);
         assert!((n.rms(0) - 1.0).abs() < 0.01, "rms {}", n.rms(0));

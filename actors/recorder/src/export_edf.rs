@@ -1,7 +1,7 @@
 //! Exporting the raw EEG of a recording as EDF+ (16-bit) or BDF+ (24-bit), 1-second records, each with
 //! its time-keeping annotation; gap marks become annotations.
 
-use crate::{RecorderError, read_messages};
+use crate::{RecorderError, read_recording};
 use aibmi_proto::{AnyMessage, StreamInfo};
 use edf_rs::EDFSpecifications;
 use edf_rs::file::EDFFile;
@@ -39,7 +39,7 @@ pub fn export_edf(recording: &Path, out: &Path, bdf: bool) -> Result<ExportSumma
     let mut next: Option<u64> = None;
     let mut problem = None;
     let mut marks: Vec<(f64, String)> = Vec::new();
-    read_messages(recording, |m| match &m.message.body {
+    read_recording(recording, |m| match &m.message.body {
         AnyMessage::StreamInfo(i) if info.is_none() => info = Some(i.clone()),
         AnyMessage::RawChunk(c) => {
             if next.is_some_and(|n| n != c.first_sample) && problem.is_none() {
@@ -134,7 +134,18 @@ pub fn export_edf(recording: &Path, out: &Path, bdf: bool) -> Result<ExportSumma
         headers.push(s);
     }
     let mut annotation = SignalHeader::new_annotation(0, spec);
-    annotation.with_samples_count(64);
+    // room for the time-keeping TAL and the busiest second's gap marks (about 60 bytes each)
+    let per_second = (0..records)
+        .map(|r| {
+            marks
+                .iter()
+                .filter(|(s, _)| (*s / info.rate_hz).floor() as usize == r)
+                .count()
+        })
+        .max()
+        .unwrap_or(0);
+    let tal_bytes = 16 + marks.iter().map(|(_, t)| t.len() + 24).max().unwrap_or(0) * per_second;
+    annotation.with_samples_count(tal_bytes.div_ceil(if bdf { 3 } else { 2 }).max(64));
     edf.insert_signal(c, annotation).map_err(edf_err)?;
     for r in 0..records {
         let mut record = edf.header.create_record();

@@ -1,7 +1,7 @@
 //! What a recording holds: topics, counts, time span, and whether the raw stream and the windows are
 //! complete and in order.
 
-use crate::{RecorderError, read_messages};
+use crate::{RecorderError, read_recording, recording_parts};
 use aibmi_proto::{ActorEvent, AnyMessage, StreamGap};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -69,7 +69,9 @@ pub struct Inspection {
     pub actor_events: Vec<ActorEvent>,
     /// Latest rejection totals per actor: `(actor, key, reason, count)`.
     pub rejections: Vec<(String, String, String, u64)>,
-    /// Set when the file ends in an unfinished record (the recorder did not finish it).
+    /// The files read: the recording and the parts a restarted recorder wrote beside it.
+    pub files: Vec<String>,
+    /// Set when a file ends in an unfinished record (its recorder did not finish it): `file: what`.
     pub damaged_tail: Option<String>,
 }
 
@@ -81,7 +83,11 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
     let mut raw_next: Option<u64> = None;
     let mut window_ends: Vec<u64> = Vec::new();
     let mut rejections: BTreeMap<String, Vec<(String, String, u64)>> = BTreeMap::new();
-    ins.damaged_tail = read_messages(path, |m| {
+    ins.files = recording_parts(path)
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    let tails = read_recording(path, |m| {
         ins.messages += 1;
         first_log = first_log.min(m.log_time_ns);
         last_log = last_log.max(m.log_time_ns);
@@ -120,6 +126,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
             _ => {}
         }
     })?;
+    ins.damaged_tail = (!tails.is_empty()).then(|| tails.join("; "));
     ins.topics = topics.into_values().collect();
     ins.wall_span_s = if ins.messages > 0 {
         (last_log - first_log) as f64 / 1e9
@@ -161,7 +168,7 @@ fn summarise_windows(ends: &[u64], gaps: &[StreamGap]) -> WindowSummary {
         if p[1] > p[0] + w.stride {
             if gaps
                 .iter()
-                .any(|g| g.to_sample > p[0] && g.to_sample <= p[1])
+                .any(|g| g.to_sample >= p[0] && g.to_sample < p[1])
             {
                 w.marked_gaps += 1;
             } else {
@@ -191,6 +198,13 @@ impl std::fmt::Display for Inspection {
             "{} messages over {:.3} s of wall time",
             self.messages, self.wall_span_s
         )?;
+        if self.files.len() > 1 {
+            writeln!(
+                f,
+                "the recorder was restarted: read {}",
+                self.files.join(", ")
+            )?;
+        }
         let r = &self.raw;
         writeln!(
             f,

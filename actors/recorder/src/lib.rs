@@ -17,5 +17,5 @@ pub mod writer;
 pub use config::RecorderConfig;
 pub use error::RecorderError;
 pub use inspect::{Inspection, TopicSummary, inspect};
-pub use reader::{RecordedMessage, read_messages};
+pub use reader::{RecordedMessage, read_messages, read_recording, recording_parts};
 pub use writer::McapSink;

@@ -50,3 +50,32 @@ pub fn read_messages(
     }
     Ok(None)
 }
+
+/// The files of one recording: the file itself, then the parts a restarted recorder wrote beside it
+/// (`<stem>.part1.mcap`, `<stem>.part2.mcap`, ...), in order.
+pub fn recording_parts(path: &Path) -> Vec<std::path::PathBuf> {
+    let mut parts = vec![path.to_owned()];
+    for n in 1.. {
+        let part = crate::actor::part_path(path, n);
+        if !part.exists() {
+            break;
+        }
+        parts.push(part);
+    }
+    parts
+}
+
+/// [`read_messages`] over every part of a recording, in order. Returns the damaged tails found, as
+/// `file: description`.
+pub fn read_recording(
+    path: &Path,
+    mut each: impl FnMut(RecordedMessage),
+) -> Result<Vec<String>, RecorderError> {
+    let mut tails = Vec::new();
+    for part in recording_parts(path) {
+        if let Some(t) = read_messages(&part, &mut each)? {
+            tails.push(format!("{}: {t}", part.display()));
+        }
+    }
+    Ok(tails)
+}

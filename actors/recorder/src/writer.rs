@@ -148,8 +148,19 @@ mod tests {
     use aibmi_proto::{PROTOCOL_VERSION, RawChunk, encode};
 
     fn message(i: u64) -> (Header, Vec<u8>) {
-        let h = Header { version: PROTOCOL_VERSION, kind: Kind::RawChunk, sample_index: i * 10, wall_time_ns: 0, seq: i, epoch: 0 };
-        let body = RawChunk { first_sample: i * 10, n_channels: 2, samples: vec![i as f32; 20] };
+        let h = Header {
+            version: PROTOCOL_VERSION,
+            kind: Kind::RawChunk,
+            sample_index: i * 10,
+            wall_time_ns: 0,
+            seq: i,
+            epoch: 0,
+        };
+        let body = RawChunk {
+            first_sample: i * 10,
+            n_channels: 2,
+            samples: vec![i as f32; 20],
+        };
         (h, encode(&h, &body).unwrap())
     }
 
@@ -167,7 +178,10 @@ mod tests {
         let tail = read_messages(&path, |m| seen.push(m.message.header.sample_index)).unwrap();
         assert!(tail.is_none());
         assert_eq!(seen, (0..100).map(|i| i * 10).collect::<Vec<_>>());
-        assert!(McapSink::create(&path).is_err(), "an existing recording was overwritten");
+        assert!(
+            McapSink::create(&path).is_err(),
+            "an existing recording was overwritten"
+        );
     }
 
     #[test]
@@ -195,6 +209,9 @@ mod tests {
     fn parts_of_a_restarted_recorder_sit_beside_the_first_file() {
         let p = Path::new("/x/session.mcap");
         assert_eq!(crate::actor::part_path(p, 0), Path::new("/x/session.mcap"));
-        assert_eq!(crate::actor::part_path(p, 2), Path::new("/x/session.part2.mcap"));
+        assert_eq!(
+            crate::actor::part_path(p, 2),
+            Path::new("/x/session.part2.mcap")
+        );
     }
 }

@@ -327,7 +327,11 @@ impl Actor for NodeActor {
                     let mut subscribers = Vec::new();
                     for key in input_keys {
                         let tx = tx.clone();
-                        let skip = if hears_everything { own_keys.clone() } else { Vec::new() };
+                        let skip = if hears_everything {
+                            own_keys.clone()
+                        } else {
+                            Vec::new()
+                        };
                         let sub = session
                             .declare_subscriber(key.clone())
                             .callback(move |s: zenoh::sample::Sample| {
@@ -335,12 +339,16 @@ impl Actor for NodeActor {
                                 if skip.iter().any(|k| k == key) {
                                     return;
                                 }
-                                let _ = tx.send((key.to_owned(), s.payload().to_bytes().into_owned()));
+                                let _ =
+                                    tx.send((key.to_owned(), s.payload().to_bytes().into_owned()));
                             })
                             .wait()?;
                         subscribers.push(sub);
                     }
-                    guard.inbox = Some(Inbox { rx: rx.clone(), _subscribers: subscribers });
+                    guard.inbox = Some(Inbox {
+                        rx: rx.clone(),
+                        _subscribers: subscribers,
+                    });
                     rx
                 }
             }
@@ -408,7 +416,11 @@ impl Actor for NodeActor {
         state.schedule(&myself, flow)
     }
 
-    async fn post_stop(&self, _myself: ActorRef<NodeMsg>, state: &mut NodeState) -> Result<(), ActorProcessingErr> {
+    async fn post_stop(
+        &self,
+        _myself: ActorRef<NodeMsg>,
+        state: &mut NodeState,
+    ) -> Result<(), ActorProcessingErr> {
         // A node that finished normally has no next life: stop listening, or a full queue would make
         // Zenoh wait for a reader that never comes.
         state.shared.lock().unwrap_or_else(|p| p.into_inner()).inbox = None;

@@ -171,7 +171,11 @@ impl Actor for Supervisor {
             gave_up: None,
         };
         for spec in &args.specs {
-            let shared = Arc::new(Mutex::new(ChildShared { checkpoint: None, fault_at: spec.fault_at_sample, inbox: None }));
+            let shared = Arc::new(Mutex::new(ChildShared {
+                checkpoint: None,
+                fault_at: spec.fault_at_sample,
+                inbox: None,
+            }));
             let child = Child {
                 spec: spec.clone(),
                 shared,

@@ -2,13 +2,19 @@
 //! control topic, escalation past the restart-intensity limit.
 
 use aibmi_proto::keys::{CONTROL_FAULT, EEG_RAW};
-use aibmi_proto::{AnyMessage, FaultInjection, Header, Message, PROTOCOL_VERSION, RawChunk, SessionKeys, Topic, encode};
+use aibmi_proto::{
+    AnyMessage, FaultInjection, Header, Message, PROTOCOL_VERSION, RawChunk, SessionKeys, Topic,
+    encode,
+};
 use aibmi_runtime::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received, RestartPolicy, ZenohConfig,
-    open_session, publish_raw, run_nodes, wait_until_alive,
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received,
+    RestartPolicy, ZenohConfig, open_session, publish_raw, run_nodes, wait_until_alive,
 };
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
+
+/// What each life of a node was started with: `(epoch, checkpointed count)`.
+type Lives = Arc<Mutex<Vec<(u32, Option<u64>)>>>;
 
 /// Counts raw chunks; fails once (fatally) at `fail_at`; finishes at `done_at`.
 struct Counter {
@@ -30,9 +36,16 @@ impl Node for Counter {
         };
         self.count += 1;
         if Some(self.count) == self.fail_at {
-            return Err(NodeError::Fatal(format!("failing at message {}", self.count)));
+            return Err(NodeError::Fatal(format!(
+                "failing at message {}",
+                self.count
+            )));
         }
-        Ok(if self.count >= self.done_at { Flow::Done } else { Flow::Wait })
+        Ok(if self.count >= self.done_at {
+            Flow::Done
+        } else {
+            Flow::Wait
+        })
     }
     fn checkpoint(&self) -> Option<Checkpoint> {
         Some(Arc::new(self.count))
@@ -40,16 +53,34 @@ impl Node for Counter {
 }
 
 fn bytes<T: Message>(sample: u64, body: &T) -> Vec<u8> {
-    let h = Header { version: PROTOCOL_VERSION, kind: T::KIND, sample_index: sample, wall_time_ns: 0, seq: sample, epoch: 0 };
+    let h = Header {
+        version: PROTOCOL_VERSION,
+        kind: T::KIND,
+        sample_index: sample,
+        wall_time_ns: 0,
+        seq: sample,
+        epoch: 0,
+    };
     encode(&h, body).unwrap()
 }
 
 fn chunk(sample: u64) -> Vec<u8> {
-    bytes(sample, &RawChunk { first_sample: sample, n_channels: 1, samples: vec![0.0] })
+    bytes(
+        sample,
+        &RawChunk {
+            first_sample: sample,
+            n_channels: 1,
+            samples: vec![0.0],
+        },
+    )
 }
 
 /// Publishes chunks until the run ends (or 30 s pass).
-async fn feed(session: &aibmi_runtime::Session, keys: &SessionKeys, run: tokio::task::JoinHandle<Result<aibmi_runtime::RunReport, String>>) -> aibmi_runtime::RunReport {
+async fn feed(
+    session: &aibmi_runtime::Session,
+    keys: &SessionKeys,
+    run: tokio::task::JoinHandle<Result<aibmi_runtime::RunReport, String>>,
+) -> aibmi_runtime::RunReport {
     let key = keys.topic(&EEG_RAW);
     let mut sample = 0;
     let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
@@ -66,20 +97,35 @@ async fn feed(session: &aibmi_runtime::Session, keys: &SessionKeys, run: tokio::
 async fn a_restarted_node_gets_the_checkpoint_of_its_previous_life() {
     let session = open_session(&ZenohConfig::default()).await.unwrap();
     let keys = SessionKeys::new("cp").unwrap();
-    let lives: Arc<Mutex<Vec<(u32, Option<u64>)>>> = Arc::default();
+    let lives: Lives = Arc::default();
     let seen = lives.clone();
     let factory = Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
         let start = cp.and_then(|c| c.downcast_ref::<u64>().copied());
         seen.lock().unwrap().push((ctx.epoch, start));
         let fail_at = if ctx.epoch == 0 { Some(5) } else { None };
-        Ok(Box::new(Counter { count: start.unwrap_or(0), fail_at, done_at: 12 }) as Box<dyn Node>)
+        Ok(Box::new(Counter {
+            count: start.unwrap_or(0),
+            fail_at,
+            done_at: 12,
+        }) as Box<dyn Node>)
     });
-    let specs = vec![NodeSpec { name: "counter".into(), factory, fault_at_sample: None }];
+    let specs = vec![NodeSpec {
+        name: "counter".into(),
+        factory,
+        fault_at_sample: None,
+    }];
     let run = {
         let (s, k) = (session.clone(), keys.clone());
         tokio::spawn(async move { run_nodes(&s, &k, specs, RestartPolicy::default()).await })
     };
-    wait_until_alive(&session, &keys, &["counter".into()], Duration::from_secs(10)).await.unwrap();
+    wait_until_alive(
+        &session,
+        &keys,
+        &["counter".into()],
+        Duration::from_secs(10),
+    )
+    .await
+    .unwrap();
     let report = feed(&session, &keys, run).await;
     assert_eq!(report.restarts, vec![("counter".to_string(), 1)]);
     assert!(report.gave_up.is_none());
@@ -91,23 +137,47 @@ async fn a_restarted_node_gets_the_checkpoint_of_its_previous_life() {
 async fn a_fault_requested_on_the_control_topic_fires_once_at_its_sample() {
     let session = open_session(&ZenohConfig::default()).await.unwrap();
     let keys = SessionKeys::new("ctl").unwrap();
-    let lives: Arc<Mutex<Vec<(u32, Option<u64>)>>> = Arc::default();
+    let lives: Lives = Arc::default();
     let seen = lives.clone();
     let factory = Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
         let start = cp.and_then(|c| c.downcast_ref::<u64>().copied());
         seen.lock().unwrap().push((ctx.epoch, start));
-        Ok(Box::new(Counter { count: start.unwrap_or(0), fail_at: None, done_at: 20 }) as Box<dyn Node>)
+        Ok(Box::new(Counter {
+            count: start.unwrap_or(0),
+            fail_at: None,
+            done_at: 20,
+        }) as Box<dyn Node>)
     });
-    let specs = vec![NodeSpec { name: "counter".into(), factory, fault_at_sample: None }];
+    let specs = vec![NodeSpec {
+        name: "counter".into(),
+        factory,
+        fault_at_sample: None,
+    }];
     let run = {
         let (s, k) = (session.clone(), keys.clone());
         tokio::spawn(async move { run_nodes(&s, &k, specs, RestartPolicy::default()).await })
     };
-    wait_until_alive(&session, &keys, &["counter".into()], Duration::from_secs(10)).await.unwrap();
-    let fault = FaultInjection { actor: "counter".into(), at_sample: 6 };
-    publish_raw(&session, &keys.topic(&CONTROL_FAULT), bytes(0, &fault)).await.unwrap();
+    wait_until_alive(
+        &session,
+        &keys,
+        &["counter".into()],
+        Duration::from_secs(10),
+    )
+    .await
+    .unwrap();
+    let fault = FaultInjection {
+        actor: "counter".into(),
+        at_sample: 6,
+    };
+    publish_raw(&session, &keys.topic(&CONTROL_FAULT), bytes(0, &fault))
+        .await
+        .unwrap();
     let report = feed(&session, &keys, run).await;
-    assert_eq!(report.restarts, vec![("counter".to_string(), 1)], "the fault fired never or more than once");
+    assert_eq!(
+        report.restarts,
+        vec![("counter".to_string(), 1)],
+        "the fault fired never or more than once"
+    );
     // chunks 0..=5 were handled; the one stamped 6 made it panic before it was counted
     assert_eq!(*lives.lock().unwrap(), vec![(0, None), (1, Some(6))]);
 }
@@ -117,23 +187,47 @@ async fn failing_more_often_than_the_limit_escalates() {
     let session = open_session(&ZenohConfig::default()).await.unwrap();
     let keys = SessionKeys::new("esc").unwrap();
     let factory = Arc::new(|_: &NodeContext, _: Option<Checkpoint>| {
-        Ok(Box::new(Counter { count: 0, fail_at: Some(1), done_at: u64::MAX }) as Box<dyn Node>)
+        Ok(Box::new(Counter {
+            count: 0,
+            fail_at: Some(1),
+            done_at: u64::MAX,
+        }) as Box<dyn Node>)
     });
-    let specs = vec![NodeSpec { name: "flaky".into(), factory, fault_at_sample: None }];
-    let policy = RestartPolicy { max_restarts: 3, window_s: 30.0, backoff_initial_ms: 1.0, backoff_max_ms: 10.0 };
+    let specs = vec![NodeSpec {
+        name: "flaky".into(),
+        factory,
+        fault_at_sample: None,
+    }];
+    let policy = RestartPolicy {
+        max_restarts: 3,
+        window_s: 30.0,
+        backoff_initial_ms: 1.0,
+        backoff_max_ms: 10.0,
+    };
     let run = {
         let (s, k) = (session.clone(), keys.clone());
         tokio::spawn(async move { run_nodes(&s, &k, specs, policy).await })
     };
-    wait_until_alive(&session, &keys, &["flaky".into()], Duration::from_secs(10)).await.unwrap();
+    wait_until_alive(&session, &keys, &["flaky".into()], Duration::from_secs(10))
+        .await
+        .unwrap();
     let report = feed(&session, &keys, run).await;
     assert_eq!(report.gave_up.as_deref(), Some("flaky"));
-    assert_eq!(report.restarts, vec![("flaky".to_string(), 3)], "restarted {:?}", report.restarts);
+    assert_eq!(
+        report.restarts,
+        vec![("flaky".to_string(), 3)],
+        "restarted {:?}",
+        report.restarts
+    );
 }
 
 #[test]
 fn backoff_doubles_up_to_its_ceiling() {
-    let p = RestartPolicy { backoff_initial_ms: 2.0, backoff_max_ms: 50.0, ..RestartPolicy::default() };
+    let p = RestartPolicy {
+        backoff_initial_ms: 2.0,
+        backoff_max_ms: 50.0,
+        ..RestartPolicy::default()
+    };
     let ms: Vec<u128> = (1..=7).map(|n| p.backoff(n).as_millis()).collect();
     assert_eq!(ms, vec![2, 4, 8, 16, 32, 50, 50]);
 }

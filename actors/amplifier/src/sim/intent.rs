@@ -127,6 +127,8 @@ pub struct CursorPolicy {
     delay_samples: u64,
     error_rate: f64,
     pending: Option<(u64, MotorClass)>,
+    /// The best action as last seen: a new decision is made only when it changes.
+    last_best: MotorClass,
     current: MotorClass,
 }
 
@@ -137,6 +139,7 @@ impl CursorPolicy {
             delay_samples: (reaction_ms * rate_hz / 1000.0).round() as u64,
             error_rate,
             pending: None,
+            last_best: MotorClass::Rest,
             current: MotorClass::Rest,
         }
     }
@@ -167,11 +170,17 @@ impl CursorPolicy {
         cursor: [f64; 2],
         goal: [f64; 2],
     ) -> MotorClass {
-        let mut wanted = Self::best_action(cursor, goal);
-        let decided = self.pending.map(|(_, c)| c).unwrap_or(self.current);
-        if wanted != decided {
-            if wanted != MotorClass::Rest && rng.gen_bool(self.error_rate.clamp(0.0, 1.0)) {
-                wanted = MotorClass::ACTIVE[rng.gen_range(0..4)];
+        let best = Self::best_action(cursor, goal);
+        if best != self.last_best {
+            self.last_best = best;
+            let mut wanted = best;
+            if best != MotorClass::Rest && rng.gen_bool(self.error_rate.clamp(0.0, 1.0)) {
+                // an error: one of the three other actions
+                let others: Vec<MotorClass> = MotorClass::ACTIVE
+                    .into_iter()
+                    .filter(|c| *c != best)
+                    .collect();
+                wanted = others[rng.gen_range(0..others.len())];
             }
             self.pending = Some((sample + self.delay_samples, wanted));
         }
@@ -211,6 +220,29 @@ mod tests {
         }
         assert_eq!(s.class_at(20_500), MotorClass::Rest, "rest between trials");
         assert_eq!(s.total_samples(), 12 * 22_000);
+    }
+
+    #[test]
+    fn errors_happen_at_the_profile_rate_and_are_always_wrong() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut wrong, mut decisions) = (0, 0);
+        for trial in 0..2000u64 {
+            let mut p = CursorPolicy::new(100.0, 1000.0, 0.2);
+            let goal = [[0.5, 0.0], [-0.5, 0.0], [0.0, 0.5], [0.0, -0.5]][(trial % 4) as usize];
+            let best = CursorPolicy::best_action([0.0, 0.0], goal);
+            // the user watches every sample for longer than the reaction delay
+            let mut action = MotorClass::Rest;
+            for t in 0..300 {
+                action = p.step(&mut rng, t, [0.0, 0.0], goal);
+            }
+            decisions += 1;
+            if action != best {
+                wrong += 1;
+                assert_ne!(action, MotorClass::Rest);
+            }
+        }
+        let rate = wrong as f64 / decisions as f64;
+        assert!((rate - 0.2).abs() < 0.03, "error rate {rate}");
     }
 
     #[test]

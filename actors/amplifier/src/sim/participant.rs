@@ -17,6 +17,8 @@ use rand_distr::{Distribution, StandardNormal};
 pub const SIM_RATE_HZ: f64 = 1000.0;
 /// Spatial spread of volume conduction (chord distance on the unit head sphere).
 const CONDUCTION_SIGMA: f64 = 0.30;
+/// Scales the pink-noise generator to unit RMS (its raw output has an RMS of about 0.745).
+const PINK_GAIN: f64 = 1.0 / 0.745;
 /// Spatial extent of a motor site's ERD.
 const SITE_SIGMA: f64 = 0.25;
 
@@ -123,8 +125,9 @@ impl SimParticipant {
             scalp.iter().map(|p| p[0] * p[1].max(0.0).powi(2)).collect();
         eog_vertical.push(-1.2);
         eog_horizontal.push(0.3);
+        // electrode offsets: the participant's own, shifted from day to day (re-gelled electrodes)
         let offsets = (0..n_ch)
-            .map(|_| profile.offset_uv * normal(&mut anatomy))
+            .map(|_| profile.offset_uv * (normal(&mut anatomy) + 0.2 * normal(&mut daily)))
             .collect();
         let gains = (0..n_ch)
             .map(|_| (1.0 + profile.gain_change_per_day * normal(&mut daily)).max(0.2))
@@ -262,7 +265,7 @@ impl SimParticipant {
                     .map(|(w, l)| w * l)
                     .sum();
                 let keep = (1.0 - self.erd_depth * drop.min(1.0)).max(0.05);
-                let v = p.background_uv * 4.0 * s.pink.next(normal(&mut self.rng))
+                let v = p.background_uv * PINK_GAIN * s.pink.next(normal(&mut self.rng))
                     + s.alpha_amp * s.alpha.next(normal(&mut self.rng))
                     + keep
                         * (s.mu_amp * s.mu.next(normal(&mut self.rng))

@@ -55,7 +55,7 @@ impl Profile {
             name: "healthy".into(),
             erd_depth: 0.6,
             erd_tau_ms: 300.0,
-            background_uv: 6.0,
+            background_uv: 15.0,
             alpha_uv: 8.0,
             mu_uv: 6.0,
             beta_uv: 3.0,
@@ -79,7 +79,7 @@ impl Profile {
         Profile {
             name: "low-snr".into(),
             erd_depth: 0.3,
-            background_uv: 8.0,
+            background_uv: 20.0,
             sensor_noise_uv: 2.0,
             reaction_ms: 500.0,
             error_rate: 0.15,
