@@ -1,11 +1,13 @@
 //! The newest N resampled frames, from which each decoder window is cut.
 
-/// A fixed-capacity ring of frame-major frames, written twice so the newest `capacity` frames are always
-/// one contiguous slice.
+/// A fixed-capacity ring of frames kept channel-major: each channel has its own ring, written twice (at
+/// `pos` and `pos + capacity`) so its newest `capacity` values are always one contiguous slice, and a
+/// window is a plain copy per channel.
 #[derive(Debug, Clone)]
 pub struct WindowRing {
     n_channels: usize,
     capacity: usize,
+    /// `data[ch * 2 * capacity + i]`.
     data: Vec<f64>,
     pos: usize,
     filled: u64,
@@ -34,31 +36,31 @@ impl WindowRing {
         self.pos = 0;
     }
 
-    /// Appends frames.
+    /// Appends frames (frame-major).
     pub fn push(&mut self, frames: &[f64]) {
-        let c = self.n_channels;
+        let (c, cap) = (self.n_channels, self.capacity);
         for frame in frames.chunks_exact(c) {
-            let (a, b) = (self.pos * c, (self.pos + self.capacity) * c);
-            self.data[a..a + c].copy_from_slice(frame);
-            self.data[b..b + c].copy_from_slice(frame);
-            self.pos = (self.pos + 1) % self.capacity;
+            for (ch, v) in frame.iter().enumerate() {
+                let base = ch * 2 * cap;
+                self.data[base + self.pos] = *v;
+                self.data[base + self.pos + cap] = *v;
+            }
+            self.pos = (self.pos + 1) % cap;
             self.filled += 1;
         }
     }
 
-    /// The newest `capacity` frames transposed to channel-major (`out[ch * capacity + t]`), or `None` until
-    /// the ring is full.
+    /// The newest `capacity` frames, channel-major (`out[ch * capacity + t]`), or `None` until the ring is
+    /// full.
     pub fn window_channel_major(&self) -> Option<Vec<f32>> {
         if self.filled < self.capacity as u64 {
             return None;
         }
-        let (c, t) = (self.n_channels, self.capacity);
-        let frames = &self.data[self.pos * c..(self.pos + t) * c];
-        let mut out = vec![0f32; c * t];
-        for (ti, frame) in frames.chunks_exact(c).enumerate() {
-            for (ch, v) in frame.iter().enumerate() {
-                out[ch * t + ti] = *v as f32;
-            }
+        let cap = self.capacity;
+        let mut out = Vec::with_capacity(self.n_channels * cap);
+        for ch in 0..self.n_channels {
+            let start = ch * 2 * cap + self.pos;
+            out.extend(self.data[start..start + cap].iter().map(|v| *v as f32));
         }
         Some(out)
     }

@@ -37,20 +37,29 @@ pub fn dsp(seconds: f64, with_scipy: bool) -> Result<()> {
         .flat_map(|f| f[..c].iter().copied())
         .collect();
 
-    let mut chain = Chain::new(&DspConfig::default(), &channels, rate, false)?;
+    // five passes over the same data, each with a fresh chain; the median is the figure
     let chunk = 50;
-    let started = Instant::now();
+    let mut times = Vec::new();
     let mut windows = 0usize;
-    for (k, part) in data.chunks(chunk * c).enumerate() {
-        windows += chain.push((k * chunk) as u64, part)?.windows.len();
+    for _ in 0..5 {
+        let mut chain = Chain::new(&DspConfig::default(), &channels, rate, false)?;
+        let started = Instant::now();
+        windows = 0;
+        for (k, part) in data.chunks(chunk * c).enumerate() {
+            windows += chain.push((k * chunk) as u64, part)?.windows.len();
+        }
+        times.push(started.elapsed().as_secs_f64());
     }
-    let ours = started.elapsed().as_secs_f64();
+    times.sort_by(f64::total_cmp);
+    let ours = times[2];
     println!(
-        "aibmi DSP chain, {c} channels at {rate} Hz, {seconds} s of signal in {chunk}-sample chunks, one core:"
+        "aibmi DSP chain, {c} channels at {rate} Hz, {seconds} s of signal in {chunk}-sample chunks, one core, 5 runs:"
     );
     println!(
-        "  filters + Laplacian + normalisation + resampling + {windows} windows: {ours:.3} s = {:.0}x real time",
-        seconds / ours
+        "  filters + Laplacian + normalisation + resampling + {windows} windows: median {ours:.3} s = {:.0}x real time (best {:.0}x, worst {:.0}x)",
+        seconds / ours,
+        seconds / times[0],
+        seconds / times[4]
     );
     if !with_scipy {
         return Ok(());
