@@ -247,6 +247,33 @@ mod tests {
         );
     }
 
+    /// The commented default manifest states the defaults of the code, key for key.
+    #[test]
+    fn single_toml_shows_the_defaults_of_the_code() {
+        let m = Manifest::load(&root().join("single.toml")).unwrap();
+        let ActorConfig::Dsp(dsp) = &m.actors["dsp"] else {
+            panic!("dsp is not a dsp")
+        };
+        assert_eq!(dsp, &DspConfig::default());
+        assert_eq!(m.file.supervision, RestartPolicy::default());
+        let ActorConfig::Recorder(r) = &m.actors["recorder"] else {
+            panic!("recorder is not a recorder")
+        };
+        assert_eq!(r, &RecorderConfig::new(PathBuf::from("session.mcap")));
+        let ActorConfig::Amplifier(a) = &m.actors["amplifier"] else {
+            panic!("amplifier is not an amplifier")
+        };
+        let text = std::fs::read_to_string(root().join("single.toml")).unwrap();
+        let defaults: AmplifierConfig =
+            toml::from_str("source = { type = \"sim\" }\nwait_for = [\"dsp\", \"recorder\"]")
+                .unwrap();
+        assert_eq!(
+            a, &defaults,
+            "amplifier keys in single.toml differ from the defaults:\n{text}"
+        );
+        assert_eq!(m.file.zenoh, ZenohConfig::default());
+    }
+
     #[test]
     fn invalid_manifests_are_rejected_with_a_reason() {
         let dir = root().join("manifests/invalid");

@@ -23,7 +23,7 @@ impl Qos {
         block: true,
         express: true,
     };
-    /// Previews and status: newest wins, drop under congestion.
+    /// Previews (none yet): newest wins, drop under congestion.
     pub const BEST_EFFORT: Qos = Qos {
         block: false,
         express: false,

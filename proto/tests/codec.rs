@@ -223,3 +223,176 @@ fn huge_declared_lengths_do_not_allocate() {
         Err(DecodeError::Body(_))
     ));
 }
+
+/// One canonical message of every kind, and its bytes as hex: any change to a message's fields or order
+/// changes these and fails the test (then bump PROTOCOL_VERSION and update the table).
+#[test]
+fn golden_bytes_of_every_kind_do_not_drift() {
+    let h = |kind| Header {
+        version: PROTOCOL_VERSION,
+        kind,
+        sample_index: 7,
+        wall_time_ns: 9,
+        seq: 3,
+        epoch: 1,
+    };
+    let ch = ChannelInfo {
+        label: "C3".into(),
+        kind: ChannelKind::Eeg,
+        unit: "uV".into(),
+    };
+    let encoded: Vec<(Kind, Vec<u8>)> = vec![
+        (
+            Kind::StreamInfo,
+            encode(
+                &h(Kind::StreamInfo),
+                &StreamInfo {
+                    source: "s".into(),
+                    rate_hz: 1000.0,
+                    channels: vec![ch],
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::RawChunk,
+            encode(
+                &h(Kind::RawChunk),
+                &RawChunk {
+                    first_sample: 7,
+                    n_channels: 1,
+                    samples: vec![0.5],
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::DspInfo,
+            encode(
+                &h(Kind::DspInfo),
+                &DspInfo {
+                    channels: vec!["C3".into()],
+                    rate_hz: 100.0,
+                    window_samples: 100,
+                    raw_rate_hz: 1000.0,
+                    delay_ms: 40.0,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::EegWindow,
+            encode(
+                &h(Kind::EegWindow),
+                &EegWindow {
+                    end_sample: 1000,
+                    n_channels: 1,
+                    n_samples: 1,
+                    samples: vec![1.0],
+                    bad_channels: vec![0],
+                    after_gap: true,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::Artefacts,
+            encode(
+                &h(Kind::Artefacts),
+                &Artefacts {
+                    first_sample: 7,
+                    n_frames: 50,
+                    non_finite: vec![1],
+                    flat: vec![2],
+                    over_threshold: vec![3],
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::StreamGap,
+            encode(
+                &h(Kind::StreamGap),
+                &StreamGap {
+                    stream: "dsp/window".into(),
+                    from_sample: 1,
+                    to_sample: 2,
+                    reason: GapReason::Restart,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::EndOfStream,
+            encode(
+                &h(Kind::EndOfStream),
+                &EndOfStream {
+                    end_sample: 9,
+                    source: "a".into(),
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::FaultInjection,
+            encode(
+                &h(Kind::FaultInjection),
+                &FaultInjection {
+                    actor: "dsp".into(),
+                    at_sample: 5,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::RejectionReport,
+            encode(
+                &h(Kind::RejectionReport),
+                &RejectionReport {
+                    actor: "dsp".into(),
+                    counts: vec![("k".into(), "garbage".into(), 2)],
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::ActorEvent,
+            encode(
+                &h(Kind::ActorEvent),
+                &ActorEvent {
+                    actor: "dsp".into(),
+                    epoch: 1,
+                    event: ActorEventKind::Restarted { downtime_us: 300 },
+                },
+            )
+            .unwrap(),
+        ),
+    ];
+    let hex = |b: &[u8]| b.iter().map(|x| format!("{x:02x}")).collect::<String>();
+    let golden: [(Kind, &str); 10] = GOLDEN;
+    for ((kind, bytes), (gkind, ghex)) in encoded.iter().zip(golden) {
+        assert_eq!(*kind, gkind);
+        assert_eq!(
+            hex(&bytes[35..]),
+            ghex,
+            "{kind:?} body changed: bump PROTOCOL_VERSION and update GOLDEN"
+        );
+        assert_eq!(bytes[6], *kind as u8);
+    }
+}
+
+const GOLDEN: [(Kind, &str); 10] = [
+    (Kind::StreamInfo, "01730000000000408f400102433300027556"),
+    (Kind::RawChunk, "0701010000003f"),
+    (
+        Kind::DspInfo,
+        "010243330000000000005940640000000000408f400000000000004440",
+    ),
+    (Kind::EegWindow, "fbe8030101010000803f010001"),
+    (Kind::Artefacts, "0732010101020103"),
+    (Kind::StreamGap, "0a6473702f77696e646f77010200"),
+    (Kind::EndOfStream, "090161"),
+    (Kind::FaultInjection, "0364737005"),
+    (Kind::RejectionReport, "0364737001016b076761726261676502"),
+    (Kind::ActorEvent, "036473700102fb2c01"),
+];

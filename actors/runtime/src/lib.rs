@@ -8,7 +8,8 @@
 //! - input arrives decoded and checked; garbage, wrong versions and wrong kinds are counted, logged and
 //!   published as [`aibmi_proto::RejectionReport`], never handed to the node;
 //! - input from all of a node's topics reaches it in arrival order, one message at a time, and the
-//!   subscriber waits while the node is busy (backpressure to the publisher, nothing dropped);
+//!   subscriber waits while the node is busy (backpressure to the publisher, nothing dropped); the queue
+//!   outlives a restart, so a failure loses at most the message that was being handled;
 //! - a liveliness token `aibmi/<session>/alive/<name>` exists while the node is alive;
 //! - when the node panics or fails, its supervisor restarts it with backoff, its config and its last
 //!   checkpoint, and publishes an [`aibmi_proto::ActorEvent`]; too many failures in a window escalate.
