@@ -31,6 +31,33 @@ pub async fn alive_actors(
     names
 }
 
+/// Polls the tokens until every named actor is alive (`want_alive`) or gone; `Err` lists the names not
+/// yet in that state after `timeout`.
+async fn wait_until(
+    session: &zenoh::Session,
+    keys: &SessionKeys,
+    names: &[String],
+    timeout: Duration,
+    want_alive: bool,
+) -> Result<(), Vec<String>> {
+    let deadline = tokio::time::Instant::now() + timeout;
+    loop {
+        let alive = alive_actors(session, keys, Duration::from_millis(500)).await;
+        let pending: Vec<String> = names
+            .iter()
+            .filter(|n| alive.contains(n) != want_alive)
+            .cloned()
+            .collect();
+        if pending.is_empty() {
+            return Ok(());
+        }
+        if tokio::time::Instant::now() >= deadline {
+            return Err(pending);
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
 /// Waits until every named actor holds its token; `Err` lists the missing ones after `timeout`.
 pub async fn wait_until_alive(
     session: &zenoh::Session,
@@ -38,22 +65,7 @@ pub async fn wait_until_alive(
     names: &[String],
     timeout: Duration,
 ) -> Result<(), Vec<String>> {
-    let deadline = tokio::time::Instant::now() + timeout;
-    loop {
-        let alive = alive_actors(session, keys, Duration::from_millis(500)).await;
-        let missing: Vec<String> = names
-            .iter()
-            .filter(|n| !alive.contains(n))
-            .cloned()
-            .collect();
-        if missing.is_empty() {
-            return Ok(());
-        }
-        if tokio::time::Instant::now() >= deadline {
-            return Err(missing);
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
+    wait_until(session, keys, names, timeout, true).await
 }
 
 /// Waits until none of the named actors holds a token; `Err` lists those still alive after `timeout`.
@@ -63,22 +75,7 @@ pub async fn wait_until_gone(
     names: &[String],
     timeout: Duration,
 ) -> Result<(), Vec<String>> {
-    let deadline = tokio::time::Instant::now() + timeout;
-    loop {
-        let alive = alive_actors(session, keys, Duration::from_millis(500)).await;
-        let left: Vec<String> = names
-            .iter()
-            .filter(|n| alive.contains(n))
-            .cloned()
-            .collect();
-        if left.is_empty() {
-            return Ok(());
-        }
-        if tokio::time::Instant::now() >= deadline {
-            return Err(left);
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    wait_until(session, keys, names, timeout, false).await
 }
 
 /// [`wait_until_gone`] from synchronous code inside the runtime (a finished source in its actor).

@@ -7,8 +7,9 @@ use aibmi_proto::{
     encode,
 };
 use aibmi_runtime::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received,
-    RestartPolicy, ZenohConfig, open_session, publish_raw, run_nodes, wait_until_alive,
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox,
+    Received, RestartPolicy, RunReport, Session, ZenohConfig, open_session, publish_raw, run_nodes,
+    wait_until_alive,
 };
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -75,12 +76,60 @@ fn chunk(sample: u64) -> Vec<u8> {
     )
 }
 
+/// A counter factory: the first life fails at message `first_life_fails_at` (if any), every life finishes
+/// at `done_at`; each life's epoch and checkpoint are written into the returned list.
+fn counter(
+    first_life_fails_at: Option<u64>,
+    every_life_fails_at: Option<u64>,
+    done_at: u64,
+) -> (NodeFactory, Lives) {
+    let lives: Lives = Arc::default();
+    let seen = lives.clone();
+    let factory: NodeFactory = Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
+        let start = cp.and_then(|c| c.downcast_ref::<u64>().copied());
+        seen.lock().unwrap().push((ctx.epoch, start));
+        let fail_at = if ctx.epoch == 0 {
+            first_life_fails_at.or(every_life_fails_at)
+        } else {
+            every_life_fails_at
+        };
+        Ok(Box::new(Counter {
+            count: start.unwrap_or(0),
+            fail_at,
+            done_at,
+        }) as Box<dyn Node>)
+    });
+    (factory, lives)
+}
+
+type Run = tokio::task::JoinHandle<Result<RunReport, String>>;
+
+/// Opens an in-process session and runs one node named `name` under a supervisor; returns once it is alive.
+async fn start(
+    session_name: &str,
+    name: &str,
+    factory: NodeFactory,
+    policy: RestartPolicy,
+) -> (Session, SessionKeys, Run) {
+    let session = open_session(&ZenohConfig::default()).await.unwrap();
+    let keys = SessionKeys::new(session_name).unwrap();
+    let specs = vec![NodeSpec {
+        name: name.into(),
+        factory,
+        fault_at_sample: None,
+    }];
+    let run = {
+        let (s, k) = (session.clone(), keys.clone());
+        tokio::spawn(async move { run_nodes(&s, &k, specs, policy).await })
+    };
+    wait_until_alive(&session, &keys, &[name.into()], Duration::from_secs(10))
+        .await
+        .unwrap();
+    (session, keys, run)
+}
+
 /// Publishes chunks until the run ends (or 30 s pass).
-async fn feed(
-    session: &aibmi_runtime::Session,
-    keys: &SessionKeys,
-    run: tokio::task::JoinHandle<Result<aibmi_runtime::RunReport, String>>,
-) -> aibmi_runtime::RunReport {
+async fn feed(session: &Session, keys: &SessionKeys, run: Run) -> RunReport {
     let key = keys.topic(&EEG_RAW);
     let mut sample = 0;
     let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
@@ -95,37 +144,8 @@ async fn feed(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_restarted_node_gets_the_checkpoint_of_its_previous_life() {
-    let session = open_session(&ZenohConfig::default()).await.unwrap();
-    let keys = SessionKeys::new("cp").unwrap();
-    let lives: Lives = Arc::default();
-    let seen = lives.clone();
-    let factory = Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
-        let start = cp.and_then(|c| c.downcast_ref::<u64>().copied());
-        seen.lock().unwrap().push((ctx.epoch, start));
-        let fail_at = if ctx.epoch == 0 { Some(5) } else { None };
-        Ok(Box::new(Counter {
-            count: start.unwrap_or(0),
-            fail_at,
-            done_at: 12,
-        }) as Box<dyn Node>)
-    });
-    let specs = vec![NodeSpec {
-        name: "counter".into(),
-        factory,
-        fault_at_sample: None,
-    }];
-    let run = {
-        let (s, k) = (session.clone(), keys.clone());
-        tokio::spawn(async move { run_nodes(&s, &k, specs, RestartPolicy::default()).await })
-    };
-    wait_until_alive(
-        &session,
-        &keys,
-        &["counter".into()],
-        Duration::from_secs(10),
-    )
-    .await
-    .unwrap();
+    let (factory, lives) = counter(Some(5), None, 12);
+    let (session, keys, run) = start("cp", "counter", factory, RestartPolicy::default()).await;
     let report = feed(&session, &keys, run).await;
     assert_eq!(report.restarts, vec![("counter".to_string(), 1)]);
     assert!(report.gave_up.is_none());
@@ -135,36 +155,8 @@ async fn a_restarted_node_gets_the_checkpoint_of_its_previous_life() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_fault_requested_on_the_control_topic_fires_once_at_its_sample() {
-    let session = open_session(&ZenohConfig::default()).await.unwrap();
-    let keys = SessionKeys::new("ctl").unwrap();
-    let lives: Lives = Arc::default();
-    let seen = lives.clone();
-    let factory = Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
-        let start = cp.and_then(|c| c.downcast_ref::<u64>().copied());
-        seen.lock().unwrap().push((ctx.epoch, start));
-        Ok(Box::new(Counter {
-            count: start.unwrap_or(0),
-            fail_at: None,
-            done_at: 20,
-        }) as Box<dyn Node>)
-    });
-    let specs = vec![NodeSpec {
-        name: "counter".into(),
-        factory,
-        fault_at_sample: None,
-    }];
-    let run = {
-        let (s, k) = (session.clone(), keys.clone());
-        tokio::spawn(async move { run_nodes(&s, &k, specs, RestartPolicy::default()).await })
-    };
-    wait_until_alive(
-        &session,
-        &keys,
-        &["counter".into()],
-        Duration::from_secs(10),
-    )
-    .await
-    .unwrap();
+    let (factory, lives) = counter(None, None, 20);
+    let (session, keys, run) = start("ctl", "counter", factory, RestartPolicy::default()).await;
     let fault = FaultInjection {
         actor: "counter".into(),
         at_sample: 6,
@@ -184,33 +176,14 @@ async fn a_fault_requested_on_the_control_topic_fires_once_at_its_sample() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn failing_more_often_than_the_limit_escalates() {
-    let session = open_session(&ZenohConfig::default()).await.unwrap();
-    let keys = SessionKeys::new("esc").unwrap();
-    let factory = Arc::new(|_: &NodeContext, _: Option<Checkpoint>| {
-        Ok(Box::new(Counter {
-            count: 0,
-            fail_at: Some(1),
-            done_at: u64::MAX,
-        }) as Box<dyn Node>)
-    });
-    let specs = vec![NodeSpec {
-        name: "flaky".into(),
-        factory,
-        fault_at_sample: None,
-    }];
+    let (factory, lives) = counter(None, Some(1), u64::MAX);
     let policy = RestartPolicy {
         max_restarts: 3,
         window_s: 30.0,
         backoff_initial_ms: 1.0,
         backoff_max_ms: 10.0,
     };
-    let run = {
-        let (s, k) = (session.clone(), keys.clone());
-        tokio::spawn(async move { run_nodes(&s, &k, specs, policy).await })
-    };
-    wait_until_alive(&session, &keys, &["flaky".into()], Duration::from_secs(10))
-        .await
-        .unwrap();
+    let (session, keys, run) = start("esc", "flaky", factory, policy).await;
     let report = feed(&session, &keys, run).await;
     assert_eq!(report.gave_up.as_deref(), Some("flaky"));
     assert_eq!(
@@ -218,6 +191,11 @@ async fn failing_more_often_than_the_limit_escalates() {
         vec![("flaky".to_string(), 3)],
         "restarted {:?}",
         report.restarts
+    );
+    assert_eq!(
+        lives.lock().unwrap().len(),
+        4,
+        "first life and three restarts"
     );
 }
 
