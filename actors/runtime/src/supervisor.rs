@@ -192,6 +192,9 @@ impl Actor for Supervisor {
                 .spawn(&spec.name, &myself)
                 .await
                 .map_err(|e| format!("{} did not start: {e}", spec.name))?;
+        }
+        // announced once all are up, so that a recorder among them hears every start
+        for spec in &args.specs {
             state.publish(&spec.name, 0, ActorEventKind::Started);
         }
         Ok(state)
