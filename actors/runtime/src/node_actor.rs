@@ -64,7 +64,6 @@ pub(crate) struct NodeState {
     keys: SessionKeys,
     publishers: HashMap<String, zenoh::pubsub::Publisher<'static>>,
     session: zenoh::Session,
-    own_keys: Vec<String>,
     hears_everything: bool,
     seq: HashMap<String, u64>,
     epoch: u32,
@@ -375,7 +374,6 @@ impl Actor for NodeActor {
             keys,
             publishers: HashMap::new(),
             session,
-            own_keys,
             hears_everything,
             seq: HashMap::new(),
             epoch,
@@ -525,13 +523,5 @@ impl NodeActor {
         let flow = merge(flow, state.flush(out)?);
         state.save_checkpoint();
         Ok(flow)
-    }
-}
-
-impl NodeState {
-    /// Keys this node publishes on (for tests and logs).
-    #[allow(dead_code)]
-    pub fn own_keys(&self) -> &[String] {
-        &self.own_keys
     }
 }
