@@ -100,6 +100,14 @@ pub const DSP_END: Topic = Topic {
     qos: Qos::RELIABLE,
     per_actor: false,
 };
+/// The operator ends the session (Ctrl-C on any host): sources end their streams, the rest finishes
+/// as the ends arrive.
+pub const CONTROL_STOP: Topic = Topic {
+    suffix: "control/stop",
+    kind: Kind::EndOfStream,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Fault injection requests (tests).
 pub const CONTROL_FAULT: Topic = Topic {
     suffix: "control/fault",
@@ -123,7 +131,7 @@ pub const STATUS_ACTORS: Topic = Topic {
 };
 
 /// Every data topic above (liveliness keys are not topics).
-pub const ALL_TOPICS: [Topic; 11] = [
+pub const ALL_TOPICS: [Topic; 12] = [
     EEG_RAW,
     EEG_INFO,
     EEG_END,
@@ -133,6 +141,7 @@ pub const ALL_TOPICS: [Topic; 11] = [
     DSP_ARTEFACTS,
     DSP_GAP,
     CONTROL_FAULT,
+    CONTROL_STOP,
     STATUS_REJECTIONS,
     STATUS_ACTORS,
 ];

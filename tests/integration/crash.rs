@@ -1,5 +1,5 @@
 //! A recorder killed without warning (SIGKILL, no unwinding) loses at most its last second: the file it
-//! leaves is read back up to the last flush.
+//! leaves is read back up to the last flush. Ctrl-C stops a session properly.
 
 use crate::support::{aibmi, inspect, manifest};
 use std::process::Stdio;
@@ -54,4 +54,85 @@ config = { path = "crash.mcap", flush_ms = 500 }
         "kept only {kept_s} s of about {streamed_s} s"
     );
     assert!(kept_s <= streamed_s + 0.1);
+}
+
+#[test]
+fn ctrl_c_ends_a_realtime_session_with_a_finished_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = manifest(
+        dir.path(),
+        "stop.toml",
+        r#"
+session = "stop"
+[actors.amplifier]
+kind = "amplifier"
+config = { source = { type = "sim", seed = 4, duration_s = 600.0 }, speed = "realtime", wait_for = ["dsp", "recorder"] }
+[actors.dsp]
+kind = "dsp"
+[actors.recorder]
+kind = "recorder"
+config = { path = "stop.mcap" }
+"#,
+    );
+    let mut child = aibmi()
+        .args(["run", "--manifest"])
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let interrupted = Instant::now();
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let exit = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the session did not stop after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    println!(
+        "stopped {:.2} s after Ctrl-C",
+        interrupted.elapsed().as_secs_f64()
+    );
+    assert!(exit.success(), "exit status {exit}");
+    let ins = inspect(&dir.path().join("stop.mcap"));
+    assert!(
+        ins["damaged_tail"].is_null(),
+        "the recording was not finished: {}",
+        ins["damaged_tail"]
+    );
+    let kept = ins["raw"]["samples_per_channel"].as_u64().unwrap();
+    assert!(
+        (2_000..4_000).contains(&kept),
+        "{kept} samples for about 3 s"
+    );
+    let end = ins["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["key"].as_str().unwrap().ends_with("/eeg/end"))
+        .expect("no end of stream");
+    assert_eq!(
+        end["sample_range"][0].as_u64().unwrap(),
+        kept,
+        "the end of stream is where the samples end"
+    );
+    assert!(
+        ins["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["key"].as_str().unwrap().ends_with("/dsp/end"))
+    );
 }

@@ -128,6 +128,19 @@ impl Node for AmplifierNode {
         Ok(Flow::Wait)
     }
 
+    fn on_stop(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
+        out.publish(
+            &EEG_END,
+            self.next_sample,
+            &EndOfStream {
+                end_sample: self.next_sample,
+                source: self.name.clone(),
+            },
+        );
+        tracing::info!(actor = %self.name, samples = self.next_sample, "stream ended by the operator");
+        Ok(Flow::Done)
+    }
+
     fn tick(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
         let rate = self.source.info().rate_hz;
         if self.next_sample >= self.next_info {

@@ -133,6 +133,12 @@ pub trait Node: Send + 'static {
     /// Handles one input message.
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError>;
 
+    /// The operator asked the session to stop (the `control/stop` topic). Sources end their stream here;
+    /// the default keeps going until the node's inputs end.
+    fn on_stop(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        Ok(Flow::Wait)
+    }
+
     /// Produces output without input (sources). Called when the last [`Flow`] asked for it.
     fn tick(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
         Ok(Flow::Wait)

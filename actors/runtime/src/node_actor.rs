@@ -5,7 +5,7 @@ use crate::node::{
     Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received,
 };
 use crate::rejections::Rejections;
-use aibmi_proto::keys::{CONTROL_FAULT, STATUS_REJECTIONS, topic_by_suffix};
+use aibmi_proto::keys::{CONTROL_FAULT, CONTROL_STOP, STATUS_REJECTIONS, topic_by_suffix};
 use aibmi_proto::{AnyMessage, SessionKeys, Topic, decode_any};
 use ractor::{Actor, ActorProcessingErr, ActorRef, RpcReplyPort};
 use std::collections::HashMap;
@@ -307,6 +307,7 @@ impl Actor for NodeActor {
         };
         if !hears_everything {
             input_keys.push(keys.topic(&CONTROL_FAULT));
+            input_keys.push(keys.topic(&CONTROL_STOP));
         }
         let own_keys: Vec<String> = node
             .outputs()
@@ -502,7 +503,20 @@ impl NodeActor {
         } else if topic == CONTROL_FAULT && !state.hears_everything {
             return Ok(Flow::Wait);
         }
-        if topic != CONTROL_FAULT {
+        let mut stop_flow = Flow::Wait;
+        if topic == CONTROL_STOP {
+            tracing::info!(actor = %state.name, "stop requested");
+            let mut out = Outbox::default();
+            stop_flow = match state.node.on_stop(&mut out) {
+                Ok(flow) => flow,
+                Err(e) => return Err(format!("{}: {e}", state.name).into()),
+            };
+            stop_flow = merge(stop_flow, state.flush(out)?);
+            if !state.hears_everything {
+                return Ok(stop_flow);
+            }
+        }
+        if topic != CONTROL_FAULT && topic != CONTROL_STOP {
             state.check_fault(message.header.sample_index);
         }
         let mut out = Outbox::default();
@@ -520,7 +534,7 @@ impl NodeActor {
             }
             Err(NodeError::Fatal(why)) => return Err(format!("{}: {why}", state.name).into()),
         };
-        let flow = merge(flow, state.flush(out)?);
+        let flow = merge(merge(flow, stop_flow), state.flush(out)?);
         state.save_checkpoint();
         Ok(flow)
     }

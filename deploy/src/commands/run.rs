@@ -62,6 +62,45 @@ async fn progress(
     Ok((guard, task))
 }
 
+/// The first Ctrl-C (SIGINT) asks the whole session, on every host, to stop: sources end their streams,
+/// everything downstream finishes and the recordings are closed properly. A second one exits at once.
+async fn stop_on_ctrl_c(session: aibmi_runtime::Session, keys: SessionKeys) {
+    if tokio::signal::ctrl_c().await.is_err() {
+        return;
+    }
+    eprintln!("stopping the session (Ctrl-C again to quit at once)");
+    let header = aibmi_proto::Header {
+        version: aibmi_proto::PROTOCOL_VERSION,
+        kind: aibmi_proto::Kind::EndOfStream,
+        sample_index: 0,
+        wall_time_ns: 0,
+        seq: 0,
+        epoch: 0,
+    };
+    let stop = aibmi_proto::EndOfStream {
+        end_sample: 0,
+        source: "operator".into(),
+    };
+    match aibmi_proto::encode(&header, &stop) {
+        Ok(bytes) => {
+            if let Err(e) = aibmi_runtime::publish_raw(
+                &session,
+                &keys.topic(&aibmi_proto::keys::CONTROL_STOP),
+                bytes,
+            )
+            .await
+            {
+                eprintln!("could not ask the session to stop: {e}");
+            }
+        }
+        Err(e) => eprintln!("could not ask the session to stop: {e}"),
+    }
+    if tokio::signal::ctrl_c().await.is_ok() {
+        eprintln!("quitting without waiting for the actors");
+        std::process::exit(130);
+    }
+}
+
 /// Runs the actors of `host` (or all of them) until they finish; prints a summary of each recording.
 pub async fn run(
     manifest_path: &Path,
@@ -100,9 +139,11 @@ pub async fn run(
     };
     let started = std::time::Instant::now();
     tracing::info!(session = %keys.session(), actors = ?names, "starting");
+    let stopper = tokio::spawn(stop_on_ctrl_c(session.clone(), keys.clone()));
     let report = run_nodes(&session, &keys, specs, manifest.file.supervision.clone())
         .await
         .map_err(anyhow::Error::msg)?;
+    stopper.abort();
     let wall = started.elapsed().as_secs_f64();
     drop(_progress);
     session
