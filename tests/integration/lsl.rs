@@ -31,7 +31,7 @@ fn lsl_inlet_reads_a_pylsl_outlet_in_a_private_network_namespace() {
     let script = dir.path().join("outlet.py");
     std::fs::write(&script, OUTLET).unwrap();
     let shell = format!(
-        "ip link set lo up && (python3 {script} &) && sleep 1 && {bin} lsl pull --name AibmiTestAmp --frames 300 --timeout-s 10 --library {lib}",
+        "ip link set lo up && (python3 {script} & echo $! > {script}.pid) && sleep 1 && {bin} lsl pull --name AibmiTestAmp --frames 300 --timeout-s 10 --library {lib}; status=$?; kill $(cat {script}.pid); exit $status",
         script = script.display(),
         bin = env!("CARGO_BIN_EXE_aibmi"),
         lib = liblsl(),
@@ -64,4 +64,88 @@ fn lsl_inlet_reads_a_pylsl_outlet_in_a_private_network_namespace() {
     );
     assert_eq!(first[1].as_f64().unwrap(), -a);
     assert_eq!(last[2].as_f64().unwrap(), 7.0);
+}
+
+/// The whole path from a live LSL amplifier: LSL -> amplifier actor -> DSP -> recorder, stopped with
+/// Ctrl-C, all inside a private network namespace.
+#[test]
+fn a_live_lsl_stream_is_recorded_and_processed_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("outlet.py");
+    std::fs::write(&script, OUTLET).unwrap();
+    let manifest = crate::support::manifest(
+        dir.path(),
+        "lsl.toml",
+        &format!(
+            r#"
+session = "lsl"
+[actors.amplifier]
+kind = "amplifier"
+config = {{ source = {{ type = "lsl", name = "AibmiTestAmp", library = "{lib}", resolve_timeout_s = 10.0 }}, wait_for = ["dsp", "recorder"] }}
+[actors.dsp]
+kind = "dsp"
+[actors.recorder]
+kind = "recorder"
+config = {{ path = "lsl.mcap" }}
+"#,
+            lib = liblsl()
+        ),
+    );
+    let shell = format!(
+        "ip link set lo up && (python3 {script} & echo $! > {script}.pid) && sleep 1 && ({bin} run --manifest {manifest} --out {out} > {out}/run.log 2>&1 & echo $! > {out}/pid) && sleep 5 && kill -INT $(cat {out}/pid) && while kill -0 $(cat {out}/pid) 2>/dev/null; do sleep 0.1; done; kill $(cat {script}.pid); true",
+        script = script.display(),
+        bin = env!("CARGO_BIN_EXE_aibmi"),
+        manifest = manifest.display(),
+        out = dir.path().display(),
+    );
+    let is_root = run_ok(Command::new("id").arg("-u"))
+        .stdout
+        .starts_with(b"0\n");
+    let mut unshare = Command::new("unshare");
+    unshare.arg("--net");
+    if !is_root {
+        unshare.arg("--map-root-user");
+    }
+    run_ok(unshare.args(["sh", "-c", &shell]).env("RUST_LOG", "warn"));
+    let log = std::fs::read_to_string(dir.path().join("run.log")).unwrap_or_default();
+    let ins = crate::support::inspect(&dir.path().join("lsl.mcap"));
+    assert!(
+        ins["damaged_tail"].is_null(),
+        "unfinished recording; log:\n{log}"
+    );
+    let raw = &ins["raw"];
+    assert_eq!(raw["rate_hz"], 500.0, "log:\n{log}");
+    assert_eq!(raw["channels"], 3);
+    let samples = raw["samples_per_channel"].as_u64().unwrap();
+    println!(
+        "recorded {samples} live samples ({:.1} s at 500 Hz)",
+        samples as f64 / 500.0
+    );
+    assert!(
+        samples >= 1000,
+        "only {samples} samples in about 4 s; log:\n{log}"
+    );
+    assert!(raw["discontinuities"].as_array().unwrap().is_empty());
+    // windows every 50 ms once a second of signal is in
+    let w = &ins["windows"];
+    assert!(w["count"].as_u64().unwrap() >= 20, "{w}");
+    assert_eq!(w["stride"], 25, "50 ms at 500 Hz");
+    assert_eq!(w["in_order"], true);
+    // the outlet's counter arrives in order, sample by sample
+    let mut previous: Option<f32> = None;
+    let mut checked = 0;
+    aibmi_recorder::read_messages(&dir.path().join("lsl.mcap"), |m| {
+        if let aibmi_proto::AnyMessage::RawChunk(c) = &m.message.body {
+            for t in 0..c.n_frames() {
+                let v = c.frame(t)[0];
+                if let Some(p) = previous {
+                    assert_eq!(v, p + 1.0, "LSL samples lost or repeated");
+                }
+                previous = Some(v);
+                checked += 1;
+            }
+        }
+    })
+    .unwrap();
+    assert_eq!(checked, samples);
 }
