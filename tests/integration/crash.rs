@@ -5,33 +5,41 @@ use crate::support::{aibmi, inspect, manifest};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-#[test]
-fn a_killed_session_keeps_everything_but_the_last_second() {
-    let dir = tempfile::tempdir().unwrap();
+/// Starts `aibmi run` on a real-time simulated session (60 s) recording into `<dir>/<name>.mcap`, flushed
+/// every 500 ms.
+fn spawn_realtime_session(dir: &std::path::Path, name: &str) -> std::process::Child {
     let path = manifest(
-        dir.path(),
-        "crash.toml",
-        r#"
-session = "crash"
+        dir,
+        &format!("{name}.toml"),
+        &format!(
+            r#"
+session = "{name}"
 [actors.amplifier]
 kind = "amplifier"
-config = { source = { type = "sim", seed = 4, duration_s = 60.0 }, speed = "realtime", wait_for = ["dsp", "recorder"] }
+config = {{ source = {{ type = "sim", seed = 4, duration_s = 60.0 }}, speed = "realtime", wait_for = ["dsp", "recorder"] }}
 [actors.dsp]
 kind = "dsp"
 [actors.recorder]
 kind = "recorder"
-config = { path = "crash.mcap", flush_ms = 500 }
-"#,
+config = {{ path = "{name}.mcap", flush_ms = 500 }}
+"#
+        ),
     );
-    let mut child = aibmi()
+    aibmi()
         .args(["run", "--manifest"])
         .arg(&path)
         .arg("--out")
-        .arg(dir.path())
+        .arg(dir)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
-        .unwrap();
+        .unwrap()
+}
+
+#[test]
+fn a_killed_session_keeps_everything_but_the_last_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = spawn_realtime_session(dir.path(), "crash");
     let recording = dir.path().join("crash.mcap");
     let started = Instant::now();
     while !recording.exists() && started.elapsed() < Duration::from_secs(20) {
@@ -59,30 +67,7 @@ config = { path = "crash.mcap", flush_ms = 500 }
 #[test]
 fn ctrl_c_ends_a_realtime_session_with_a_finished_recording() {
     let dir = tempfile::tempdir().unwrap();
-    let path = manifest(
-        dir.path(),
-        "stop.toml",
-        r#"
-session = "stop"
-[actors.amplifier]
-kind = "amplifier"
-config = { source = { type = "sim", seed = 4, duration_s = 600.0 }, speed = "realtime", wait_for = ["dsp", "recorder"] }
-[actors.dsp]
-kind = "dsp"
-[actors.recorder]
-kind = "recorder"
-config = { path = "stop.mcap" }
-"#,
-    );
-    let mut child = aibmi()
-        .args(["run", "--manifest"])
-        .arg(&path)
-        .arg("--out")
-        .arg(dir.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_realtime_session(dir.path(), "stop");
     std::thread::sleep(Duration::from_secs(3));
     let interrupted = Instant::now();
     let status = std::process::Command::new("kill")

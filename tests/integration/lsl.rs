@@ -18,6 +18,20 @@ while time.time() - t0 < 15:
     time.sleep(0.02)
 "#;
 
+/// Runs a shell command in a new network namespace with only its own loopback: root makes the namespace
+/// directly, anyone else through a user namespace where they are root.
+fn in_private_netns(shell: &str) -> std::process::Output {
+    let is_root = run_ok(Command::new("id").arg("-u"))
+        .stdout
+        .starts_with(b"0\n");
+    let mut unshare = Command::new("unshare");
+    unshare.arg("--net");
+    if !is_root {
+        unshare.arg("--map-root-user");
+    }
+    run_ok(unshare.args(["sh", "-c", shell]).env("RUST_LOG", "warn"))
+}
+
 fn liblsl() -> String {
     let out = run_ok(Command::new("python3").arg("-c").arg(
         "import os, pylsl; print(os.path.join(os.path.dirname(pylsl.__file__), 'lib', 'liblsl.so'))",
@@ -36,16 +50,7 @@ fn lsl_inlet_reads_a_pylsl_outlet_in_a_private_network_namespace() {
         bin = env!("CARGO_BIN_EXE_aibmi"),
         lib = liblsl(),
     );
-    // root makes the namespace directly; anyone else through a user namespace where they are root
-    let is_root = run_ok(Command::new("id").arg("-u"))
-        .stdout
-        .starts_with(b"0\n");
-    let mut unshare = Command::new("unshare");
-    unshare.arg("--net");
-    if !is_root {
-        unshare.arg("--map-root-user");
-    }
-    let out = run_ok(unshare.args(["sh", "-c", &shell]).env("RUST_LOG", "warn"));
+    let out = in_private_netns(&shell);
     let stdout = String::from_utf8_lossy(&out.stdout);
     let line = stdout.lines().last().expect("no output");
     let v: serde_json::Value = serde_json::from_str(line).expect("no JSON");
@@ -98,15 +103,7 @@ config = {{ path = "lsl.mcap" }}
         manifest = manifest.display(),
         out = dir.path().display(),
     );
-    let is_root = run_ok(Command::new("id").arg("-u"))
-        .stdout
-        .starts_with(b"0\n");
-    let mut unshare = Command::new("unshare");
-    unshare.arg("--net");
-    if !is_root {
-        unshare.arg("--map-root-user");
-    }
-    run_ok(unshare.args(["sh", "-c", &shell]).env("RUST_LOG", "warn"));
+    in_private_netns(&shell);
     let log = std::fs::read_to_string(dir.path().join("run.log")).unwrap_or_default();
     let ins = crate::support::inspect(&dir.path().join("lsl.mcap"));
     assert!(

@@ -105,6 +105,19 @@ impl AmplifierNode {
     }
 }
 
+impl AmplifierNode {
+    /// Publishes the end of the stream at the current sample and finishes.
+    fn end_stream(&self, out: &mut Outbox, why: &str) -> Flow {
+        let end = EndOfStream {
+            end_sample: self.next_sample,
+            source: self.name.clone(),
+        };
+        out.publish(&EEG_END, self.next_sample, &end);
+        tracing::info!(actor = %self.name, samples = self.next_sample, "{why}");
+        Flow::Done
+    }
+}
+
 impl Node for AmplifierNode {
     fn inputs(&self) -> Inputs {
         Inputs::Topics(Vec::new())
@@ -129,16 +142,7 @@ impl Node for AmplifierNode {
     }
 
     fn on_stop(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
-        out.publish(
-            &EEG_END,
-            self.next_sample,
-            &EndOfStream {
-                end_sample: self.next_sample,
-                source: self.name.clone(),
-            },
-        );
-        tracing::info!(actor = %self.name, samples = self.next_sample, "stream ended by the operator");
-        Ok(Flow::Done)
+        Ok(self.end_stream(out, "stream ended by the operator"))
     }
 
     fn tick(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
@@ -153,18 +157,7 @@ impl Node for AmplifierNode {
             .read(self.chunk_frames, &mut self.buffer)
             .map_err(|e| NodeError::Fatal(e.to_string()))?;
         match outcome {
-            ReadOutcome::End => {
-                out.publish(
-                    &EEG_END,
-                    self.next_sample,
-                    &EndOfStream {
-                        end_sample: self.next_sample,
-                        source: self.name.clone(),
-                    },
-                );
-                tracing::info!(actor = %self.name, samples = self.next_sample, "end of stream");
-                Ok(Flow::Done)
-            }
+            ReadOutcome::End => Ok(self.end_stream(out, "end of stream")),
             ReadOutcome::Pending => Ok(Flow::After(LIVE_POLL)),
             ReadOutcome::Frames(n) => {
                 let chunk = RawChunk {
