@@ -9,3 +9,4 @@ mod fault_injection;
 mod lsl;
 mod support;
 mod two_processes;
+mod workspace;
