@@ -88,6 +88,17 @@ pub fn encode<T: Message>(header: &Header, body: &T) -> Result<Vec<u8>, EncodeEr
     Ok(out)
 }
 
+/// Fills in the sender's fields of an already encoded message (wall time, sequence number, restart
+/// epoch), so a publisher can stamp it at the moment of sending. Bytes shorter than a header are left alone.
+pub fn stamp(bytes: &mut [u8], wall_time_ns: u64, seq: u64, epoch: u32) {
+    if bytes.len() < HEADER_LEN {
+        return;
+    }
+    bytes[15..23].copy_from_slice(&wall_time_ns.to_le_bytes());
+    bytes[23..31].copy_from_slice(&seq.to_le_bytes());
+    bytes[31..35].copy_from_slice(&epoch.to_le_bytes());
+}
+
 /// Reads and checks the header alone: magic, version and a known kind.
 pub fn decode_header(bytes: &[u8]) -> Result<Header, DecodeError> {
     if bytes.len() < HEADER_LEN {

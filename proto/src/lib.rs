@@ -15,7 +15,7 @@ pub mod messages;
 pub mod montage;
 pub mod schema;
 
-pub use codec::{DecodeError, EncodeError, decode, decode_any, decode_header, encode};
+pub use codec::{DecodeError, EncodeError, decode, decode_any, decode_header, encode, stamp};
 pub use envelope::{Envelope, Header, Kind, PROTOCOL_VERSION};
 pub use keys::{Qos, SessionKeys, Topic};
 pub use messages::*;

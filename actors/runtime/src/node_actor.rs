@@ -124,10 +124,7 @@ impl NodeState {
         for (topic, _sample, mut bytes) in std::mem::take(&mut out.items) {
             let key = self.keys.topic_of(&topic, &self.name);
             let seq = self.seq.entry(key.clone()).or_insert(0);
-            // header layout: magic 4, version 2, kind 1, sample 8, wall 8, seq 8, epoch 4
-            bytes[15..23].copy_from_slice(&now_ns().to_le_bytes());
-            bytes[23..31].copy_from_slice(&seq.to_le_bytes());
-            bytes[31..35].copy_from_slice(&self.epoch.to_le_bytes());
+            aibmi_proto::stamp(&mut bytes, now_ns(), *seq, self.epoch);
             *seq += 1;
             let echo = self.hears_everything.then(|| bytes.clone());
             let publisher = self.publisher_for(&topic)?;
@@ -488,6 +485,9 @@ impl NodeActor {
                 return Ok(Flow::Wait);
             }
         };
+        // Control topics are the runtime's; a node that hears everything also gets them as messages.
+        let is_control = topic == CONTROL_FAULT || topic == CONTROL_STOP;
+        let mut control_flow = Flow::Wait;
         if let AnyMessage::FaultInjection(f) = &message.body
             && f.actor == state.name
         {
@@ -497,26 +497,20 @@ impl NodeActor {
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
                 .fault_at = Some(f.at_sample);
-            if !state.hears_everything {
-                return Ok(Flow::Wait);
-            }
-        } else if topic == CONTROL_FAULT && !state.hears_everything {
-            return Ok(Flow::Wait);
         }
-        let mut stop_flow = Flow::Wait;
         if topic == CONTROL_STOP {
             tracing::info!(actor = %state.name, "stop requested");
             let mut out = Outbox::default();
-            stop_flow = match state.node.on_stop(&mut out) {
-                Ok(flow) => flow,
-                Err(e) => return Err(format!("{}: {e}", state.name).into()),
-            };
-            stop_flow = merge(stop_flow, state.flush(out)?);
-            if !state.hears_everything {
-                return Ok(stop_flow);
-            }
+            let flow = state
+                .node
+                .on_stop(&mut out)
+                .map_err(|e| format!("{}: {e}", state.name))?;
+            control_flow = merge(flow, state.flush(out)?);
         }
-        if topic != CONTROL_FAULT && topic != CONTROL_STOP {
+        if is_control && !state.hears_everything {
+            return Ok(control_flow);
+        }
+        if !is_control {
             state.check_fault(message.header.sample_index);
         }
         let mut out = Outbox::default();
@@ -534,7 +528,7 @@ impl NodeActor {
             }
             Err(NodeError::Fatal(why)) => return Err(format!("{}: {why}", state.name).into()),
         };
-        let flow = merge(merge(flow, stop_flow), state.flush(out)?);
+        let flow = merge(merge(flow, control_flow), state.flush(out)?);
         state.save_checkpoint();
         Ok(flow)
     }
