@@ -81,6 +81,52 @@ enum Command {
         #[command(subcommand)]
         command: LslCommand,
     },
+    /// Train models.
+    Train {
+        #[command(subcommand)]
+        command: TrainCommand,
+    },
+    /// Evaluate models on labelled data.
+    Eval {
+        #[command(subcommand)]
+        command: EvalCommand,
+    },
+    /// The Kalman filter offline.
+    Kf {
+        #[command(subcommand)]
+        command: KfCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum TrainCommand {
+    /// Train EEGNet (k-fold) and write a decoder directory (ONNX model, seed Kalman filter, manifest).
+    Eegnet(commands::train::EegnetArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum EvalCommand {
+    /// Window- and trial-level accuracy and confusion of a decoder on labelled data.
+    Decoder {
+        /// The decoder directory.
+        #[arg(long)]
+        decoder: PathBuf,
+        /// EDF files, .mcap recordings or sim:PROFILE[:SEED[:MINUTES]].
+        #[arg(long, num_args = 1.., required = true)]
+        data: Vec<String>,
+        /// Label map (TOML) for EDF annotations; the built-in EEGMMIDB map otherwise.
+        #[arg(long)]
+        labels: Option<PathBuf>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum KfCommand {
+    /// Decode recorded arrays tick by tick with the actors' KF/CLDA code.
+    Run(commands::kf::KfRunArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -119,6 +165,30 @@ enum BenchCommand {
         /// Skip the scipy reference.
         #[arg(long)]
         no_scipy: bool,
+    },
+    /// Decoder tick (window -> EEGNet -> Kalman filter -> velocity) latency on one core.
+    Decoder {
+        /// A decoder directory (default: a freshly initialised 58-channel EEGNet).
+        #[arg(long)]
+        decoder: Option<PathBuf>,
+        /// Ticks to time.
+        #[arg(long, default_value_t = 5000)]
+        ticks: usize,
+    },
+    /// 5-fold EEGNet training on simulated open-loop data (1000 Hz, 58 decoding channels).
+    Train {
+        /// Minutes of simulated open-loop task.
+        #[arg(long, default_value_t = 20.0)]
+        minutes: f64,
+        /// Participant profile.
+        #[arg(long, default_value = "healthy")]
+        profile: String,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output decoder directory (default: a temporary one).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -184,6 +254,33 @@ async fn main() -> std::process::ExitCode {
         Command::Bench {
             command: BenchCommand::Dsp { seconds, no_scipy },
         } => commands::bench::dsp(seconds, !no_scipy),
+        Command::Bench {
+            command: BenchCommand::Decoder { decoder, ticks },
+        } => commands::bench_decoder::decoder(decoder.as_deref(), ticks),
+        Command::Bench {
+            command:
+                BenchCommand::Train {
+                    minutes,
+                    profile,
+                    seed,
+                    out,
+                },
+        } => commands::bench_decoder::train(minutes, &profile, seed, out.as_deref()),
+        Command::Train {
+            command: TrainCommand::Eegnet(args),
+        } => commands::train::eegnet(&args),
+        Command::Eval {
+            command:
+                EvalCommand::Decoder {
+                    decoder,
+                    data,
+                    labels,
+                    json,
+                },
+        } => commands::eval::decoder(&decoder, &data, labels.as_deref(), json),
+        Command::Kf {
+            command: KfCommand::Run(args),
+        } => commands::kf::run(&args),
         Command::Lsl {
             command:
                 LslCommand::Pull {

@@ -1,6 +1,8 @@
 //! Manifests: the actors of a deployment, their configuration and hosts, loaded from TOML and checked.
 
 use aibmi_amplifier::AmplifierConfig;
+use aibmi_decoder::actor::DecoderConfig;
+use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_dsp::DspConfig;
 use aibmi_proto::keys::{self, Topic};
 use aibmi_recorder::RecorderConfig;
@@ -14,7 +16,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActorEntry {
-    /// `amplifier`, `dsp` or `recorder`.
+    /// `amplifier`, `dsp`, `recorder`, `decoder` or `clda`.
     pub kind: String,
     /// Host that runs it in a multi-host deployment (default: the only host).
     #[serde(default)]
@@ -64,6 +66,10 @@ pub enum ActorConfig {
     Dsp(DspConfig),
     /// The recorder.
     Recorder(RecorderConfig),
+    /// The decoder (EEGNet + Kalman filter).
+    Decoder(DecoderConfig),
+    /// The CLDA trainer.
+    Clda(TrainerConfig),
 }
 
 impl ActorConfig {
@@ -73,6 +79,9 @@ impl ActorConfig {
             ActorConfig::Amplifier(_) => vec![],
             ActorConfig::Dsp(_) => vec![keys::EEG_INFO, keys::EEG_RAW, keys::EEG_END],
             ActorConfig::Recorder(_) => vec![],
+            // parameters and task state are optional: without a trainer or referee it decodes open loop
+            ActorConfig::Decoder(_) => vec![keys::DSP_INFO, keys::DSP_WINDOW],
+            ActorConfig::Clda(_) => vec![keys::DECODER_OUTPUT, keys::TASK_STATE],
         }
     }
 
@@ -88,6 +97,8 @@ impl ActorConfig {
                 keys::DSP_END,
             ],
             ActorConfig::Recorder(_) => vec![],
+            ActorConfig::Decoder(_) => vec![keys::DECODER_OUTPUT],
+            ActorConfig::Clda(_) => vec![keys::CLDA_PARAMS],
         }
     }
 }
@@ -131,7 +142,11 @@ impl Manifest {
                     Some(DspConfig::default()),
                 )?),
                 "recorder" => ActorConfig::Recorder(typed(name, entry.config.clone(), None)?),
-                other => bail!("actor {name}: unknown kind {other:?} (amplifier, dsp, recorder)"),
+                "decoder" => ActorConfig::Decoder(typed(name, entry.config.clone(), None)?),
+                "clda" => ActorConfig::Clda(typed(name, entry.config.clone(), None)?),
+                other => bail!(
+                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda)"
+                ),
             };
             if let Some(host) = &entry.host
                 && !file.hosts.contains_key(host)

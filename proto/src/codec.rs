@@ -170,6 +170,9 @@ pub fn decode_any(bytes: &[u8]) -> Result<Envelope<AnyMessage>, DecodeError> {
         Kind::FaultInjection => AnyMessage::FaultInjection(decode_body(bytes)?),
         Kind::RejectionReport => AnyMessage::RejectionReport(decode_body(bytes)?),
         Kind::ActorEvent => AnyMessage::ActorEvent(decode_body(bytes)?),
+        Kind::DecoderOutput => AnyMessage::DecoderOutput(decode_body(bytes)?),
+        Kind::DecoderParams => AnyMessage::DecoderParams(decode_body(bytes)?),
+        Kind::TaskState => AnyMessage::TaskState(decode_body(bytes)?),
     };
     Ok(Envelope { header, body })
 }

@@ -38,11 +38,17 @@ pub enum Kind {
     RejectionReport = 9,
     /// [`crate::ActorEvent`]: an actor started, failed or was restarted.
     ActorEvent = 10,
+    /// [`crate::DecoderOutput`]: one decoder tick (CNN outputs, KF state, velocity).
+    DecoderOutput = 11,
+    /// [`crate::DecoderParams`]: new Kalman filter parameters from the CLDA trainer.
+    DecoderParams = 12,
+    /// [`crate::TaskState`]: the referee's cursor, target and trial flags for one tick.
+    TaskState = 13,
 }
 
 impl Kind {
     /// Every kind, in tag order.
-    pub const ALL: [Kind; 10] = [
+    pub const ALL: [Kind; 13] = [
         Kind::StreamInfo,
         Kind::RawChunk,
         Kind::DspInfo,
@@ -53,6 +59,9 @@ impl Kind {
         Kind::FaultInjection,
         Kind::RejectionReport,
         Kind::ActorEvent,
+        Kind::DecoderOutput,
+        Kind::DecoderParams,
+        Kind::TaskState,
     ];
 
     /// The kind with this tag, if any.
@@ -73,6 +82,9 @@ impl Kind {
             Kind::FaultInjection => "aibmi.FaultInjection",
             Kind::RejectionReport => "aibmi.RejectionReport",
             Kind::ActorEvent => "aibmi.ActorEvent",
+            Kind::DecoderOutput => "aibmi.DecoderOutput",
+            Kind::DecoderParams => "aibmi.DecoderParams",
+            Kind::TaskState => "aibmi.TaskState",
         }
     }
 }

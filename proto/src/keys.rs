@@ -130,8 +130,30 @@ pub const STATUS_ACTORS: Topic = Topic {
     per_actor: true,
 };
 
+/// The decoder's output, one per closed-loop tick.
+pub const DECODER_OUTPUT: Topic = Topic {
+    suffix: "decoder/output",
+    kind: Kind::DecoderOutput,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+/// New Kalman filter parameters from the CLDA trainer (applied by the decoder at the next tick).
+pub const CLDA_PARAMS: Topic = Topic {
+    suffix: "clda/params",
+    kind: Kind::DecoderParams,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+/// The task referee's state after each tick.
+pub const TASK_STATE: Topic = Topic {
+    suffix: "task/state",
+    kind: Kind::TaskState,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+
 /// Every data topic above (liveliness keys are not topics).
-pub const ALL_TOPICS: [Topic; 12] = [
+pub const ALL_TOPICS: [Topic; 15] = [
     EEG_RAW,
     EEG_INFO,
     EEG_END,
@@ -144,6 +166,9 @@ pub const ALL_TOPICS: [Topic; 12] = [
     CONTROL_STOP,
     STATUS_REJECTIONS,
     STATUS_ACTORS,
+    DECODER_OUTPUT,
+    CLDA_PARAMS,
+    TASK_STATE,
 ];
 
 /// The topic with this key suffix, if any (`status/rejections/dsp` -> the rejections topic).

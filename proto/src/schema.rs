@@ -29,6 +29,9 @@ pub fn describe(kind: Kind) -> String {
         Kind::FaultInjection => tracer.trace_simple_type::<FaultInjection>().map(|_| ()),
         Kind::RejectionReport => tracer.trace_simple_type::<RejectionReport>().map(|_| ()),
         Kind::ActorEvent => tracer.trace_simple_type::<ActorEvent>().map(|_| ()),
+        Kind::DecoderOutput => tracer.trace_simple_type::<DecoderOutput>().map(|_| ()),
+        Kind::DecoderParams => tracer.trace_simple_type::<DecoderParams>().map(|_| ()),
+        Kind::TaskState => tracer.trace_simple_type::<TaskState>().map(|_| ()),
     });
     let registry = traced
         .and_then(|()| tracer.registry())

@@ -3,9 +3,12 @@
 
 mod bad_input;
 mod crash;
+mod decoder_restart;
 mod dsp_reference;
+mod eegmmidb;
 mod export;
 mod fault_injection;
+mod kf_reference;
 mod lsl;
 mod support;
 mod two_processes;

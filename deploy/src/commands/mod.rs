@@ -1,7 +1,38 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_decoder;
 pub mod dsp;
+pub mod eval;
+pub mod kf;
 pub mod lsl;
 pub mod record;
 pub mod run;
+pub mod train;
+
+/// Reads a TOML file into a config type, or its default when no path is given.
+pub fn read_toml<T: serde::de::DeserializeOwned + Default>(
+    path: Option<&std::path::Path>,
+) -> anyhow::Result<T> {
+    use anyhow::Context;
+    match path {
+        Some(p) => toml::from_str(
+            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+        )
+        .with_context(|| format!("parsing {}", p.display())),
+        None => Ok(T::default()),
+    }
+}
+
+/// The label map from a TOML file, or the built-in EEGMMIDB map.
+pub fn label_map(path: Option<&std::path::Path>) -> anyhow::Result<aibmi_learn::dataset::LabelMap> {
+    use anyhow::Context;
+    match path {
+        Some(p) => aibmi_learn::dataset::LabelMap::from_toml(
+            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+        )
+        .map_err(anyhow::Error::msg)
+        .with_context(|| format!("label map {}", p.display())),
+        None => Ok(aibmi_learn::dataset::LabelMap::eegmmidb()),
+    }
+}

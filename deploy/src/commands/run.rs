@@ -15,6 +15,8 @@ fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64>) -> NodeS
         ActorConfig::Amplifier(c) => AmplifierNode::factory(c.clone()),
         ActorConfig::Dsp(c) => DspNode::factory(c.clone()),
         ActorConfig::Recorder(c) => RecorderNode::factory(c.clone()),
+        ActorConfig::Decoder(c) => aibmi_decoder::actor::DecoderNode::factory(c.clone()),
+        ActorConfig::Clda(c) => aibmi_decoder::trainer_actor::TrainerNode::factory(c.clone()),
     };
     NodeSpec {
         name: name.to_owned(),

@@ -1,10 +1,12 @@
 //! Message bodies, grouped by the part of the system that publishes them.
 
 mod control;
+mod decoder;
 mod dsp;
 mod eeg;
 
 pub use control::{ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport};
+pub use decoder::{DecoderOutput, DecoderParams, TaskState};
 pub use dsp::{Artefacts, DspInfo, EegWindow, GapReason, StreamGap};
 pub use eeg::{ChannelInfo, ChannelKind, RawChunk, StreamInfo};
 
@@ -24,4 +26,7 @@ pub enum AnyMessage {
     FaultInjection(FaultInjection),
     RejectionReport(RejectionReport),
     ActorEvent(ActorEvent),
+    DecoderOutput(DecoderOutput),
+    DecoderParams(DecoderParams),
+    TaskState(TaskState),
 }

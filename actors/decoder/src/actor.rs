@@ -1,0 +1,247 @@
+//! The decoder actor shell: each DSP window -> EEGNet (tract) -> Kalman filter -> decoded velocity.
+//! New parameters from the CLDA trainer are applied at the next tick (a sync); a restarted decoder
+//! resumes with the newest parameters it had synced.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use aibmi_proto::keys::{CLDA_PARAMS, DECODER_OUTPUT, DSP_END, DSP_INFO, DSP_WINDOW, TASK_STATE};
+use aibmi_proto::{AnyMessage, DecoderOutput, EegWindow, Topic};
+use aibmi_runtime::{
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+
+use crate::decoder_dir::DecoderDir;
+use crate::eegnet::EegNetRunner;
+use crate::kalman::KalmanFilter;
+use crate::params::KfParams;
+use crate::params_msg::from_message;
+
+/// Decoder actor settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DecoderConfig {
+    /// The decoder directory to start from (`aibmi train eegnet --out`, or a state the trainer saved).
+    pub decoder_dir: PathBuf,
+}
+
+impl Default for DecoderConfig {
+    fn default() -> Self {
+        DecoderConfig {
+            decoder_dir: PathBuf::from("decoder"),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct DecoderCheckpoint {
+    params: Arc<KfParams>,
+    version: u64,
+    cursor: [f64; 2],
+}
+
+/// The decoder node.
+pub struct DecoderNode {
+    name: String,
+    dir: DecoderDir,
+    runner: EegNetRunner,
+    kf: KalmanFilter,
+    params: Arc<KfParams>,
+    version: u64,
+    pending: Option<(Arc<KfParams>, u64)>,
+    cursor: [f64; 2],
+    input: Vec<f32>,
+    mismatch: Option<String>,
+}
+
+impl DecoderNode {
+    /// Loads the decoder directory and compiles the model (batch 1).
+    pub fn open(name: &str, config: &DecoderConfig) -> Result<DecoderNode, String> {
+        let dir = DecoderDir::load(&config.decoder_dir).map_err(|e| e.to_string())?;
+        let m = &dir.manifest;
+        let runner = EegNetRunner::load(&dir.model_path(), 1, m.channels.len(), m.samples)
+            .map_err(|e| e.to_string())?;
+        if runner.n_hidden() != m.hidden {
+            return Err(format!(
+                "{}: model hidden state {} but manifest says {}",
+                config.decoder_dir.display(),
+                runner.n_hidden(),
+                m.hidden
+            ));
+        }
+        let kf = KalmanFilter::new(&dir.params, &m.kf).map_err(|e| e.to_string())?;
+        Ok(DecoderNode {
+            name: name.to_string(),
+            params: Arc::new(dir.params.clone()),
+            version: m.syncs,
+            runner,
+            kf,
+            pending: None,
+            cursor: [0.0, 0.0],
+            input: vec![0.0; m.channels.len() * m.samples],
+            mismatch: None,
+            dir,
+        })
+    }
+
+    /// Factory for the runtime: a restart resumes with the newest synced parameters.
+    pub fn factory(config: DecoderConfig) -> NodeFactory {
+        Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
+            let mut node = DecoderNode::open(&ctx.name, &config)?;
+            if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DecoderCheckpoint>().cloned()) {
+                node.kf.sync(&cp.params).map_err(|e| e.to_string())?;
+                node.params = cp.params;
+                node.version = cp.version;
+                node.cursor = cp.cursor;
+                tracing::warn!(actor = %ctx.name, version = cp.version, "decoder restarted with its newest synced parameters");
+            }
+            Ok(Box::new(node) as Box<dyn Node>)
+        })
+    }
+
+    /// Version of the parameters in use.
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    fn decode(&mut self, w: &EegWindow, out: &mut Outbox) -> Result<(), NodeError> {
+        let started = Instant::now();
+        if let Some(why) = &self.mismatch {
+            return Err(NodeError::Rejected(why.clone()));
+        }
+        let m = &self.dir.manifest;
+        if w.n_channels as usize != m.channels.len() || w.n_samples as usize != m.samples {
+            return Err(NodeError::Rejected(format!(
+                "window is {}x{}, the decoder takes {}x{}",
+                w.n_channels,
+                w.n_samples,
+                m.channels.len(),
+                m.samples
+            )));
+        }
+        if let Some((params, version)) = self.pending.take() {
+            self.kf
+                .sync(&params)
+                .map_err(|e| NodeError::Rejected(e.to_string()))?;
+            self.params = params;
+            self.version = version;
+            tracing::debug!(actor = %self.name, version, "synced to new parameters");
+        }
+        // bad or non-finite channels are zeroed (the normalised mean) and reported
+        let t = m.samples;
+        let mut bad: Vec<u16> = w.bad_channels.clone();
+        self.input.copy_from_slice(&w.samples);
+        for c in 0..m.channels.len() {
+            if !bad.contains(&(c as u16))
+                && self.input[c * t..(c + 1) * t]
+                    .iter()
+                    .any(|v| !v.is_finite())
+            {
+                bad.push(c as u16);
+            }
+        }
+        bad.sort_unstable();
+        for &c in &bad {
+            self.input[c as usize * t..(c as usize + 1) * t].fill(0.0);
+        }
+        let net = self
+            .runner
+            .run(&self.input)
+            .map_err(|e| NodeError::Fatal(e.to_string()))?;
+        let net = &net[0];
+        let y = DVector::from_iterator(net.hidden.len(), net.hidden.iter().map(|v| f64::from(*v)));
+        self.kf.set_position(self.cursor);
+        let state = self
+            .kf
+            .step(&y)
+            .map_err(|e| NodeError::Rejected(e.to_string()))?;
+        let mut s = [0.0; 7];
+        s.copy_from_slice(state.as_slice());
+        let output = DecoderOutput {
+            end_sample: w.end_sample,
+            logits: net.logits.clone(),
+            hidden: net.hidden.clone(),
+            state: s,
+            cursor: self.cursor,
+            velocity: self.kf.velocity(),
+            params_version: self.version,
+            bad_channels: bad,
+            latency_ns: started.elapsed().as_nanos() as u64,
+        };
+        out.publish(&DECODER_OUTPUT, w.end_sample, &output);
+        Ok(())
+    }
+}
+
+impl Node for DecoderNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(vec![DSP_INFO, DSP_WINDOW, DSP_END, CLDA_PARAMS, TASK_STATE])
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![DECODER_OUTPUT]
+    }
+
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
+        match &input.message.body {
+            AnyMessage::DspInfo(info) => {
+                let m = &self.dir.manifest;
+                self.mismatch = (info.channels != m.channels || info.window_samples as usize != m.samples)
+                    .then(|| {
+                        format!(
+                            "the DSP sends {} channels x {} samples ({:?}...), the decoder {} was trained on {} x {} ({:?}...)",
+                            info.channels.len(),
+                            info.window_samples,
+                            info.channels.iter().take(3).collect::<Vec<_>>(),
+                            self.dir.path.display(),
+                            m.channels.len(),
+                            m.samples,
+                            m.channels.iter().take(3).collect::<Vec<_>>()
+                        )
+                    });
+                if let Some(why) = &self.mismatch {
+                    tracing::error!(actor = %self.name, "{why}");
+                }
+                Ok(Flow::Wait)
+            }
+            AnyMessage::EegWindow(w) => {
+                self.decode(w, out)?;
+                Ok(Flow::Wait)
+            }
+            AnyMessage::DecoderParams(p) => {
+                if p.version <= self.version
+                    || self.pending.as_ref().is_some_and(|(_, v)| *v >= p.version)
+                {
+                    return Ok(Flow::Wait); // already have these
+                }
+                let params = from_message(p).map_err(|e| NodeError::Rejected(e.to_string()))?;
+                if params.n_obs() != self.kf.n_obs() {
+                    return Err(NodeError::Rejected(format!(
+                        "parameters for {} observations, the decoder has {}",
+                        params.n_obs(),
+                        self.kf.n_obs()
+                    )));
+                }
+                self.pending = Some((Arc::new(params), p.version));
+                Ok(Flow::Wait)
+            }
+            AnyMessage::TaskState(t) => {
+                self.cursor = t.cursor;
+                Ok(Flow::Wait)
+            }
+            AnyMessage::EndOfStream(_) => Ok(Flow::Done),
+            other => Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
+        }
+    }
+
+    fn checkpoint(&self) -> Option<Checkpoint> {
+        Some(Arc::new(DecoderCheckpoint {
+            params: self.params.clone(),
+            version: self.version,
+            cursor: self.cursor,
+        }))
+    }
+}

@@ -1,0 +1,227 @@
+//! Labelled raw EEG: a stream's frames and its cued trials, from an EDF file (annotations + label map),
+//! a recording (the trigger channel) or the simulated participant (its open-loop schedule).
+
+use std::path::Path;
+
+use aibmi_amplifier::edf::read_edf;
+use aibmi_amplifier::sim::Profile;
+use aibmi_amplifier::sim_source::SimSource;
+use aibmi_amplifier::source::{ReadOutcome, Source};
+use aibmi_decoder::state::Action;
+use aibmi_proto::{AnyMessage, ChannelKind, StreamInfo};
+use anyhow::{Context, bail};
+
+use super::labels::LabelMap;
+
+/// One cued trial.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trial {
+    /// First raw sample of the cue.
+    pub start: u64,
+    /// One past the last raw sample.
+    pub end: u64,
+    /// The prompted class.
+    pub class: Action,
+}
+
+/// A stream's raw frames and trials.
+#[derive(Debug, Clone)]
+pub struct LabelledRaw {
+    /// Where it came from (file name or `sim:...`).
+    pub name: String,
+    /// Channels and rate.
+    pub info: StreamInfo,
+    /// Frame-major samples.
+    pub frames: Vec<f32>,
+    /// The cued trials, in time order.
+    pub trials: Vec<Trial>,
+}
+
+/// Trials from a trigger channel: runs of the same non-zero code (1 left, 2 right, 3 both/up, 4 feet/down).
+pub fn trials_from_trigger(frames: &[f32], n_channels: usize, trigger: usize) -> Vec<Trial> {
+    let class_of = |code: f32| match code.round() as i32 {
+        1 => Some(Action::Left),
+        2 => Some(Action::Right),
+        3 => Some(Action::Up),
+        4 => Some(Action::Down),
+        _ => None,
+    };
+    let mut trials = Vec::new();
+    let mut current: Option<(u64, Action)> = None;
+    let n = frames.len() / n_channels;
+    for i in 0..=n {
+        let class = if i < n {
+            class_of(frames[i * n_channels + trigger])
+        } else {
+            None
+        };
+        match (current, class) {
+            (Some((_, a)), Some(b)) if a == b => {}
+            (cur, next) => {
+                if let Some((start, class)) = cur {
+                    trials.push(Trial {
+                        start,
+                        end: i as u64,
+                        class,
+                    });
+                }
+                current = next.map(|c| (i as u64, c));
+            }
+        }
+    }
+    trials
+}
+
+fn trigger_index(info: &StreamInfo) -> Option<usize> {
+    info.channels
+        .iter()
+        .position(|c| c.kind == ChannelKind::Trigger)
+}
+
+/// An EDF+ file with trials from its annotations through `labels`.
+pub fn from_edf(path: &Path, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
+    let rec = read_edf(path).with_context(|| format!("reading {}", path.display()))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let rate = rec.info.rate_hz;
+    let trials: Vec<Trial> = rec
+        .annotations
+        .iter()
+        .filter_map(|a| {
+            let class = labels.class_of(&name, &a.text)?;
+            let start = (a.onset_s * rate).round() as u64;
+            let end = ((a.onset_s + a.duration_s) * rate).round() as u64;
+            (end > start).then_some(Trial { start, end, class })
+        })
+        .collect();
+    if trials.is_empty() {
+        bail!(
+            "{name}: no annotation maps to a class (annotations: {:?})",
+            {
+                let mut t: Vec<&str> = rec.annotations.iter().map(|a| a.text.as_str()).collect();
+                t.sort();
+                t.dedup();
+                t
+            }
+        );
+    }
+    Ok(LabelledRaw {
+        name,
+        frames: rec.data.iter().map(|v| *v as f32).collect(),
+        info: rec.info,
+        trials,
+    })
+}
+
+/// A recording (MCAP) of a session: its raw stream and trials from the trigger channel.
+pub fn from_recording(path: &Path) -> anyhow::Result<LabelledRaw> {
+    let mut info: Option<StreamInfo> = None;
+    let mut frames = Vec::new();
+    let mut next: Option<u64> = None;
+    aibmi_recorder::reader::read_recording(path, |m| match m.message.body {
+        AnyMessage::StreamInfo(i) if info.is_none() => info = Some(i),
+        AnyMessage::RawChunk(c) if next.is_none_or(|n| c.first_sample == n) => {
+            next = Some(c.first_sample + c.n_frames() as u64);
+            frames.extend_from_slice(&c.samples);
+        }
+        _ => {}
+    })
+    .with_context(|| format!("reading {}", path.display()))?;
+    let info = info.with_context(|| format!("{}: no eeg/info in the recording", path.display()))?;
+    let trigger = trigger_index(&info)
+        .with_context(|| format!("{}: no trigger channel to label trials", path.display()))?;
+    let trials = trials_from_trigger(&frames, info.channels.len(), trigger);
+    Ok(LabelledRaw {
+        name: path.display().to_string(),
+        info,
+        frames,
+        trials,
+    })
+}
+
+/// `minutes` of the simulated participant doing the open-loop task (20 s trials, 2 s rest).
+pub fn from_sim(profile: &str, seed: u64, day: u32, minutes: f64) -> anyhow::Result<LabelledRaw> {
+    let p = Profile::named(profile)
+        .with_context(|| format!("unknown profile {profile:?} (healthy, low-snr)"))?;
+    let mut src = SimSource::new(p, seed, day, 60.0, minutes * 60.0);
+    let info = src.info().clone();
+    let mut frames = Vec::new();
+    loop {
+        match src.read(1000, &mut frames)? {
+            ReadOutcome::End => break,
+            ReadOutcome::Frames(_) | ReadOutcome::Pending => {}
+        }
+    }
+    let trigger = trigger_index(&info).context("the simulated stream has no trigger channel")?;
+    let trials = trials_from_trigger(&frames, info.channels.len(), trigger);
+    Ok(LabelledRaw {
+        name: format!("sim:{profile}:seed{seed}:day{day}"),
+        info,
+        frames,
+        trials,
+    })
+}
+
+/// Any of the above by argument: `sim:PROFILE[:SEED[:MINUTES]]`, a `.mcap` recording, or an EDF file.
+pub fn load(spec: &str, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
+    if let Some(rest) = spec.strip_prefix("sim:") {
+        let mut parts = rest.split(':');
+        let profile = parts.next().unwrap_or("healthy");
+        let seed = parts
+            .next()
+            .map(str::parse)
+            .transpose()
+            .context("sim seed")?
+            .unwrap_or(1);
+        let minutes = parts
+            .next()
+            .map(str::parse)
+            .transpose()
+            .context("sim minutes")?
+            .unwrap_or(20.0);
+        return from_sim(profile, seed, 0, minutes);
+    }
+    let path = Path::new(spec);
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("mcap") => from_recording(path),
+        Some("edf") | Some("bdf") => from_edf(path, labels),
+        _ => bail!(
+            "{spec}: expected an .edf/.bdf file, an .mcap recording or sim:PROFILE[:SEED[:MINUTES]]"
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trigger_runs_become_trials() {
+        // 2 channels, trigger second: rest, left x3, rest, feet x2
+        let codes = [0.0, 1.0, 1.0, 1.0, 0.0, 4.0, 4.0];
+        let frames: Vec<f32> = codes.iter().flat_map(|c| [0.5, *c]).collect();
+        let t = trials_from_trigger(&frames, 2, 1);
+        assert_eq!(
+            t,
+            vec![
+                Trial {
+                    start: 1,
+                    end: 4,
+                    class: Action::Left
+                },
+                Trial {
+                    start: 5,
+                    end: 7,
+                    class: Action::Down
+                }
+            ]
+        );
+    }
+}

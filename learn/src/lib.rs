@@ -1,0 +1,12 @@
+//! AI-BMI training: EEGNet in burn (CPU backend "flex" with autodiff) exported to ONNX for the decoder,
+//! labelled datasets from recordings, EDF files or the simulated participant, and the CSP + shrinkage LDA
+//! baseline.
+#![deny(missing_docs)]
+
+pub mod baseline;
+pub mod dataset;
+pub mod eegnet;
+pub mod evaluate;
+pub mod metrics;
+pub mod onnx_writer;
+pub mod train_decoder;
