@@ -26,9 +26,9 @@ fn packed(w: &[f32], n: usize, cfg: &EegNetConfig) -> Tensor<2> {
         (0..n).map(|b| &w[b * per..(b + 1) * per]),
         cfg.channels,
         cfg.samples,
-        cfg.kernel_1 / 2,
+        0,
     );
-    let cols = n * (cfg.samples + cfg.kernel_1 - 1);
+    let cols = n * cfg.samples;
     Tensor::from_data(
         TensorData::new(data, [cfg.channels, cols]),
         &Device::default(),

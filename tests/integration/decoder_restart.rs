@@ -100,9 +100,11 @@ impl Node for ScriptedTask {
     fn outputs(&self) -> Vec<Topic> {
         vec![DSP_INFO, DSP_WINDOW, DSP_END, TASK_STATE]
     }
-    fn start(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
-        // the first tick starts the task, once the other actors are subscribed
-        Ok(Flow::After(Duration::from_millis(300)))
+    fn wait_for(&self) -> Vec<String> {
+        vec!["decoder".into(), "clda".into()]
+    }
+    fn start(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
+        Ok(self.begin(out))
     }
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         match &input.message.body {
@@ -144,9 +146,6 @@ impl Node for ScriptedTask {
         }
     }
     fn tick(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
-        if self.k == 0 {
-            return Ok(self.begin(out));
-        }
         // no output for this tick yet (the decoder was restarted while handling it): send it again
         if !self.awaiting_params && self.k <= TICKS {
             out.publish(&DSP_WINDOW, end(self.k), &self.window(self.k));

@@ -302,25 +302,46 @@ impl EegNet {
         }
     }
 
-    /// Forward pass over a batch packed by [`pack_windows`]: `x` is [C, N (T + K1 - 1)], each window's
-    /// samples zero-padded by K1 / 2 on both sides. Internally every stage works on [F, N, T] tensors
-    /// and every convolution is a batched matrix product with a Toeplitz matrix of its kernel.
+    /// Forward pass over a batch packed by [`pack_windows`] without padding: `x` is [C, N T]. Internally
+    /// every stage works on [F, N, T] tensors and every convolution is a batched matrix product with a
+    /// Toeplitz matrix of its kernel.
     pub fn forward(&self, cfg: &EegNetConfig, x: Tensor<2>, n: usize, mode: Mode<'_>) -> Forward {
         let (f1, f1d, t) = (cfg.f1, cfg.f1d(), cfg.samples);
         let pad = cfg.kernel_1 / 2;
-        let padded = t + 2 * pad;
         let device = x.device();
         let w2 = max_norm(self.w2.val(), cfg.max_norm_spatial); // [F1D, C]
         let sum_w2 = w2.clone().sum_dim(1).reshape([f1d]); // [F1D]
-        // spatial first: [F1D, N (T + 2 pad)] -> [F1D, N, T + 2 pad]
-        let z = w2.matmul(x).reshape([f1d, n, padded]);
-        // temporal kernels, each used by D consecutive spatial filters, as Toeplitz matrices
+        // spatial first: [F1D, N T] -> [F1D, N, T], then the zero padding of the "same" convolution
+        // (padding the spatially filtered signals equals filtering the padded channels)
+        let z = w2.matmul(x).reshape([f1d, n, t]);
+        let zeros = Tensor::<3>::zeros([f1, cfg.depth * n, pad], &device);
+        let z = Tensor::cat(
+            vec![zeros.clone(), z.reshape([f1, cfg.depth * n, t]), zeros],
+            2,
+        );
+        // spatial filter j = f D + d uses temporal kernel f; the T outputs are computed in `blocks`
+        // pieces, each a product with a smaller Toeplitz matrix (fewer multiplications by zero)
         let k = self.k1.val(); // [F1, K1]
-        // spatial filter j = f D + d uses kernel f: [F1, D N, T + 2 pad] x [F1, T + 2 pad, T]
-        let u = z
-            .reshape([f1, cfg.depth * n, padded])
-            .matmul(toeplitz(k.clone(), padded, t))
-            .reshape([f1d, n, t]);
+        let blocks = if t.is_multiple_of(2) && t / 2 >= pad {
+            2
+        } else {
+            1
+        };
+        let out_len = t / blocks;
+        let in_len = out_len + cfg.kernel_1 - 1;
+        let rows = cfg.depth * n;
+        let pieces: Vec<Tensor<3>> = (0..blocks)
+            .map(|b| z.clone().narrow(2, b * out_len, in_len))
+            .collect();
+        let u = Tensor::cat(pieces, 1) // [F1, blocks D N, in_len]
+            .matmul(toeplitz(k.clone(), in_len, out_len)); // [F1, blocks D N, out_len]
+        let u = Tensor::cat(
+            (0..blocks)
+                .map(|b| u.clone().narrow(1, b * rows, rows))
+                .collect(),
+            2,
+        ) // [F1, D N, T]
+        .reshape([f1d, n, t]);
         let repeat = |v: Tensor<1>| {
             v.unsqueeze_dim::<2>(1)
                 .repeat_dim(1, cfg.depth)

@@ -126,20 +126,14 @@ pub struct TrainReport {
 }
 
 /// Windows `members` packed for the forward pass ([`pack_windows`]) as a tensor on `device`.
-pub fn batch_tensor(
-    set: &WindowSet,
-    members: &[usize],
-    cfg: &EegNetConfig,
-    device: &Device,
-) -> Tensor<2> {
-    let pad = cfg.kernel_1 / 2;
+pub fn batch_tensor(set: &WindowSet, members: &[usize], device: &Device) -> Tensor<2> {
     let data = pack_windows(
         members.iter().map(|&i| set.window(i)),
         set.channels.len(),
         set.samples,
-        pad,
+        0,
     );
-    let cols = members.len() * (set.samples + 2 * pad);
+    let cols = members.len() * set.samples;
     Tensor::from_data(TensorData::new(data, [set.channels.len(), cols]), device)
 }
 
@@ -155,7 +149,7 @@ pub fn predict(
     let mut logits = Vec::new();
     let mut hidden = Vec::new();
     for chunk in members.chunks(256) {
-        let x = batch_tensor(set, chunk, cfg, &device);
+        let x = batch_tensor(set, chunk, &device);
         let f = model.forward(cfg, x, chunk.len(), Mode::Eval(running));
         logits.extend(f.logits.into_data().try_to_vec::<f32>().expect("floats"));
         hidden.extend(f.hidden.into_data().try_to_vec::<f32>().expect("floats"));
@@ -270,7 +264,7 @@ fn run_fold(job: FoldJob<'_>) -> FoldResult {
                 continue; // batch statistics need two windows
             }
             let n = batch.len();
-            let x = batch_tensor(set, batch, cfg, &device);
+            let x = batch_tensor(set, batch, &device);
             let m = batch_moments(moments, batch, c, t);
             let mut target = vec![0f32; n * k];
             let mut w = vec![0f32; n];
