@@ -11,5 +11,6 @@ mod fault_injection;
 mod kf_reference;
 mod lsl;
 mod support;
+mod train_recording;
 mod two_processes;
 mod workspace;

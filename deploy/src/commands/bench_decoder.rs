@@ -113,17 +113,16 @@ pub fn train(minutes: f64, profile: &str, seed: u64, out: Option<&Path>) -> Resu
     };
     let s = train_decoder(&opts)?;
     super::train::print_folds(&s);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let total = started.elapsed().as_secs_f64();
     let epochs: usize = s.folds.iter().map(|f| f.epochs.len()).sum();
     println!(
-        "\n{minutes} min simulated open loop ({profile}, seed {seed}): {} windows x {} channels, {} trials\n  5-fold training {:.1} s ({epochs} epochs, {:.2} s/epoch on each of {} threads), whole command {total:.1} s (simulation and DSP included)\n  budget 180 s: training {:.2}x, whole command {:.2}x (above 1 is within budget)",
+        "\n{minutes} min simulated open loop ({profile}, seed {seed}): {} windows x {} channels, {} trials\n  5-fold training {:.1} s ({epochs} epochs, {:.2} s of one core per epoch), whole command {total:.1} s (simulation and DSP included)\n  budget 180 s: training {:.2}x, whole command {:.2}x (above 1 is within budget)",
         s.windows,
         s.channels.len(),
         s.trials,
         s.training_seconds,
-        s.training_seconds / epochs.max(1) as f64
-            * aibmi_learn::eegnet::train::TrainConfig::default().parallel_folds as f64,
-        aibmi_learn::eegnet::train::TrainConfig::default().parallel_folds,
+        s.training_seconds / epochs.max(1) as f64 * cores as f64,
         180.0 / s.training_seconds,
         180.0 / total
     );

@@ -49,7 +49,8 @@ pub struct TrainConfig {
     pub max_epochs: usize,
     /// Seed of initialisation, shuffling and dropout.
     pub seed: u64,
-    /// Folds trained at the same time (one thread each).
+    /// Folds trained at the same time, one thread each (0: all of them). Training every fold at once
+    /// keeps both cores busy to the end instead of leaving the last fold to run alone.
     pub parallel_folds: usize,
 }
 
@@ -69,7 +70,7 @@ impl Default for TrainConfig {
             stop_patience: 10,
             max_epochs: 500,
             seed: 1,
-            parallel_folds: 2,
+            parallel_folds: 0,
         }
     }
 }
@@ -405,7 +406,7 @@ pub fn train_folds(
     let per = set.per_window();
     let n = set.len();
     let moments: Vec<WindowMoments> = {
-        let threads = tcfg.parallel_folds.max(1);
+        let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
         let chunk = n.div_ceil(threads);
         std::thread::scope(|s| {
             let handles: Vec<_> = (0..threads)
@@ -467,10 +468,15 @@ pub fn train_folds(
             );
         }
     }
-    // a queue of folds served by `parallel_folds` threads (one core each)
+    // a queue of folds served by `parallel_folds` threads
+    let workers = if tcfg.parallel_folds == 0 {
+        k
+    } else {
+        tcfg.parallel_folds.min(k)
+    };
     let queue = std::sync::Mutex::new(jobs.into_iter());
     let mut folds: Vec<FoldResult> = std::thread::scope(|s| {
-        let workers: Vec<_> = (0..tcfg.parallel_folds.max(1))
+        let workers: Vec<_> = (0..workers)
             .map(|_| {
                 s.spawn(|| {
                     let mut done = Vec::new();
