@@ -1,6 +1,6 @@
 //! `aibmi export edf` writes EDF+ and BDF+ that MNE reads back with the recorded values.
 
-use crate::support::{aibmi, manifest, run_ok};
+use crate::support::{aibmi, manifest, run_manifest, run_ok};
 use std::process::Command;
 
 #[test]
@@ -21,13 +21,7 @@ kind = "recorder"
 config = { path = "export.mcap" }
 "#,
     );
-    run_ok(
-        aibmi()
-            .args(["run", "--manifest"])
-            .arg(&path)
-            .arg("--out")
-            .arg(dir.path()),
-    );
+    run_manifest(&path, dir.path());
     let recording = dir.path().join("export.mcap");
     for (ext, flag, tolerance_uv) in [("edf", None, 2.0), ("bdf", Some("--bdf"), 0.01)] {
         let out = dir.path().join(format!("export.{ext}"));

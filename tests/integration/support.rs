@@ -54,6 +54,17 @@ pub fn manifest(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// Runs `aibmi run` on a manifest with `dir` as the output directory.
+pub fn run_manifest(path: &Path, dir: &Path) -> Output {
+    run_ok(
+        aibmi()
+            .args(["run", "--manifest"])
+            .arg(path)
+            .arg("--out")
+            .arg(dir),
+    )
+}
+
 /// Reads a 2-D float64 .npy file: (shape, values in C order).
 pub fn read_npy(path: &Path) -> (Vec<u64>, Vec<f64>) {
     let bytes = std::fs::read(path).expect("cannot read npy");

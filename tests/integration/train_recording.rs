@@ -1,7 +1,7 @@
 //! A recorded session trains like the stream it recorded: labels come from the recording's trigger
 //! channel, and the windows (through the same DSP chain) are those of the simulated stream itself.
 
-use crate::support::{aibmi, manifest, run_ok};
+use crate::support::{aibmi, manifest, run_manifest, run_ok};
 
 #[test]
 fn training_from_a_recording_equals_training_from_its_stream() {
@@ -19,13 +19,7 @@ kind = "recorder"
 config = { path = "open_loop.mcap" }
 "#,
     );
-    run_ok(
-        aibmi()
-            .args(["run", "--manifest"])
-            .arg(&path)
-            .arg("--out")
-            .arg(dir.path()),
-    );
+    run_manifest(&path, dir.path());
     let train = |data: &str, out: &str| -> serde_json::Value {
         let o = run_ok(
             aibmi()

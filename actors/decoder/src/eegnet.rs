@@ -3,7 +3,6 @@
 //! (H = 16, the Kalman filter's observation).
 
 use std::path::Path;
-use std::sync::Arc;
 
 use tract_onnx::prelude::*;
 
@@ -24,7 +23,6 @@ pub struct EegNetOutput {
 
 /// An EEGNet compiled by tract for a fixed batch size.
 pub struct EegNetRunner {
-    plan: Arc<TypedRunnableModel>,
     state: TypedSimpleState,
     batch: usize,
     channels: usize,
@@ -96,7 +94,6 @@ impl EegNetRunner {
         let plan = model.into_runnable().map_err(model_err)?;
         let state = plan.spawn().map_err(model_err)?;
         Ok(EegNetRunner {
-            plan,
             state,
             batch,
             channels,
@@ -171,10 +168,5 @@ impl EegNetRunner {
             out.extend(got);
         }
         Ok(out)
-    }
-
-    /// The compiled plan (for a second runner sharing it).
-    pub fn plan(&self) -> &Arc<TypedRunnableModel> {
-        &self.plan
     }
 }

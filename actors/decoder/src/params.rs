@@ -12,7 +12,7 @@ use crate::DecoderError;
 use crate::config::KfConfig;
 use crate::npy::{read_matrix, write_2d, write_matrix};
 use crate::riccati::riccati_step;
-use crate::state::{DOWN, LEFT, POSITION, RIGHT, STATE_DIM, UP, VELOCITY};
+use crate::state::{DOWN, LEFT, RIGHT, STATE_DIM, UP, VELOCITY};
 use crate::stats::SufficientStats;
 
 /// Everything that defines a velocity Kalman filter and its adaptation state.
@@ -115,19 +115,6 @@ impl KfParams {
         expect_shape("K", &self.k, STATE_DIM, m)?;
         if !self.stats.n.is_finite() || self.stats.n < 0.0 {
             return Err(DecoderError::NotFinite(format!("N = {}", self.stats.n)));
-        }
-        for &i in &POSITION {
-            if self
-                .p
-                .row(i)
-                .iter()
-                .chain(self.p.column(i).iter())
-                .any(|v| *v != 0.0)
-            {
-                tracing::debug!(
-                    "P has non-zero position entries; they are zeroed at the next update"
-                );
-            }
         }
         Ok(())
     }

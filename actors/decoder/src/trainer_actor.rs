@@ -113,9 +113,8 @@ impl TrainerNode {
         if !(self.outputs.contains_key(&tick) && self.states.contains_key(&tick)) {
             return Ok(()); // the other half of this tick has not arrived yet
         }
-        let (Some(o), Some(s)) = (self.outputs.remove(&tick), self.states.remove(&tick)) else {
-            return Ok(());
-        };
+        let o = self.outputs.remove(&tick).expect("checked above");
+        let s = self.states.remove(&tick).expect("checked above");
         self.last = tick;
         // anything older can no longer be paired
         self.outputs.retain(|k, _| *k > tick);

@@ -393,7 +393,6 @@ impl EegNet {
         let offset = repeat(bn1_mean) * sum_w2;
         let x = (u - per_channel(offset)) * per_channel(repeat(bn1_inv));
         let eps = cfg.bn_epsilon;
-        let eval_running = eval;
         let mut batch_stats: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         // BN2 and BN3: running statistics in evaluation; batch statistics (kept for the update) in training
         let mut norm =
@@ -410,7 +409,7 @@ impl EegNet {
             x,
             self.g2.val(),
             self.be2.val(),
-            eval_running.map(|r| (&r.mean2[..], &r.var2[..])),
+            eval.map(|r| (&r.mean2[..], &r.var2[..])),
         );
         let x = avg_pool(elu(x), cfg.pool_1);
         let x = match rng.as_deref_mut() {
@@ -429,7 +428,7 @@ impl EegNet {
             x,
             self.g3.val(),
             self.be3.val(),
-            eval_running.map(|r| (&r.mean3[..], &r.var3[..])),
+            eval.map(|r| (&r.mean3[..], &r.var3[..])),
         );
         let x = avg_pool(elu(x), cfg.pool_2);
         let x = match rng {
