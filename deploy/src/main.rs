@@ -28,6 +28,9 @@ enum Command {
         #[arg(long)]
         duration_s: Option<f64>,
     },
+    /// A simulated study day (or days) in lock-step: open loop, decoder training, decorrelated block,
+    /// center-out blocks with CLDA and evaluation blocks; prints and writes metrics.json.
+    Session(commands::session::SessionArgs),
     /// Run one host's share of a multi-host manifest.
     Node {
         /// The manifest.
@@ -251,6 +254,7 @@ async fn main() -> std::process::ExitCode {
                     bdf,
                 },
         } => commands::record::export_edf(&recording, &out, bdf),
+        Command::Session(args) => commands::session::run(&args).await,
         Command::Bench {
             command: BenchCommand::Dsp { seconds, no_scipy },
         } => commands::bench::dsp(seconds, !no_scipy),

@@ -6,6 +6,7 @@ use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_dsp::DspConfig;
 use aibmi_proto::keys::{self, Topic};
 use aibmi_recorder::RecorderConfig;
+use aibmi_referee::RefereeConfig;
 use aibmi_runtime::{RestartPolicy, ZenohConfig};
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
@@ -70,18 +71,29 @@ pub enum ActorConfig {
     Decoder(DecoderConfig),
     /// The CLDA trainer.
     Clda(TrainerConfig),
+    /// The task referee.
+    Referee(RefereeConfig),
 }
 
 impl ActorConfig {
     /// Topics the actor of this kind subscribes to.
     pub fn inputs(&self) -> Vec<Topic> {
         match self {
-            ActorConfig::Amplifier(_) => vec![],
+            ActorConfig::Amplifier(a) => match a.source {
+                aibmi_amplifier::SourceConfig::Sim {
+                    follow_task: true, ..
+                } => vec![keys::TASK_STATE],
+                _ => vec![],
+            },
             ActorConfig::Dsp(_) => vec![keys::EEG_INFO, keys::EEG_RAW, keys::EEG_END],
             ActorConfig::Recorder(_) => vec![],
             // parameters and task state are optional: without a trainer or referee it decodes open loop
             ActorConfig::Decoder(_) => vec![keys::DSP_INFO, keys::DSP_WINDOW],
             ActorConfig::Clda(_) => vec![keys::DECODER_OUTPUT, keys::TASK_STATE],
+            ActorConfig::Referee(r) => match r.task {
+                aibmi_referee::TaskConfig::OpenLoop(_) => vec![keys::EEG_RAW, keys::EEG_END],
+                _ => vec![keys::DECODER_OUTPUT],
+            },
         }
     }
 
@@ -99,6 +111,7 @@ impl ActorConfig {
             ActorConfig::Recorder(_) => vec![],
             ActorConfig::Decoder(_) => vec![keys::DECODER_OUTPUT],
             ActorConfig::Clda(_) => vec![keys::CLDA_PARAMS],
+            ActorConfig::Referee(_) => vec![keys::TASK_STATE],
         }
     }
 }
@@ -144,8 +157,13 @@ impl Manifest {
                 "recorder" => ActorConfig::Recorder(typed(name, entry.config.clone(), None)?),
                 "decoder" => ActorConfig::Decoder(typed(name, entry.config.clone(), None)?),
                 "clda" => ActorConfig::Clda(typed(name, entry.config.clone(), None)?),
+                "referee" => ActorConfig::Referee(typed(
+                    name,
+                    entry.config.clone(),
+                    Some(RefereeConfig::default()),
+                )?),
                 other => bail!(
-                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda)"
+                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee)"
                 ),
             };
             if let Some(host) = &entry.host

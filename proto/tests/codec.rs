@@ -92,9 +92,9 @@ proptest! {
             a: mat(49), w: mat(49), p: mat(49), k: mat(7 * m_us),
         });
         roundtrip(header(s, 2), TaskState {
-            end_sample: s, trial: (v % 1000) as u32, cursor: [x / 10.0, -x / 10.0],
-            target: flags.0.then_some([0.7, 0.0]), prompted: flags.1.then_some((v % 4) as u8),
-            adapt: flags.0, trial_end: flags.1,
+            end_sample: s, task: (v % 3) as u8, trial: (v % 1000) as u32, cursor: [x / 10.0, -x / 10.0],
+            target: flags.0.then_some([0.7, 0.0]), target_diameter: 0.6, prompted: flags.1.then_some((v % 4) as u8),
+            rest: flags.1, adapt: flags.0, trial_end: flags.1, sync: flags.0, done: flags.1,
         });
     }
 
@@ -135,7 +135,7 @@ fn golden_bytes_of_a_raw_chunk_do_not_drift() {
     let bytes = encode(&h, &body).unwrap();
     let expected: Vec<u8> = [
         b"AIBM".as_slice(),
-        &[1, 0],                  // version 1
+        &[2, 0],                  // version 2
         &[2],                     // kind RawChunk
         &1000u64.to_le_bytes(),   // sample index
         &0x0102u64.to_le_bytes(), // wall time
@@ -436,12 +436,17 @@ fn golden_bytes_of_every_kind_do_not_drift() {
                 &h(Kind::TaskState),
                 &TaskState {
                     end_sample: 50,
+                    task: 2,
                     trial: 3,
                     cursor: [0.5, -0.5],
                     target: Some([0.7, 0.0]),
+                    target_diameter: 0.6,
                     prompted: None,
+                    rest: false,
                     adapt: true,
                     trial_end: false,
+                    sync: false,
+                    done: false,
                 },
             )
             .unwrap(),
@@ -484,6 +489,6 @@ const GOLDEN: [(Kind, &str); 13] = [
     ),
     (
         Kind::TaskState,
-        "3203000000000000e03f000000000000e0bf01666666666666e63f0000000000000000000100",
+        "320203000000000000e03f000000000000e0bf01666666666666e63f0000000000000000333333333333e33f000001000000",
     ),
 ];

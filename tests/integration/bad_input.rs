@@ -59,6 +59,8 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
             day: 0,
             line_hz: 60.0,
             duration_s: 10.0,
+            follow_task: false,
+            block: 0,
         },
         chunk_ms: 50.0,
         speed: Speed::Fast,

@@ -120,12 +120,17 @@ impl Node for ScriptedTask {
                 ];
                 let state = TaskState {
                     end_sample: o.end_sample,
+                    task: aibmi_proto::task_kind::CENTER_OUT,
                     trial: (self.k / TRIAL) as u32,
                     cursor: if trial_end { [0.0, 0.0] } else { c },
                     target: Some([0.5, 0.35]),
+                    target_diameter: 0.6,
                     prompted: None,
+                    rest: false,
                     adapt: !trial_end && self.k % TRIAL >= 20,
                     trial_end,
+                    sync: trial_end,
+                    done: false,
                 };
                 out.publish(&TASK_STATE, o.end_sample, &state);
                 if trial_end {
@@ -177,6 +182,7 @@ fn decoder_and_trainer_resume_with_the_newest_parameters_after_a_restart() {
             name: "decoder".into(),
             factory: DecoderNode::factory(DecoderConfig {
                 decoder_dir: fixture.clone(),
+                lockstep: false,
             }),
             fault_at_sample: Some(decoder_fault),
         },

@@ -7,8 +7,8 @@ use crate::lsl::LslSource;
 use crate::sim::Profile;
 use crate::sim_source::SimSource;
 use crate::source::{ReadOutcome, Source};
-use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW};
-use aibmi_proto::{EndOfStream, RawChunk, Topic};
+use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW, TASK_STATE};
+use aibmi_proto::{AnyMessage, EndOfStream, RawChunk, Topic};
 use aibmi_runtime::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, Outbox, Received};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -25,10 +25,17 @@ pub fn open_source(config: &SourceConfig) -> Result<Box<dyn Source>, String> {
             day,
             line_hz,
             duration_s,
+            follow_task,
+            block,
         } => {
             let profile = Profile::named(profile)
                 .ok_or_else(|| format!("unknown profile {profile:?} (healthy, low-snr)"))?;
-            Box::new(SimSource::new(profile, *seed, *day, *line_hz, *duration_s))
+            let source = if *follow_task {
+                SimSource::following_task(profile, *seed, *day, *line_hz, *duration_s)
+            } else {
+                SimSource::new(profile, *seed, *day, *line_hz, *duration_s)
+            };
+            Box::new(source.with_block(*block))
         }
         SourceConfig::Edf { path } => Box::new(EdfSource::open(path).map_err(|e| e.to_string())?),
         SourceConfig::Lsl {
@@ -120,7 +127,11 @@ impl AmplifierNode {
 
 impl Node for AmplifierNode {
     fn inputs(&self) -> Inputs {
-        Inputs::Topics(Vec::new())
+        Inputs::Topics(if self.source.follows_task() {
+            vec![TASK_STATE]
+        } else {
+            Vec::new()
+        })
     }
 
     fn outputs(&self) -> Vec<Topic> {
@@ -137,8 +148,14 @@ impl Node for AmplifierNode {
         Ok(Flow::Continue)
     }
 
-    fn on_message(&mut self, _input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
-        Ok(Flow::Wait)
+    fn on_message(&mut self, input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        match &input.message.body {
+            AnyMessage::TaskState(s) => {
+                self.source.observe(s);
+                Ok(Flow::Continue)
+            }
+            _ => Ok(Flow::Wait),
+        }
     }
 
     fn on_stop(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
@@ -158,7 +175,9 @@ impl Node for AmplifierNode {
             .map_err(|e| NodeError::Fatal(e.to_string()))?;
         match outcome {
             ReadOutcome::End => Ok(self.end_stream(out, "end of stream")),
-            ReadOutcome::Pending => Ok(Flow::After(LIVE_POLL)),
+            ReadOutcome::Pending if self.source.is_live() => Ok(Flow::After(LIVE_POLL)),
+            // waiting for the task's screen: the next task state ticks again
+            ReadOutcome::Pending => Ok(Flow::Wait),
             ReadOutcome::Frames(n) => {
                 let chunk = RawChunk {
                     first_sample: self.next_sample,

@@ -31,9 +31,17 @@ pub enum SourceConfig {
         /// Mains frequency, Hz (default 60).
         #[serde(default = "default_line")]
         line_hz: f64,
-        /// Length of the session, seconds (default 600).
+        /// Length of the session, seconds (default 600); a cap when following a task.
         #[serde(default = "default_duration")]
         duration_s: f64,
+        /// Watch the task referee's screen (`task/state`) through the profile's reaction delay instead of
+        /// following the built-in open-loop cue schedule; the stream ends with the referee's block
+        /// (default false).
+        #[serde(default)]
+        follow_task: bool,
+        /// Block of the day: the same participant and day with a fresh noise stream (default 0).
+        #[serde(default)]
+        block: u32,
     },
     /// Replay of an EDF+/BDF+ file at its own rate.
     Edf {

@@ -7,7 +7,8 @@ use aibmi_proto::StreamInfo;
 pub enum ReadOutcome {
     /// This many frames were appended.
     Frames(usize),
-    /// Nothing available yet (a live device); ask again shortly.
+    /// Nothing available yet: a live device (ask again shortly) or a participant waiting for the screen
+    /// (ask again when a task state arrives).
     Pending,
     /// The source has no more samples.
     End,
@@ -37,4 +38,13 @@ pub trait Source: Send {
     fn is_live(&self) -> bool {
         false
     }
+
+    /// True for sources that act on the task referee's screen (the simulated participant in a task):
+    /// the amplifier then subscribes to `task/state` and hands every state to [`Source::observe`].
+    fn follows_task(&self) -> bool {
+        false
+    }
+
+    /// A screen from the task referee (only called when [`Source::follows_task`]).
+    fn observe(&mut self, _state: &aibmi_proto::TaskState) {}
 }

@@ -2,6 +2,7 @@
 //! New parameters from the CLDA trainer are applied at the next tick (a sync); a restarted decoder
 //! resumes with the newest parameters it had synced.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -26,12 +27,17 @@ use crate::params_msg::from_message;
 pub struct DecoderConfig {
     /// The decoder directory to start from (`aibmi train eegnet --out`, or a state the trainer saved).
     pub decoder_dir: PathBuf,
+    /// Closed-loop lock-step: decode a window only once the referee has answered the previous output
+    /// (its tick's `task/state`) and, when that answer is a sync, once the new parameters arrived, so the
+    /// loop replays bit for bit whatever the timing. Off when no referee answers (default false).
+    pub lockstep: bool,
 }
 
 impl Default for DecoderConfig {
     fn default() -> Self {
         DecoderConfig {
             decoder_dir: PathBuf::from("decoder"),
+            lockstep: false,
         }
     }
 }
@@ -55,6 +61,15 @@ pub struct DecoderNode {
     cursor: [f64; 2],
     input: Vec<f32>,
     mismatch: Option<String>,
+    lockstep: bool,
+    /// Windows waiting for the referee (lock-step).
+    queue: VecDeque<EegWindow>,
+    /// The last output, until the referee answers it.
+    unanswered: Option<u64>,
+    /// Parameter version when the node opened, and sync answers seen since: the version the next window
+    /// needs is their sum.
+    base_version: u64,
+    syncs_seen: u64,
 }
 
 impl DecoderNode {
@@ -83,6 +98,11 @@ impl DecoderNode {
             cursor: [0.0, 0.0],
             input: vec![0.0; m.channels.len() * m.samples],
             mismatch: None,
+            lockstep: config.lockstep,
+            queue: VecDeque::new(),
+            unanswered: None,
+            base_version: m.syncs,
+            syncs_seen: 0,
             dir,
         })
     }
@@ -96,6 +116,7 @@ impl DecoderNode {
                 node.params = cp.params;
                 node.version = cp.version;
                 node.cursor = cp.cursor;
+                node.base_version = cp.version;
                 tracing::warn!(actor = %ctx.name, version = cp.version, "decoder restarted with its newest synced parameters");
             }
             Ok(Box::new(node) as Box<dyn Node>)
@@ -105,6 +126,20 @@ impl DecoderNode {
     /// Version of the parameters in use.
     pub fn version(&self) -> u64 {
         self.version
+    }
+
+    /// Decodes queued windows while the lock-step allows.
+    fn drain(&mut self, out: &mut Outbox) -> Result<(), NodeError> {
+        while !self.queue.is_empty() {
+            let newest = self.pending.as_ref().map_or(self.version, |(_, v)| *v);
+            if self.unanswered.is_some() || newest < self.base_version + self.syncs_seen {
+                return Ok(());
+            }
+            let w = self.queue.pop_front().expect("not empty");
+            self.unanswered = Some(w.end_sample);
+            self.decode(&w, out)?;
+        }
+        Ok(())
     }
 
     fn decode(&mut self, w: &EegWindow, out: &mut Outbox) -> Result<(), NodeError> {
@@ -207,6 +242,11 @@ impl Node for DecoderNode {
                 }
                 Ok(Flow::Wait)
             }
+            AnyMessage::EegWindow(w) if self.lockstep => {
+                self.queue.push_back(w.clone());
+                self.drain(out)?;
+                Ok(Flow::Wait)
+            }
             AnyMessage::EegWindow(w) => {
                 self.decode(w, out)?;
                 Ok(Flow::Wait)
@@ -226,10 +266,18 @@ impl Node for DecoderNode {
                     )));
                 }
                 self.pending = Some((Arc::new(params), p.version));
+                self.drain(out)?;
                 Ok(Flow::Wait)
             }
             AnyMessage::TaskState(t) => {
                 self.cursor = t.cursor;
+                if self.unanswered == Some(t.end_sample) {
+                    self.unanswered = None;
+                    if t.sync {
+                        self.syncs_seen += 1;
+                    }
+                }
+                self.drain(out)?;
                 Ok(Flow::Wait)
             }
             AnyMessage::EndOfStream(_) => Ok(Flow::Done),

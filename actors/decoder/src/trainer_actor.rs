@@ -1,6 +1,6 @@
 //! The CLDA trainer actor shell: pairs each decoder output with the task state of the same tick, updates
-//! the sufficient statistics and the running gain while adapting, and at each trial end sends the
-//! decoder new parameters and saves the decoder state.
+//! the sufficient statistics and the running gain while adapting, and at each sync (an adapting block's
+//! trial end) sends the decoder new parameters and saves the decoder state.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -119,7 +119,7 @@ impl TrainerNode {
         // anything older can no longer be paired
         self.outputs.retain(|k, _| *k > tick);
         self.states.retain(|k, _| *k > tick);
-        if s.trial_end {
+        if s.sync {
             self.version += 1;
             tracing::debug!(actor = %self.name, version = self.version, tick, "sync: new parameters for the decoder");
             out.publish(

@@ -8,6 +8,7 @@ pub mod kf;
 pub mod lsl;
 pub mod record;
 pub mod run;
+pub mod session;
 pub mod train;
 
 /// Reads a TOML file into a config type, or its default when no path is given.

@@ -10,13 +10,14 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::Path;
 
-fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64>) -> NodeSpec {
+pub(crate) fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64>) -> NodeSpec {
     let factory = match config {
         ActorConfig::Amplifier(c) => AmplifierNode::factory(c.clone()),
         ActorConfig::Dsp(c) => DspNode::factory(c.clone()),
         ActorConfig::Recorder(c) => RecorderNode::factory(c.clone()),
         ActorConfig::Decoder(c) => aibmi_decoder::actor::DecoderNode::factory(c.clone()),
         ActorConfig::Clda(c) => aibmi_decoder::trainer_actor::TrainerNode::factory(c.clone()),
+        ActorConfig::Referee(c) => aibmi_referee::actor::RefereeNode::factory(c.clone()),
     };
     NodeSpec {
         name: name.to_owned(),

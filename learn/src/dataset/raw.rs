@@ -1,5 +1,5 @@
 //! Labelled raw EEG: a stream's frames and its cued trials, from an EDF file (annotations + label map),
-//! a recording (the trigger channel) or the simulated participant (its open-loop schedule).
+//! a recording (the referee's prompts, else the trigger channel) or the simulated participant (its open-loop schedule).
 
 use std::path::Path;
 
@@ -8,7 +8,7 @@ use aibmi_amplifier::sim::Profile;
 use aibmi_amplifier::sim_source::SimSource;
 use aibmi_amplifier::source::{ReadOutcome, Source};
 use aibmi_decoder::state::Action;
-use aibmi_proto::{AnyMessage, ChannelKind, StreamInfo};
+use aibmi_proto::{AnyMessage, ChannelKind, StreamInfo, TaskState};
 use anyhow::{Context, bail};
 
 use super::labels::LabelMap;
@@ -72,6 +72,35 @@ pub fn trials_from_trigger(frames: &[f32], n_channels: usize, trigger: usize) ->
     trials
 }
 
+/// Trials as the task referee prompted them (`task/state` messages in sample order): each run of
+/// screens showing the same trial's prompt is one trial, labelled with the prompt. These are the study's
+/// labels (what was asked), whatever the participant did.
+pub fn trials_from_task_states(states: &[TaskState]) -> Vec<Trial> {
+    let mut trials = Vec::new();
+    let mut current: Option<(u64, u32, u8)> = None;
+    let last_end = states.last().map_or(0, |s| s.end_sample);
+    for s in states.iter().map(Some).chain(std::iter::once(None)) {
+        let key = s.and_then(|s| s.prompted.filter(|_| !s.rest).map(|p| (s.trial, p)));
+        match (current, key) {
+            (Some((_, t, p)), Some((t2, p2))) if t == t2 && p == p2 => {}
+            (cur, next) => {
+                // the last run ends with the last screen
+                if let Some((start, _, p)) = cur
+                    && let Some(class) = Action::from_output_index(p as usize)
+                {
+                    trials.push(Trial {
+                        start,
+                        end: s.map_or(last_end, |s| s.end_sample),
+                        class,
+                    });
+                }
+                current = next.and_then(|(t, p)| s.map(|s| (s.end_sample, t, p)));
+            }
+        }
+    }
+    trials
+}
+
 fn trigger_index(info: &StreamInfo) -> Option<usize> {
     info.channels
         .iter()
@@ -120,19 +149,35 @@ pub fn from_recording(path: &Path) -> anyhow::Result<LabelledRaw> {
     let mut info: Option<StreamInfo> = None;
     let mut frames = Vec::new();
     let mut next: Option<u64> = None;
+    let mut states: Vec<TaskState> = Vec::new();
     aibmi_recorder::reader::read_recording(path, |m| match m.message.body {
         AnyMessage::StreamInfo(i) if info.is_none() => info = Some(i),
         AnyMessage::RawChunk(c) if next.is_none_or(|n| c.first_sample == n) => {
             next = Some(c.first_sample + c.n_frames() as u64);
             frames.extend_from_slice(&c.samples);
         }
+        AnyMessage::TaskState(s) if states.last().is_none_or(|l| l.end_sample < s.end_sample) => {
+            states.push(s)
+        }
         _ => {}
     })
     .with_context(|| format!("reading {}", path.display()))?;
     let info = info.with_context(|| format!("{}: no eeg/info in the recording", path.display()))?;
-    let trigger = trigger_index(&info)
-        .with_context(|| format!("{}: no trigger channel to label trials", path.display()))?;
-    let trials = trials_from_trigger(&frames, info.channels.len(), trigger);
+    // the referee's prompts when it was recorded, the trigger channel otherwise
+    let n_frames = (frames.len() / info.channels.len().max(1)) as u64;
+    let mut trials: Vec<Trial> = trials_from_task_states(&states)
+        .into_iter()
+        .filter(|t| t.end <= n_frames)
+        .collect();
+    if trials.is_empty() {
+        let trigger = trigger_index(&info).with_context(|| {
+            format!(
+                "{}: no task prompts and no trigger channel to label trials",
+                path.display()
+            )
+        })?;
+        trials = trials_from_trigger(&frames, info.channels.len(), trigger);
+    }
     Ok(LabelledRaw {
         name: path.display().to_string(),
         info,
@@ -221,6 +266,57 @@ mod tests {
                     end: 7,
                     class: Action::Down
                 }
+            ]
+        );
+    }
+
+    fn screen(end: u64, trial: u32, prompted: Option<u8>, rest: bool) -> TaskState {
+        TaskState {
+            end_sample: end,
+            task: aibmi_proto::task_kind::DECORRELATED,
+            trial,
+            cursor: [0.0, 0.0],
+            target: None,
+            target_diameter: 0.0,
+            prompted,
+            rest,
+            adapt: false,
+            trial_end: false,
+            sync: false,
+            done: false,
+        }
+    }
+
+    #[test]
+    fn prompted_screens_become_trials_even_when_a_prompt_repeats() {
+        // trial 0 and 1 both prompt "up" back to back; then a rest screen; then trial 2 "left"
+        let states = vec![
+            screen(950, 0, Some(2), false),
+            screen(1000, 0, Some(2), false),
+            screen(8000, 1, Some(2), false),
+            screen(15000, 2, None, true),
+            screen(16000, 2, Some(0), false),
+            screen(17000, 2, Some(0), false),
+        ];
+        let t = trials_from_task_states(&states);
+        assert_eq!(
+            t,
+            vec![
+                Trial {
+                    start: 950,
+                    end: 8000,
+                    class: Action::Up
+                },
+                Trial {
+                    start: 8000,
+                    end: 15000,
+                    class: Action::Up
+                },
+                Trial {
+                    start: 16000,
+                    end: 17000,
+                    class: Action::Left
+                },
             ]
         );
     }

@@ -97,23 +97,45 @@ impl Message for DecoderParams {
     }
 }
 
-/// What the task referee shows and expects on one closed-loop tick (published after the tick's move).
+/// Which task a [`TaskState`] belongs to.
+pub mod task_kind {
+    /// Open-loop text prompts (no cursor).
+    pub const OPEN_LOOP: u8 = 0;
+    /// Decorrelated closed loop (rotated, projected cursor; targets not selectable).
+    pub const DECORRELATED: u8 = 1;
+    /// Center-out 8.
+    pub const CENTER_OUT: u8 = 2;
+}
+
+/// What the task referee shows and expects on one tick (published after the tick's move): what is on
+/// the screen (which the simulated participant watches, with its reaction delay, and a person's display
+/// draws) and the flags the CLDA trainer and the lock-stepped decoder act on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaskState {
     /// Raw sample index of the tick (matches the decoder output it answers).
     pub end_sample: u64,
+    /// The task ([`task_kind`]).
+    pub task: u8,
     /// Trial number in the block.
     pub trial: u32,
     /// Cursor after this tick's move (a.u.): the position the decoder uses next tick.
     pub cursor: [f64; 2],
     /// The current target's centre, if one is shown.
     pub target: Option<[f64; 2]>,
-    /// Prompted action (CNN output index) in a decorrelated block, where the intention ignores the target.
+    /// The target's diameter (a.u.; 0 when none is shown).
+    pub target_diameter: f64,
+    /// The prompted action (CNN output index) of an open-loop or decorrelated trial.
     pub prompted: Option<u8>,
+    /// Between trials (the open-loop red box): nothing to do.
+    pub rest: bool,
     /// The adaptation may use this tick (adaptation block, past the trial's first second).
     pub adapt: bool,
-    /// This tick ends a trial: the decoder syncs to the newest parameters before the next.
+    /// This tick ends a trial.
     pub trial_end: bool,
+    /// The CLDA trainer sends new parameters for this tick; a lock-stepped decoder waits for them.
+    pub sync: bool,
+    /// The block is over: sources end their streams.
+    pub done: bool,
 }
 
 impl Message for TaskState {
@@ -125,6 +147,15 @@ impl Message for TaskState {
         }
         if self.prompted.is_some_and(|p| p > 3) {
             return Err(format!("prompted action {:?} out of range", self.prompted));
+        }
+        if self.task > task_kind::CENTER_OUT {
+            return Err(format!("unknown task kind {}", self.task));
+        }
+        if !(self.target_diameter.is_finite() && self.target_diameter >= 0.0) {
+            return Err(format!(
+                "target diameter {} out of range",
+                self.target_diameter
+            ));
         }
         Ok(())
     }

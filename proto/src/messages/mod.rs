@@ -6,7 +6,7 @@ mod dsp;
 mod eeg;
 
 pub use control::{ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport};
-pub use decoder::{DecoderOutput, DecoderParams, TaskState};
+pub use decoder::{DecoderOutput, DecoderParams, TaskState, task_kind};
 pub use dsp::{Artefacts, DspInfo, EegWindow, GapReason, StreamGap};
 pub use eeg::{ChannelInfo, ChannelKind, RawChunk, StreamInfo};
 

@@ -4,7 +4,9 @@ pub mod intent;
 pub mod noise;
 pub mod participant;
 pub mod profile;
+pub mod task_user;
 
 pub use intent::{CursorPolicy, Intent, MotorClass, OpenLoopSchedule};
 pub use participant::{SIM_RATE_HZ, SimParticipant};
 pub use profile::Profile;
+pub use task_user::{Seen, TaskUser};

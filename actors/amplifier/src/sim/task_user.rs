@@ -1,0 +1,188 @@
+//! The simulated user watching the task referee's screen (`task/state`) through a reaction delay, and
+//! choosing what to imagine and where to look from what it sees.
+//!
+//! Lock-step without a round trip per tick: the user at sample `s` sees the screen as it was at
+//! `s - lag`, so the amplifier can run up to `lag` ahead of the referee. Which screen that is depends only
+//! on the states' sample stamps, never on when they arrived, so a seed replays bit for bit.
+
+use std::collections::VecDeque;
+
+use aibmi_proto::{TaskState, task_kind};
+use rand::Rng;
+
+use super::intent::{CursorPolicy, Intent, MotorClass};
+
+/// The motor class of each action in the CNN's output order (left, right, up, down).
+pub const ACTION_CLASSES: [MotorClass; 4] = [
+    MotorClass::LeftHand,
+    MotorClass::RightHand,
+    MotorClass::BothHands,
+    MotorClass::Feet,
+];
+
+/// What the user does at a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Seen {
+    /// The screen of `s - lag` has not arrived yet: wait.
+    NotYet,
+    /// The block is over (as seen).
+    Done,
+    /// Imagine and look.
+    Act(Intent),
+}
+
+/// The user's view of the screen and its cursor policy.
+#[derive(Debug, Clone)]
+pub struct TaskUser {
+    lag_samples: u64,
+    states: VecDeque<TaskState>,
+    policy: CursorPolicy,
+    /// Inside this fraction of the target's radius the user stops imagining movement.
+    rest_fraction: f64,
+}
+
+impl TaskUser {
+    /// A user reacting `lag_samples` late, choosing a wrong action with probability `error_rate`.
+    pub fn new(lag_samples: u64, error_rate: f64) -> TaskUser {
+        TaskUser {
+            lag_samples: lag_samples.max(1),
+            states: VecDeque::new(),
+            // the lag is the reaction delay: decisions take effect at once on the delayed view
+            policy: CursorPolicy::new(0.0, 1000.0, error_rate),
+            rest_fraction: 0.5,
+        }
+    }
+
+    /// A screen from the referee (in sample order).
+    pub fn observe(&mut self, state: &TaskState) {
+        if self
+            .states
+            .back()
+            .is_some_and(|b| b.end_sample >= state.end_sample)
+        {
+            return; // a repeat (a restarted referee) or out of order: the first one counts
+        }
+        self.states.push_back(state.clone());
+    }
+
+    /// The screen seen at `sample`, if known: the newest one stamped at or before `sample - lag` (the
+    /// first screen before that), known once a screen stamped at or after `sample - lag` arrived.
+    pub fn screen_at(&mut self, sample: u64) -> Option<&TaskState> {
+        let when = sample.saturating_sub(self.lag_samples);
+        if self.states.back()?.end_sample < when {
+            return None;
+        }
+        // drop what can no longer be seen
+        while self.states.len() > 1 && self.states[1].end_sample <= when {
+            self.states.pop_front();
+        }
+        self.states.front()
+    }
+
+    /// What the user does at `sample`; `rng` draws its errors.
+    pub fn act(&mut self, rng: &mut impl Rng, sample: u64) -> Seen {
+        let Some(s) = self.screen_at(sample).cloned() else {
+            return Seen::NotYet;
+        };
+        if s.done {
+            return Seen::Done;
+        }
+        let gaze = s.target.unwrap_or([0.0, 0.0]);
+        let class = match s.task {
+            task_kind::CENTER_OUT => match s.target {
+                Some(t) => {
+                    let d = ((t[0] - s.cursor[0]).powi(2) + (t[1] - s.cursor[1]).powi(2)).sqrt();
+                    if d < self.rest_fraction * s.target_diameter / 2.0 {
+                        MotorClass::Rest
+                    } else {
+                        self.policy.step(rng, sample, s.cursor, t)
+                    }
+                }
+                None => MotorClass::Rest,
+            },
+            // prompted tasks: the prompted action, wherever the box is
+            _ => s
+                .prompted
+                .map_or(MotorClass::Rest, |p| ACTION_CLASSES[p as usize % 4]),
+        };
+        Seen::Act(Intent {
+            class,
+            gaze_au: gaze,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn state(end: u64, cursor: [f64; 2], done: bool) -> TaskState {
+        TaskState {
+            end_sample: end,
+            task: task_kind::CENTER_OUT,
+            trial: 0,
+            cursor,
+            target: Some([0.7, 0.0]),
+            target_diameter: 0.6,
+            prompted: None,
+            rest: false,
+            adapt: false,
+            trial_end: false,
+            sync: false,
+            done,
+        }
+    }
+
+    #[test]
+    fn the_user_sees_the_screen_a_lag_late_and_waits_for_it() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut u = TaskUser::new(350, 0.0);
+        assert_eq!(u.act(&mut rng, 0), Seen::NotYet);
+        u.observe(&state(1000, [0.0, 0.0], false));
+        // before the first screen's stamp + lag, the first screen is what is seen
+        assert!(matches!(u.act(&mut rng, 1000), Seen::Act(i) if i.class == MotorClass::RightHand));
+        assert_eq!(
+            u.act(&mut rng, 1400),
+            Seen::NotYet,
+            "needs the screen of 1050"
+        );
+        u.observe(&state(1050, [0.9, 0.0], false));
+        // the cursor passed the target: go left, looking at the target
+        match u.act(&mut rng, 1400) {
+            Seen::Act(i) => {
+                assert_eq!(i.class, MotorClass::LeftHand);
+                assert_eq!(i.gaze_au, [0.7, 0.0]);
+            }
+            other => panic!("{other:?}"),
+        }
+        u.observe(&state(1100, [0.7, 0.0], false));
+        assert!(matches!(u.act(&mut rng, 1450), Seen::Act(i) if i.class == MotorClass::Rest));
+        u.observe(&state(1150, [0.7, 0.0], true));
+        assert!(
+            matches!(u.act(&mut rng, 1480), Seen::Act(_)),
+            "not seen yet"
+        );
+        assert_eq!(u.act(&mut rng, 1500), Seen::Done);
+    }
+
+    #[test]
+    fn prompted_tasks_follow_the_prompt() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut u = TaskUser::new(350, 0.5);
+        let mut s = state(0, [0.0, 0.0], false);
+        s.task = task_kind::DECORRELATED;
+        s.prompted = Some(2);
+        s.target = Some([0.0, -0.8]);
+        u.observe(&s);
+        for t in 0..300 {
+            match u.act(&mut rng, t) {
+                Seen::Act(i) => {
+                    assert_eq!(i.class, MotorClass::BothHands, "no errors on a prompt");
+                    assert_eq!(i.gaze_au, [0.0, -0.8], "the eyes follow the box");
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! The referee actor shell: runs one block's task. In open loop the task ticks on the amplifier's clock
+//! (every raw chunk); in closed loop each decoder output is one tick, its velocity moves the cursor. Every
+//! tick's screen goes out on `task/state`; finished trials are appended to a JSON-lines file as they end,
+//! so a crash loses none.
+
+use std::io::Write;
+use std::sync::Arc;
+
+use aibmi_proto::keys::{DECODER_OUTPUT, DSP_END, EEG_END, EEG_RAW, TASK_STATE};
+use aibmi_proto::{AnyMessage, TaskState, Topic};
+use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+
+use crate::center_out::CenterOut;
+use crate::config::{RefereeConfig, TaskConfig};
+use crate::decorrelated::Decorrelated;
+use crate::open_loop::OpenLoop;
+use crate::task::{Adaptation, Task, Tick};
+
+/// Builds the task of `config`.
+pub fn build_task(config: &RefereeConfig) -> Box<dyn Task> {
+    let adaptation = Adaptation {
+        enabled: config.adapt,
+        after_s: config.adapt_after_s,
+    };
+    let tick_samples = (config.tick_s * config.raw_rate_hz).round() as u64;
+    match &config.task {
+        TaskConfig::OpenLoop(c) => Box::new(OpenLoop::new(c, config.raw_rate_hz, config.seed)),
+        TaskConfig::Decorrelated(c) => Box::new(Decorrelated::new(
+            c,
+            adaptation,
+            config.tick_s,
+            tick_samples,
+            config.seed,
+        )),
+        TaskConfig::CenterOut(c) => Box::new(CenterOut::new(
+            c,
+            adaptation,
+            config.tick_s,
+            tick_samples,
+            config.seed,
+        )),
+    }
+}
+
+/// The referee node.
+pub struct RefereeNode {
+    name: String,
+    config: RefereeConfig,
+    task: Box<dyn Task>,
+    open_loop: bool,
+    /// Trial records already written.
+    written: usize,
+    file: Option<std::fs::File>,
+    last_tick: u64,
+}
+
+impl RefereeNode {
+    /// A referee for `config`; the trial file is created (truncated) now.
+    pub fn new(name: &str, config: &RefereeConfig) -> Result<RefereeNode, String> {
+        let file = match &config.trials_path {
+            Some(p) => {
+                if let Some(dir) = p.parent() {
+                    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                }
+                Some(std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?)
+            }
+            None => None,
+        };
+        Ok(RefereeNode {
+            name: name.to_string(),
+            open_loop: matches!(config.task, TaskConfig::OpenLoop(_)),
+            task: build_task(config),
+            config: config.clone(),
+            written: 0,
+            file,
+            last_tick: 0,
+        })
+    }
+
+    /// Factory for the runtime. A restarted referee starts its block over (its trial file too).
+    pub fn factory(config: RefereeConfig) -> NodeFactory {
+        Arc::new(move |ctx: &NodeContext, _| {
+            Ok(Box::new(RefereeNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+        })
+    }
+
+    fn write_new_records(&mut self) -> Result<(), NodeError> {
+        let records = self.task.records();
+        if let Some(f) = self.file.as_mut() {
+            for r in &records[self.written..] {
+                let line = serde_json::to_string(r).map_err(|e| NodeError::Fatal(e.to_string()))?;
+                writeln!(f, "{line}").map_err(|e| NodeError::Fatal(format!("trial file: {e}")))?;
+            }
+            f.flush()
+                .map_err(|e| NodeError::Fatal(format!("trial file: {e}")))?;
+        }
+        self.written = records.len();
+        Ok(())
+    }
+
+    fn tick(&mut self, tick: Tick, out: &mut Outbox) -> Result<TaskState, NodeError> {
+        let state = self.task.step(tick);
+        out.publish(&TASK_STATE, state.end_sample, &state);
+        if state.trial_end || state.done {
+            self.write_new_records()?;
+        }
+        if state.done {
+            tracing::info!(actor = %self.name, trials = self.task.records().len(), "block finished");
+        }
+        Ok(state)
+    }
+}
+
+impl Node for RefereeNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(if self.open_loop {
+            vec![EEG_RAW, EEG_END]
+        } else {
+            vec![DECODER_OUTPUT, DSP_END]
+        })
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![TASK_STATE]
+    }
+
+    fn wait_for(&self) -> Vec<String> {
+        self.config.wait_for.clone()
+    }
+
+    fn start(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
+        // the screen before the first tick, stamped one tick before it (never the stamp of an answer)
+        let at = if self.open_loop {
+            0
+        } else {
+            self.config
+                .warmup_samples
+                .saturating_sub(self.task.tick_samples())
+        };
+        out.publish(&TASK_STATE, at, &self.task.initial(at));
+        Ok(Flow::Wait)
+    }
+
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
+        match &input.message.body {
+            AnyMessage::RawChunk(c) if self.open_loop => {
+                let frames = (c.samples.len() / usize::from(c.n_channels.max(1))) as u64;
+                let step = self.task.tick_samples();
+                let mut e = (c.first_sample / step + 1) * step;
+                while e <= c.first_sample + frames && !self.task.done() {
+                    if e > self.last_tick {
+                        self.last_tick = e;
+                        self.tick(
+                            Tick {
+                                end_sample: e,
+                                velocity: None,
+                            },
+                            out,
+                        )?;
+                    }
+                    e += step;
+                }
+                Ok(Flow::Wait)
+            }
+            AnyMessage::DecoderOutput(o) if !self.open_loop => {
+                if self.task.done() || o.end_sample <= self.last_tick {
+                    return Ok(Flow::Wait);
+                }
+                if !o.velocity.iter().all(|v| v.is_finite()) {
+                    return Err(NodeError::Rejected(format!(
+                        "non-finite velocity at sample {}",
+                        o.end_sample
+                    )));
+                }
+                self.last_tick = o.end_sample;
+                self.tick(
+                    Tick {
+                        end_sample: o.end_sample,
+                        velocity: Some(o.velocity),
+                    },
+                    out,
+                )?;
+                Ok(Flow::Wait)
+            }
+            AnyMessage::EndOfStream(_) => Ok(Flow::Done),
+            other => Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
+        }
+    }
+
+    fn finish(&mut self, _out: &mut Outbox) -> Result<(), NodeError> {
+        self.write_new_records()
+    }
+}

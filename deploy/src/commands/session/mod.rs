@@ -1,0 +1,381 @@
+//! `aibmi session`: a simulated study day (or several), in lock-step, faster than real time.
+//!
+//! Day 1: open loop -> train the seed EEGNet + KF -> decorrelated block (adapting) -> train EEGNet + KF
+//! on it -> center-out blocks with CLDA, targets shrinking by SPEC's rule -> one evaluation block per
+//! target size. Later days start from the day before's decoder (plug-and-play), in two arms: `clda`
+//! keeps adapting, `fixed` never adapts again. Writes `metrics.json` in the output directory.
+
+pub mod block;
+pub mod plan;
+pub mod report;
+
+use std::path::{Path, PathBuf};
+
+use aibmi_amplifier::Speed;
+use aibmi_learn::train_decoder::{TrainOptions, train_decoder};
+use aibmi_referee::BlockMetrics;
+use aibmi_referee::config::{CenterOutConfig, TaskConfig};
+use aibmi_runtime::{Session, ZenohConfig, open_session};
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use block::{BlockResult, BlockSpec, SessionContext, run_block};
+use plan::SessionPlan;
+use report::{SessionBlock, SessionMetrics, TrainingRecord};
+
+/// Pacing of the simulated participant.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum SpeedArg {
+    /// Lock-step, as fast as the CPU allows.
+    Fast,
+    /// Paced by the wall clock (what a person would see).
+    Realtime,
+}
+
+/// `aibmi session` options.
+#[derive(clap::Args, Debug)]
+pub struct SessionArgs {
+    /// Simulated participant profile (healthy, low-snr).
+    #[arg(long, default_value = "healthy")]
+    pub profile: String,
+    /// Seed: the same seed gives the same metrics, byte for byte.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Study days (from day 2 on, a `clda` and a `fixed` arm side by side).
+    #[arg(long, default_value_t = 1)]
+    pub days: u32,
+    /// Lock-step as fast as possible, or paced in real time.
+    #[arg(long, value_enum, default_value = "fast")]
+    pub speed: SpeedArg,
+    /// Output directory (recordings, decoders, trial files, metrics.json).
+    #[arg(long, default_value = "out/session")]
+    pub out: PathBuf,
+    /// Session plan (TOML with the keys of `SessionPlan`); SPEC's lengths otherwise.
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
+    /// Shorter blocks: open-loop trials.
+    #[arg(long)]
+    pub open_loop_trials: Option<usize>,
+    /// Shorter blocks: decorrelated trials.
+    #[arg(long)]
+    pub decorrelated_trials: Option<usize>,
+    /// Shorter blocks: radial trials per center-out block with CLDA.
+    #[arg(long)]
+    pub radial_trials: Option<usize>,
+    /// Shorter blocks: radial trials per evaluation block.
+    #[arg(long)]
+    pub evaluation_trials: Option<usize>,
+    /// Center-out blocks with CLDA on day 1.
+    #[arg(long)]
+    pub adaptation_blocks: Option<usize>,
+    /// Cap on training epochs per fold.
+    #[arg(long)]
+    pub max_epochs: Option<usize>,
+}
+
+impl SessionArgs {
+    fn plan(&self) -> Result<SessionPlan> {
+        let mut plan: SessionPlan = super::read_toml(self.plan.as_deref())?;
+        if let Some(n) = self.open_loop_trials {
+            plan.open_loop.trials = n;
+        }
+        if let Some(n) = self.decorrelated_trials {
+            plan.decorrelated.trials = n;
+        }
+        if let Some(n) = self.radial_trials {
+            plan.center_out.radial_trials = n;
+        }
+        if let Some(n) = self.evaluation_trials {
+            plan.evaluation_radial_trials = n;
+        }
+        if let Some(n) = self.adaptation_blocks {
+            plan.adaptation_blocks = n;
+        }
+        if let Some(n) = self.max_epochs {
+            plan.max_epochs = n;
+        }
+        Ok(plan)
+    }
+}
+
+/// The session in progress.
+struct Runner<'a> {
+    session: &'a Session,
+    ctx: SessionContext,
+    plan: SessionPlan,
+    blocks: Vec<SessionBlock>,
+    training: Vec<TrainingRecord>,
+    bar: ProgressBar,
+    simulated_closed_loop_s: f64,
+    closed_loop_wall_s: f64,
+}
+
+impl Runner<'_> {
+    fn decoder_dir(&self, name: &str) -> PathBuf {
+        self.ctx.out.join("decoders").join(name)
+    }
+
+    async fn block(&mut self, spec: BlockSpec, arm: &str, evaluation: bool) -> Result<BlockResult> {
+        self.bar.set_message(format!("{} ({arm})", spec.name));
+        let result = run_block(self.session, &self.ctx, &spec)
+            .await
+            .with_context(|| format!("block {}", spec.name))?;
+        let mut m = BlockMetrics::from_records(spec.task.name(), &result.records, 1000.0);
+        m.index = self.blocks.len();
+        m.day = spec.day;
+        m.adapt = spec.adapt;
+        if !matches!(spec.task, TaskConfig::OpenLoop(_)) {
+            self.simulated_closed_loop_s += result.simulated_s;
+            self.closed_loop_wall_s += result.wall_s;
+        }
+        self.bar.suspend(|| println!(
+            "{:<26} {:>5} {:>4} trials  success {:>5.1} %  median time {}  ({:.0} s simulated in {:.1} s)",
+            spec.name,
+            arm,
+            m.trials,
+            m.success_pct,
+            m.median_trial_time_s.map_or("-".into(), |t| format!("{t:.2} s")),
+            result.simulated_s,
+            result.wall_s
+        ));
+        self.blocks.push(SessionBlock {
+            name: spec.name.clone(),
+            arm: arm.to_string(),
+            evaluation,
+            metrics: m,
+        });
+        self.bar.inc(1);
+        Ok(result)
+    }
+
+    async fn train(&mut self, data: &Path, block: &str, out: PathBuf) -> Result<PathBuf> {
+        self.bar
+            .set_message(format!("training EEGNet + KF on {block}"));
+        let opts = TrainOptions {
+            data: vec![data.display().to_string()],
+            holdout: Vec::new(),
+            labels: aibmi_learn::dataset::LabelMap::default(),
+            dsp: Default::default(),
+            window: Default::default(),
+            net: Default::default(),
+            train: aibmi_learn::eegnet::train::TrainConfig {
+                max_epochs: self.plan.max_epochs,
+                ..Default::default()
+            },
+            kf: Default::default(),
+            out: out.clone(),
+            baseline: false,
+            progress: false,
+        };
+        let summary = self
+            .bar
+            .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
+            .with_context(|| format!("training on {block}"))?;
+        let chosen = &summary.folds[summary.chosen_fold - 1];
+        self.bar.suspend(|| println!(
+            "trained on {block}: {} windows, chosen fold {} validation accuracy {:.1} % ({:.0} s)",
+            summary.windows,
+            summary.chosen_fold,
+            100.0 * chosen.val_accuracy,
+            summary.training_seconds
+        ));
+        self.training.push(TrainingRecord {
+            data: block.to_string(),
+            decoder: out.display().to_string(),
+            windows: summary.windows,
+            val_accuracy: chosen.val_accuracy,
+        });
+        self.bar.inc(1);
+        Ok(out)
+    }
+
+    fn center_out(&self, radial_trials: usize, diameter: f64) -> TaskConfig {
+        TaskConfig::CenterOut(CenterOutConfig {
+            radial_trials,
+            diameter,
+            ..self.plan.center_out.clone()
+        })
+    }
+
+    /// Center-out blocks with CLDA (if `adapt`) from `decoder`, then the evaluation blocks; returns the
+    /// decoder the day ends with.
+    async fn center_out_day(
+        &mut self,
+        day: u32,
+        first_block: u32,
+        adaptation_blocks: usize,
+        adapt: bool,
+        arm: &str,
+        mut decoder: PathBuf,
+    ) -> Result<PathBuf> {
+        let rule = self.plan.difficulty.clone();
+        let mut level = 0;
+        let mut b = first_block;
+        for _ in 0..adaptation_blocks {
+            let name = format!("d{day}-b{b:02}-center_out-{arm}");
+            let save = adapt.then(|| self.decoder_dir(&name));
+            let spec = BlockSpec {
+                name,
+                day,
+                block: b,
+                task: self.center_out(self.plan.center_out.radial_trials, rule.diameter(level)),
+                adapt,
+                decoder: Some(decoder.clone()),
+                save_decoder: save.clone(),
+            };
+            self.block(spec, arm, false).await?;
+            level = rule.next_level(level, &self.blocks.last().expect("just run").metrics);
+            if let Some(s) = save {
+                decoder = s;
+            }
+            b += 1;
+        }
+        for (i, &d) in rule.diameters.iter().enumerate() {
+            let spec = BlockSpec {
+                name: format!("d{day}-b{b:02}-evaluation{}-{arm}", i + 1),
+                day,
+                block: b,
+                task: self.center_out(self.plan.evaluation_radial_trials, d),
+                adapt: false,
+                decoder: Some(decoder.clone()),
+                save_decoder: None,
+            };
+            self.block(spec, arm, true).await?;
+            b += 1;
+        }
+        Ok(decoder)
+    }
+}
+
+/// Runs the session of `args`.
+pub async fn run(args: &SessionArgs) -> Result<()> {
+    let plan = args.plan()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::write(args.out.join("plan.toml"), toml::to_string_pretty(&plan)?)
+        .context("writing plan.toml")?;
+    if aibmi_amplifier::sim::Profile::named(&args.profile).is_none() {
+        anyhow::bail!("unknown profile {:?} (healthy, low-snr)", args.profile);
+    }
+    let session = open_session(&ZenohConfig::default())
+        .await
+        .map_err(anyhow::Error::msg)?;
+    let evals = plan.difficulty.diameters.len() as u64;
+    let per_later_day = plan.later_adaptation_blocks as u64 + evals;
+    let steps = 4
+        + plan.adaptation_blocks as u64
+        + evals
+        + 2 * u64::from(args.days.saturating_sub(1)) * per_later_day;
+    let bar = ProgressBar::new(steps);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} step {pos}/{len} [{bar:30}] {elapsed} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let started = std::time::Instant::now();
+    let mut r = Runner {
+        session: &session,
+        ctx: SessionContext {
+            profile: args.profile.clone(),
+            seed: args.seed,
+            speed: match args.speed {
+                SpeedArg::Fast => Speed::Fast,
+                SpeedArg::Realtime => Speed::Realtime,
+            },
+            out: args.out.clone(),
+            clda: plan.clda.clone(),
+        },
+        plan: plan.clone(),
+        blocks: Vec::new(),
+        training: Vec::new(),
+        bar,
+        simulated_closed_loop_s: 0.0,
+        closed_loop_wall_s: 0.0,
+    };
+    // day 1
+    let open = r
+        .block(
+            BlockSpec {
+                name: "d1-b01-open_loop".into(),
+                day: 1,
+                block: 1,
+                task: TaskConfig::OpenLoop(plan.open_loop.clone()),
+                adapt: false,
+                decoder: None,
+                save_decoder: None,
+            },
+            "day1",
+            false,
+        )
+        .await?;
+    let seed_decoder = r
+        .train(
+            &open.recording,
+            "d1-b01-open_loop",
+            r.decoder_dir("d1-seed"),
+        )
+        .await?;
+    let decorrelated = r
+        .block(
+            BlockSpec {
+                name: "d1-b02-decorrelated".into(),
+                day: 1,
+                block: 2,
+                task: TaskConfig::Decorrelated(plan.decorrelated.clone()),
+                adapt: true,
+                decoder: Some(seed_decoder),
+                save_decoder: Some(r.decoder_dir("d1-b02-decorrelated")),
+            },
+            "day1",
+            false,
+        )
+        .await?;
+    let closed_loop = r
+        .train(
+            &decorrelated.recording,
+            "d1-b02-decorrelated",
+            r.decoder_dir("d1-decorrelated-trained"),
+        )
+        .await?;
+    let day1 = r
+        .center_out_day(1, 3, plan.adaptation_blocks, true, "day1", closed_loop)
+        .await?;
+    // later days, both arms from day 1's decoder
+    for (arm, adapt) in [("clda", true), ("fixed", false)] {
+        let mut decoder = day1.clone();
+        for day in 2..=args.days {
+            decoder = r
+                .center_out_day(day, 1, plan.later_adaptation_blocks, adapt, arm, decoder)
+                .await?;
+        }
+    }
+    r.bar.finish_and_clear();
+    let day_summary = report::summarise_days(&r.blocks, args.days);
+    let metrics = SessionMetrics {
+        schema: 1,
+        profile: args.profile.clone(),
+        seed: args.seed,
+        days: args.days,
+        blocks: r.blocks.clone(),
+        training: r.training.clone(),
+        day_summary: day_summary.clone(),
+    };
+    let path = args.out.join("metrics.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&metrics)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    report::print_blocks(&r.blocks);
+    report::print_days(&day_summary);
+    let wall = started.elapsed().as_secs_f64();
+    println!(
+        "\nsession finished in {wall:.0} s; closed-loop blocks: {:.0} s simulated in {:.1} s ({:.0}x real time)",
+        r.simulated_closed_loop_s,
+        r.closed_loop_wall_s,
+        r.simulated_closed_loop_s / r.closed_loop_wall_s.max(1e-9)
+    );
+    println!("metrics: {}", path.display());
+    session
+        .close()
+        .await
+        .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
+    Ok(())
+}

@@ -1,0 +1,175 @@
+//! The session's `metrics.json` and printed tables. Everything here follows from the seed: wall times are
+//! printed, never written, so the same seed gives the same bytes.
+
+use aibmi_referee::BlockMetrics;
+use serde::Serialize;
+
+/// One block in `metrics.json`: SPEC 7's figures plus where it sits in the session.
+#[derive(Debug, Clone, Serialize)]
+pub struct SessionBlock {
+    /// File-name stem of the block's recording and trials.
+    pub name: String,
+    /// `day1` for the shared first day, else `clda` (adapting every day) or `fixed` (adaptation off
+    /// after day 1).
+    pub arm: String,
+    /// Evaluation block (fixed decoder, one per target size).
+    pub evaluation: bool,
+    /// The figures.
+    #[serde(flatten)]
+    pub metrics: BlockMetrics,
+}
+
+/// A training run between blocks.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainingRecord {
+    /// The block whose data was used.
+    pub data: String,
+    /// The decoder directory written.
+    pub decoder: String,
+    /// Training windows.
+    pub windows: usize,
+    /// Validation accuracy of the chosen fold.
+    pub val_accuracy: f64,
+}
+
+/// One day's center-out figures in one arm.
+#[derive(Debug, Clone, Serialize)]
+pub struct DaySummary {
+    /// Study day.
+    pub day: u32,
+    /// `clda` or `fixed` (day 1 is shared and listed under both).
+    pub arm: String,
+    /// Mean success over the day's center-out blocks (%).
+    pub center_out_success_pct: f64,
+    /// Success of the day's 7 cm evaluation block (%).
+    pub success_7cm_pct: Option<f64>,
+    /// Median trial time over the day's acquired radial trials, mean of the blocks' medians (s).
+    pub median_trial_time_s: Option<f64>,
+}
+
+/// The whole `metrics.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SessionMetrics {
+    /// Schema version of this file.
+    pub schema: u32,
+    /// Participant profile.
+    pub profile: String,
+    /// Seed.
+    pub seed: u64,
+    /// Days simulated.
+    pub days: u32,
+    /// Blocks in session order.
+    pub blocks: Vec<SessionBlock>,
+    /// Trainings between blocks.
+    pub training: Vec<TrainingRecord>,
+    /// Per day and arm.
+    pub day_summary: Vec<DaySummary>,
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// The per-day summaries of the center-out blocks.
+pub fn summarise_days(blocks: &[SessionBlock], days: u32) -> Vec<DaySummary> {
+    let mut out = Vec::new();
+    for arm in ["clda", "fixed"] {
+        for day in 1..=days {
+            let of_day: Vec<&SessionBlock> = blocks
+                .iter()
+                .filter(|b| {
+                    b.metrics.day == day
+                        && b.metrics.task == "center_out"
+                        && (b.arm == arm || b.arm == "day1")
+                })
+                .collect();
+            if of_day.is_empty() {
+                continue;
+            }
+            let n = of_day.len() as f64;
+            let medians: Vec<f64> = of_day
+                .iter()
+                .filter_map(|b| b.metrics.median_trial_time_s)
+                .collect();
+            out.push(DaySummary {
+                day,
+                arm: arm.into(),
+                center_out_success_pct: of_day.iter().map(|b| b.metrics.success_pct).sum::<f64>()
+                    / n,
+                success_7cm_pct: of_day
+                    .iter()
+                    .find(|b| b.evaluation && (b.metrics.target_diameter_cm - 7.0).abs() < 0.05)
+                    .map(|b| b.metrics.success_pct),
+                median_trial_time_s: (!medians.is_empty())
+                    .then(|| medians.iter().sum::<f64>() / medians.len() as f64),
+            });
+        }
+    }
+    out
+}
+
+/// Prints the block table.
+pub fn print_blocks(blocks: &[SessionBlock]) {
+    println!(
+        "\n{:<26} {:>5} {:>3} {:>5} {:>6} {:>7} {:>8} {:>8} {:>7} {:>7} {:>8} {:>6}",
+        "block",
+        "arm",
+        "day",
+        "adapt",
+        "cm",
+        "trials",
+        "success",
+        "hits/min",
+        "time s",
+        "touch s",
+        "dial-in",
+        "path %"
+    );
+    for b in blocks {
+        let m = &b.metrics;
+        println!(
+            "{:<26} {:>5} {:>3} {:>5} {:>6.1} {:>7} {:>7.1}% {:>8.2} {:>7} {:>7} {:>8} {:>6}",
+            b.name,
+            if b.arm == "day1" { "-" } else { &b.arm },
+            m.day,
+            if m.adapt { "yes" } else { "no" },
+            m.target_diameter_cm,
+            m.trials,
+            m.success_pct,
+            m.hit_rate_per_min,
+            opt(m.median_trial_time_s, 2),
+            opt(m.median_first_touch_s, 2),
+            opt(m.median_dial_in_s, 2),
+            opt(m.path_efficiency_pct, 0),
+        );
+    }
+}
+
+/// Prints the day-by-day comparison of the two arms.
+pub fn print_days(days: &[DaySummary]) {
+    let find = |day: u32, arm: &str| days.iter().find(|d| d.day == day && d.arm == arm);
+    let last = days.iter().map(|d| d.day).max().unwrap_or(0);
+    if last < 2 {
+        return;
+    }
+    println!(
+        "\ncenter-out success by day (mean over the day's blocks; 7 cm evaluation block in brackets)"
+    );
+    println!("{:>4} {:>20} {:>20}", "day", "with CLDA", "adaptation off");
+    for day in 1..=last {
+        let cell = |d: Option<&DaySummary>| {
+            d.map_or("-".to_string(), |d| {
+                format!(
+                    "{:.1}% ({})",
+                    d.center_out_success_pct,
+                    opt(d.success_7cm_pct, 0)
+                )
+            })
+        };
+        println!(
+            "{day:>4} {:>20} {:>20}",
+            cell(find(day, "clda")),
+            cell(find(day, "fixed"))
+        );
+    }
+}
