@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The main job: a simulated session on the single-machine default manifest. Extra arguments go to
-# `aibmi run` (e.g. --duration-s 60, --out DIR).
+# The main job: a simulated study day (`aibmi session`) on the embedded single-machine default: open loop,
+# decoder training, decorrelated block, center-out blocks with CLDA, evaluation blocks; prints and writes
+# metrics.json. Extra arguments go to `aibmi session` (e.g. --seed 2, --days 5, --out DIR).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
 ./scripts/setup.sh
 cargo build --bin aibmi
-exec "$CARGO_TARGET_DIR/debug/aibmi" run --manifest deploy/single.toml "$@"
+exec "$CARGO_TARGET_DIR/debug/aibmi" session "$@"

@@ -178,6 +178,27 @@ enum BenchCommand {
         #[arg(long, default_value_t = 5000)]
         ticks: usize,
     },
+    /// Closed-loop center-out blocks in lock-step, in simulated seconds per wall second.
+    Loop {
+        /// The decoder directory.
+        #[arg(long, default_value = "tests/fixtures/decoder")]
+        decoder: PathBuf,
+        /// Participant profile.
+        #[arg(long, default_value = "healthy")]
+        profile: String,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Radial trials per block.
+        #[arg(long, default_value_t = 16)]
+        radial_trials: usize,
+        /// Blocks.
+        #[arg(long, default_value_t = 2)]
+        blocks: u32,
+        /// Without the CLDA trainer.
+        #[arg(long)]
+        no_adapt: bool,
+    },
     /// 5-fold EEGNet training on simulated open-loop data (1000 Hz, 58 decoding channels).
     Train {
         /// Minutes of simulated open-loop task.
@@ -255,6 +276,20 @@ async fn main() -> std::process::ExitCode {
                 },
         } => commands::record::export_edf(&recording, &out, bdf),
         Command::Session(args) => commands::session::run(&args).await,
+        Command::Bench {
+            command:
+                BenchCommand::Loop {
+                    decoder,
+                    profile,
+                    seed,
+                    radial_trials,
+                    blocks,
+                    no_adapt,
+                },
+        } => {
+            commands::bench_loop::run(&decoder, &profile, seed, radial_trials, blocks, !no_adapt)
+                .await
+        }
         Command::Bench {
             command: BenchCommand::Dsp { seconds, no_scipy },
         } => commands::bench::dsp(seconds, !no_scipy),

@@ -10,6 +10,7 @@ mod export;
 mod fault_injection;
 mod kf_reference;
 mod lsl;
+mod session;
 mod support;
 mod train_recording;
 mod two_processes;

@@ -62,8 +62,8 @@ pub struct DecoderNode {
     input: Vec<f32>,
     mismatch: Option<String>,
     lockstep: bool,
-    /// Windows waiting for the referee (lock-step).
-    queue: VecDeque<EegWindow>,
+    /// Windows through EEGNet, waiting for the referee (lock-step).
+    queue: VecDeque<Inferred>,
     /// The last output, until the referee answers it.
     unanswered: Option<u64>,
     /// Parameter version when the node opened, and sync answers seen since: the version the next window
@@ -135,14 +135,16 @@ impl DecoderNode {
             if self.unanswered.is_some() || newest < self.base_version + self.syncs_seen {
                 return Ok(());
             }
-            let w = self.queue.pop_front().expect("not empty");
-            self.unanswered = Some(w.end_sample);
-            self.decode(&w, out)?;
+            let net = self.queue.pop_front().expect("not empty");
+            self.unanswered = Some(net.end_sample);
+            self.step(net, out)?;
         }
         Ok(())
     }
 
-    fn decode(&mut self, w: &EegWindow, out: &mut Outbox) -> Result<(), NodeError> {
+    /// EEGNet on one window (bad or non-finite channels zeroed and reported). Independent of the cursor
+    /// and of the parameters, so in lock-step it runs as soon as the window arrives.
+    fn infer(&mut self, w: &EegWindow) -> Result<Inferred, NodeError> {
         let started = Instant::now();
         if let Some(why) = &self.mismatch {
             return Err(NodeError::Rejected(why.clone()));
@@ -157,15 +159,6 @@ impl DecoderNode {
                 m.samples
             )));
         }
-        if let Some((params, version)) = self.pending.take() {
-            self.kf
-                .sync(&params)
-                .map_err(|e| NodeError::Rejected(e.to_string()))?;
-            self.params = params;
-            self.version = version;
-            tracing::debug!(actor = %self.name, version, "synced to new parameters");
-        }
-        // bad or non-finite channels are zeroed (the normalised mean) and reported
         let t = m.samples;
         let mut bad: Vec<u16> = w.bad_channels.clone();
         self.input.copy_from_slice(&w.samples);
@@ -182,11 +175,32 @@ impl DecoderNode {
         for &c in &bad {
             self.input[c as usize * t..(c as usize + 1) * t].fill(0.0);
         }
-        let net = self
+        let mut net = self
             .runner
             .run(&self.input)
             .map_err(|e| NodeError::Fatal(e.to_string()))?;
-        let net = &net[0];
+        let net = net.swap_remove(0);
+        Ok(Inferred {
+            end_sample: w.end_sample,
+            logits: net.logits,
+            hidden: net.hidden,
+            bad,
+            compute: started.elapsed(),
+        })
+    }
+
+    /// The Kalman filter step of SPEC 5's order (position from the task's cursor, then the update), after a
+    /// pending sync; publishes the output.
+    fn step(&mut self, net: Inferred, out: &mut Outbox) -> Result<(), NodeError> {
+        let started = Instant::now();
+        if let Some((params, version)) = self.pending.take() {
+            self.kf
+                .sync(&params)
+                .map_err(|e| NodeError::Rejected(e.to_string()))?;
+            self.params = params;
+            self.version = version;
+            tracing::debug!(actor = %self.name, version, "synced to new parameters");
+        }
         let y = DVector::from_iterator(net.hidden.len(), net.hidden.iter().map(|v| f64::from(*v)));
         self.kf.set_position(self.cursor);
         let state = self
@@ -196,19 +210,30 @@ impl DecoderNode {
         let mut s = [0.0; 7];
         s.copy_from_slice(state.as_slice());
         let output = DecoderOutput {
-            end_sample: w.end_sample,
-            logits: net.logits.clone(),
-            hidden: net.hidden.clone(),
+            end_sample: net.end_sample,
+            logits: net.logits,
+            hidden: net.hidden,
             state: s,
             cursor: self.cursor,
             velocity: self.kf.velocity(),
             params_version: self.version,
-            bad_channels: bad,
-            latency_ns: started.elapsed().as_nanos() as u64,
+            bad_channels: net.bad,
+            latency_ns: (net.compute + started.elapsed()).as_nanos() as u64,
         };
-        out.publish(&DECODER_OUTPUT, w.end_sample, &output);
+        out.publish(&DECODER_OUTPUT, net.end_sample, &output);
         Ok(())
     }
+}
+
+/// EEGNet's outputs for one window, waiting for the Kalman filter step.
+#[derive(Debug)]
+struct Inferred {
+    end_sample: u64,
+    logits: Vec<f32>,
+    hidden: Vec<f32>,
+    bad: Vec<u16>,
+    /// Time spent computing so far.
+    compute: std::time::Duration,
 }
 
 impl Node for DecoderNode {
@@ -243,12 +268,14 @@ impl Node for DecoderNode {
                 Ok(Flow::Wait)
             }
             AnyMessage::EegWindow(w) if self.lockstep => {
-                self.queue.push_back(w.clone());
+                let net = self.infer(w)?;
+                self.queue.push_back(net);
                 self.drain(out)?;
                 Ok(Flow::Wait)
             }
             AnyMessage::EegWindow(w) => {
-                self.decode(w, out)?;
+                let net = self.infer(w)?;
+                self.step(net, out)?;
                 Ok(Flow::Wait)
             }
             AnyMessage::DecoderParams(p) => {

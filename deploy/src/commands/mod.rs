@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_decoder;
+pub mod bench_loop;
 pub mod dsp;
 pub mod eval;
 pub mod kf;

@@ -22,7 +22,8 @@ pub struct DecoderOutput {
     pub params_version: u64,
     /// Channels zeroed because they were flagged bad or held non-finite values.
     pub bad_channels: Vec<u16>,
-    /// Time from receiving the window to the velocity (ns).
+    /// Compute time from the window to the velocity (ns): EEGNet and the KF step (a lock-stepped
+    /// decoder's wait for the referee excluded).
     pub latency_ns: u64,
 }
 

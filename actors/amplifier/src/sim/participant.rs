@@ -48,8 +48,8 @@ pub struct SimParticipant {
     offsets: Vec<f64>,
     drift: Vec<f64>,
     gains: Vec<f64>,
-    line_amp: Vec<[f64; 3]>,
-    line_phase: Vec<[f64; 3]>,
+    /// Per channel and harmonic: amplitude x (cos phase, sin phase).
+    line_quadrature: Vec<[[f64; 2]; 3]>,
     line_hz: f64,
     erd_depth: f64,
     erd_level: [f64; 3],
@@ -132,13 +132,13 @@ impl SimParticipant {
         let gains = (0..n_ch)
             .map(|_| (1.0 + profile.gain_change_per_day * normal(&mut daily)).max(0.2))
             .collect();
-        let line_amp = (0..n_ch)
+        let line_amp: Vec<[f64; 3]> = (0..n_ch)
             .map(|_| {
                 let a = profile.line_noise_uv * anatomy.gen_range(0.3..1.0);
                 [a, a / 2.0, a / 4.0]
             })
             .collect();
-        let line_phase = (0..n_ch)
+        let line_phase: Vec<[f64; 3]> = (0..n_ch)
             .map(|_| [0; 3].map(|_| anatomy.gen_range(0.0..std::f64::consts::TAU)))
             .collect();
         let erd_depth = (profile.erd_depth
@@ -180,8 +180,11 @@ impl SimParticipant {
             offsets,
             drift: vec![0.0; n_ch],
             gains,
-            line_amp,
-            line_phase,
+            line_quadrature: line_amp
+                .iter()
+                .zip(&line_phase)
+                .map(|(a, ph)| std::array::from_fn(|h| [a[h] * ph[h].cos(), a[h] * ph[h].sin()]))
+                .collect(),
             line_hz,
             erd_depth,
             erd_level: [0.0; 3],
@@ -283,6 +286,9 @@ impl SimParticipant {
                 0.0
             };
             let t = self.sample as f64 / fs;
+            let harmonics: [(f64, f64); 3] = std::array::from_fn(|h| {
+                (std::f64::consts::TAU * self.line_hz * (h + 1) as f64 * t).sin_cos()
+            });
             for e in 0..n_ch {
                 let brain = if e < self.n_scalp {
                     let row = &self.mixing[e * n_src..(e + 1) * n_src];
@@ -296,12 +302,12 @@ impl SimParticipant {
                 let eog = p.eog_uv_per_au
                     * (self.eog_vertical[e] * self.gaze[1] + self.eog_horizontal[e] * self.gaze[0])
                     + blink * self.eog_vertical[e].abs();
+                // A sin(w t + phi) = A cos(phi) sin(w t) + A sin(phi) cos(w t): three harmonics' sin and cos
+                // once per sample, not per channel
                 let mut line = 0.0;
-                for h in 0..3 {
-                    line += self.line_amp[e][h]
-                        * (std::f64::consts::TAU * self.line_hz * (h + 1) as f64 * t
-                            + self.line_phase[e][h])
-                            .sin();
+                for (h, (sin_h, cos_h)) in harmonics.iter().enumerate() {
+                    line += self.line_quadrature[e][h][0] * sin_h
+                        + self.line_quadrature[e][h][1] * cos_h;
                 }
                 self.drift[e] += drift_step * normal(&mut self.rng);
                 self.gains[e] *= 1.0 + gain_step * normal(&mut self.rng);

@@ -181,7 +181,12 @@ impl Runner<'_> {
         ));
         self.training.push(TrainingRecord {
             data: block.to_string(),
-            decoder: out.display().to_string(),
+            // relative to the output directory, so two runs of a seed write the same bytes
+            decoder: out
+                .strip_prefix(&self.ctx.out)
+                .unwrap_or(&out)
+                .display()
+                .to_string(),
             windows: summary.windows,
             val_accuracy: chosen.val_accuracy,
         });

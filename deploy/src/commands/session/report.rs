@@ -24,7 +24,7 @@ pub struct SessionBlock {
 pub struct TrainingRecord {
     /// The block whose data was used.
     pub data: String,
-    /// The decoder directory written.
+    /// The decoder directory written (relative to the output directory).
     pub decoder: String,
     /// Training windows.
     pub windows: usize,
