@@ -94,6 +94,11 @@ enum Command {
         #[command(subcommand)]
         command: EvalCommand,
     },
+    /// Analyses of a session.
+    Analyze {
+        #[command(subcommand)]
+        command: AnalyzeCommand,
+    },
     /// The Kalman filter offline.
     Kf {
         #[command(subcommand)]
@@ -120,6 +125,23 @@ enum EvalCommand {
         /// Label map (TOML) for EDF annotations; the built-in EEGMMIDB map otherwise.
         #[arg(long)]
         labels: Option<PathBuf>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum AnalyzeCommand {
+    /// Is the target's location decodable from the CNN hidden state (the eye-artefact check)? For the
+    /// session's decorrelated-trained decoder and for one trained on its center-out data.
+    Decodability {
+        /// An `aibmi session --out` directory.
+        #[arg(long)]
+        session: PathBuf,
+        /// Cap on training epochs per fold for the center-out decoder.
+        #[arg(long, default_value_t = 500)]
+        max_epochs: usize,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -276,6 +298,14 @@ async fn main() -> std::process::ExitCode {
                 },
         } => commands::record::export_edf(&recording, &out, bdf),
         Command::Session(args) => commands::session::run(&args).await,
+        Command::Analyze {
+            command:
+                AnalyzeCommand::Decodability {
+                    session,
+                    max_epochs,
+                    json,
+                },
+        } => commands::analyze::decodability(&session, max_epochs, json),
         Command::Bench {
             command:
                 BenchCommand::Loop {

@@ -5,6 +5,7 @@
 
 pub mod baseline;
 pub mod dataset;
+pub mod decodability;
 pub mod eegnet;
 pub mod evaluate;
 pub mod metrics;

@@ -16,7 +16,7 @@ fn short_session(out: &Path) -> serde_json::Value {
         "--decorrelated-trials",
         "24",
         "--radial-trials",
-        "8",
+        "24",
         "--evaluation-trials",
         "8",
         "--adaptation-blocks",
@@ -84,6 +84,32 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
         let name = b["name"].as_str().unwrap();
         assert!(a.join("day1").join(format!("{name}.mcap")).exists());
         assert!(a.join("day1").join(format!("{name}.trials.jsonl")).exists());
+    }
+    // the eye-artefact check runs on the session and reports both decoders
+    run_ok(aibmi().args([
+        "analyze",
+        "decodability",
+        "--session",
+        a.to_str().unwrap(),
+        "--max-epochs",
+        "12",
+        "--json",
+    ]));
+    let d: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(a.join("analysis/decodability.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(d["chance"], 0.125);
+    assert_eq!(
+        d["test_trials"], 32,
+        "four evaluation blocks of 8 radial trials"
+    );
+    for key in [
+        "decorrelated_decoder_accuracy",
+        "center_out_decoder_accuracy",
+    ] {
+        let acc = d[key].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&acc), "{key} {acc}");
     }
     // the same seed again: byte-identical metrics
     short_session(&b);

@@ -51,7 +51,8 @@ impl SimSource {
         duration_s: f64,
     ) -> SimSource {
         let lag = (profile.reaction_ms * SIM_RATE_HZ / 1000.0).round() as u64;
-        let user = TaskUser::new(lag, profile.error_rate);
+        let fixation = (profile.fixation_ms * SIM_RATE_HZ / 1000.0).round() as u64;
+        let user = TaskUser::new(lag, profile.error_rate, fixation);
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A5C ^ u64::from(day) << 32);
         let mut s = SimSource::new(profile, seed, day, line_hz, duration_s);
         s.user = Some((user, rng));

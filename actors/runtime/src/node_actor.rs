@@ -128,8 +128,8 @@ impl NodeState {
             *seq += 1;
             let echo = self.hears_everything.then(|| bytes.clone());
             let publisher = self.publisher_for(&topic)?;
-            // A full local subscriber queue blocks inside put: let Tokio move other tasks off this thread.
-            tokio::task::block_in_place(|| publisher.put(bytes).wait())?;
+            // A full local subscriber queue blocks inside put (its callback hands the thread over then).
+            publisher.put(bytes).wait()?;
             if let Some(bytes) = echo {
                 let message =
                     decode_any(&bytes).map_err(|e| format!("own message does not decode: {e}"))?;
@@ -258,6 +258,21 @@ impl NodeState {
     }
 }
 
+/// Puts a received message in a node's input queue. The common case costs nothing; a full queue makes
+/// the publisher wait (backpressure, never a drop), and on a Tokio worker lets Tokio move the thread's
+/// other tasks elsewhere meanwhile (publishing itself then needs no hand-over).
+fn enqueue(tx: &flume::Sender<(String, Vec<u8>)>, item: (String, Vec<u8>)) {
+    if let Err(flume::TrySendError::Full(item)) = tx.try_send(item) {
+        let on_worker = tokio::runtime::Handle::try_current()
+            .is_ok_and(|h| h.runtime_flavor() == tokio::runtime::RuntimeFlavor::MultiThread);
+        if on_worker {
+            let _ = tokio::task::block_in_place(|| tx.send(item));
+        } else {
+            let _ = tx.send(item);
+        }
+    }
+}
+
 fn merge(a: Flow, b: Flow) -> Flow {
     match (a, b) {
         (Flow::Done, _) | (_, Flow::Done) => Flow::Done,
@@ -336,8 +351,7 @@ impl Actor for NodeActor {
                                 if skip.iter().any(|k| k == key) {
                                     return;
                                 }
-                                let _ =
-                                    tx.send((key.to_owned(), s.payload().to_bytes().into_owned()));
+                                enqueue(&tx, (key.to_owned(), s.payload().to_bytes().into_owned()));
                             })
                             .wait()?;
                         subscribers.push(sub);

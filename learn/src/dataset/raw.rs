@@ -101,6 +101,50 @@ pub fn trials_from_task_states(states: &[TaskState]) -> Vec<Trial> {
     trials
 }
 
+/// The action that points at a target (its dominant axis; the x axis on a diagonal).
+pub fn action_toward(target: [f64; 2]) -> Action {
+    if target[0].abs() + 1e-9 >= target[1].abs() {
+        if target[0] >= 0.0 {
+            Action::Right
+        } else {
+            Action::Left
+        }
+    } else if target[1] > 0.0 {
+        Action::Up
+    } else {
+        Action::Down
+    }
+}
+
+/// Center-out trials labelled by where their radial target is (the action pointing at it): what a decoder
+/// trained on center-out data learns, eye movements toward the target included.
+pub fn trials_from_targets(states: &[TaskState]) -> Vec<Trial> {
+    let mut trials: Vec<Trial> = Vec::new();
+    let mut current: Option<(u64, u32, [f64; 2])> = None;
+    let last_end = states.last().map_or(0, |s| s.end_sample);
+    for s in states.iter().map(Some).chain(std::iter::once(None)) {
+        let key = s.and_then(|s| {
+            s.target
+                .filter(|t| t[0].hypot(t[1]) > 1e-6 && !s.done)
+                .map(|t| (s.trial, t))
+        });
+        match (current, key) {
+            (Some((_, trial, _)), Some((t2, _))) if trial == t2 => {}
+            (cur, next) => {
+                if let Some((start, _, target)) = cur {
+                    trials.push(Trial {
+                        start,
+                        end: s.map_or(last_end, |s| s.end_sample),
+                        class: action_toward(target),
+                    });
+                }
+                current = next.and_then(|(t, g)| s.map(|s| (s.end_sample, t, g)));
+            }
+        }
+    }
+    trials
+}
+
 fn trigger_index(info: &StreamInfo) -> Option<usize> {
     info.channels
         .iter()
@@ -146,6 +190,12 @@ pub fn from_edf(path: &Path, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
 
 /// A recording (MCAP) of a session: its raw stream and trials from the trigger channel.
 pub fn from_recording(path: &Path) -> anyhow::Result<LabelledRaw> {
+    from_recording_labelled(path, false)
+}
+
+/// A recording whose trials are labelled by their radial target's direction ([`trials_from_targets`])
+/// when `by_target`, else as [`from_recording`] does.
+pub fn from_recording_labelled(path: &Path, by_target: bool) -> anyhow::Result<LabelledRaw> {
     let mut info: Option<StreamInfo> = None;
     let mut frames = Vec::new();
     let mut next: Option<u64> = None;
@@ -165,10 +215,12 @@ pub fn from_recording(path: &Path) -> anyhow::Result<LabelledRaw> {
     let info = info.with_context(|| format!("{}: no eeg/info in the recording", path.display()))?;
     // the referee's prompts when it was recorded, the trigger channel otherwise
     let n_frames = (frames.len() / info.channels.len().max(1)) as u64;
-    let mut trials: Vec<Trial> = trials_from_task_states(&states)
-        .into_iter()
-        .filter(|t| t.end <= n_frames)
-        .collect();
+    let labelled = if by_target {
+        trials_from_targets(&states)
+    } else {
+        trials_from_task_states(&states)
+    };
+    let mut trials: Vec<Trial> = labelled.into_iter().filter(|t| t.end <= n_frames).collect();
     if trials.is_empty() {
         let trigger = trigger_index(&info).with_context(|| {
             format!(
@@ -209,8 +261,12 @@ pub fn from_sim(profile: &str, seed: u64, day: u32, minutes: f64) -> anyhow::Res
     })
 }
 
-/// Any of the above by argument: `sim:PROFILE[:SEED[:MINUTES]]`, a `.mcap` recording, or an EDF file.
+/// Any of the above by argument: `sim:PROFILE[:SEED[:MINUTES]]`, a `.mcap` recording, `targets:REC.mcap`
+/// (a center-out recording labelled by target direction), or an EDF file.
 pub fn load(spec: &str, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
+    if let Some(path) = spec.strip_prefix("targets:") {
+        return from_recording_labelled(Path::new(path), true);
+    }
     if let Some(rest) = spec.strip_prefix("sim:") {
         let mut parts = rest.split(':');
         let profile = parts.next().unwrap_or("healthy");
@@ -319,5 +375,42 @@ mod tests {
                 },
             ]
         );
+    }
+
+    #[test]
+    fn center_out_trials_are_labelled_by_their_target_direction() {
+        let co = |end: u64, trial: u32, target: [f64; 2]| TaskState {
+            task: aibmi_proto::task_kind::CENTER_OUT,
+            target: Some(target),
+            ..screen(end, trial, None, false)
+        };
+        let states = vec![
+            co(950, 0, [0.0, 0.7]),
+            co(1000, 0, [0.0, 0.7]),
+            co(5000, 1, [0.0, 0.0]),
+            co(7000, 2, [-0.49, -0.49]),
+            co(9000, 3, [0.0, 0.0]),
+        ];
+        assert_eq!(
+            trials_from_targets(&states),
+            vec![
+                Trial {
+                    start: 950,
+                    end: 5000,
+                    class: Action::Up
+                },
+                Trial {
+                    start: 7000,
+                    end: 9000,
+                    class: Action::Left
+                },
+            ]
+        );
+        assert_eq!(
+            action_toward([0.49, -0.49]),
+            Action::Right,
+            "diagonals take the x axis"
+        );
+        assert_eq!(action_toward([0.0, -0.7]), Action::Down);
     }
 }

@@ -60,6 +60,25 @@ pub struct SimParticipant {
     source_values: Vec<f64>,
 }
 
+/// Dot product with eight independent partial sums (the compiler vectorises it; a single running sum
+/// would wait on every addition).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
 fn chord(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -291,11 +310,10 @@ impl SimParticipant {
             });
             for e in 0..n_ch {
                 let brain = if e < self.n_scalp {
-                    let row = &self.mixing[e * n_src..(e + 1) * n_src];
-                    row.iter()
-                        .zip(&self.source_values)
-                        .map(|(w, v)| w * v)
-                        .sum::<f64>()
+                    dot(
+                        &self.mixing[e * n_src..(e + 1) * n_src],
+                        &self.source_values,
+                    )
                 } else {
                     0.0
                 };

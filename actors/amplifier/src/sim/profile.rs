@@ -44,6 +44,9 @@ pub struct Profile {
     pub erd_change_per_day: f64,
     /// Reaction delay of the simulated user, ms.
     pub reaction_ms: f64,
+    /// In a closed-loop task the eyes alternate between the target and the cursor, this long on each
+    /// (ms): every switch is a saccade, whose direction follows where the target is.
+    pub fixation_ms: f64,
     /// Probability that a chosen action is a wrong one.
     pub error_rate: f64,
 }
@@ -70,6 +73,7 @@ impl Profile {
             gain_change_per_day: 0.1,
             erd_change_per_day: 0.1,
             reaction_ms: 350.0,
+            fixation_ms: 400.0,
             error_rate: 0.05,
         }
     }

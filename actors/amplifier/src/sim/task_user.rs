@@ -39,17 +39,21 @@ pub struct TaskUser {
     policy: CursorPolicy,
     /// Inside this fraction of the target's radius the user stops imagining movement.
     rest_fraction: f64,
+    /// Samples the eyes rest on the target, then on the cursor, in turn (0: on the target only).
+    fixation_samples: u64,
 }
 
 impl TaskUser {
-    /// A user reacting `lag_samples` late, choosing a wrong action with probability `error_rate`.
-    pub fn new(lag_samples: u64, error_rate: f64) -> TaskUser {
+    /// A user reacting `lag_samples` late, choosing a wrong action with probability `error_rate`, looking
+    /// at the target and the cursor in turn for `fixation_samples` each.
+    pub fn new(lag_samples: u64, error_rate: f64, fixation_samples: u64) -> TaskUser {
         TaskUser {
             lag_samples: lag_samples.max(1),
             states: VecDeque::new(),
             // the lag is the reaction delay: decisions take effect at once on the delayed view
             policy: CursorPolicy::new(0.0, 1000.0, error_rate),
             rest_fraction: 0.5,
+            fixation_samples,
         }
     }
 
@@ -87,7 +91,12 @@ impl TaskUser {
         if s.done {
             return Seen::Done;
         }
-        let gaze = s.target.unwrap_or([0.0, 0.0]);
+        let on_cursor = self.fixation_samples > 0 && (sample / self.fixation_samples) % 2 == 1;
+        let gaze = match s.target {
+            Some(_) if on_cursor && s.task != task_kind::OPEN_LOOP => s.cursor,
+            Some(t) => t,
+            None => [0.0, 0.0],
+        };
         let class = match s.task {
             task_kind::CENTER_OUT => match s.target {
                 Some(t) => {
@@ -137,7 +146,7 @@ mod tests {
     #[test]
     fn the_user_sees_the_screen_a_lag_late_and_waits_for_it() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut u = TaskUser::new(350, 0.0);
+        let mut u = TaskUser::new(350, 0.0, 0);
         assert_eq!(u.act(&mut rng, 0), Seen::NotYet);
         u.observe(&state(1000, [0.0, 0.0], false));
         // before the first screen's stamp + lag, the first screen is what is seen
@@ -167,9 +176,24 @@ mod tests {
     }
 
     #[test]
+    fn the_eyes_alternate_between_target_and_cursor() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut u = TaskUser::new(350, 0.0, 400);
+        u.observe(&state(0, [0.2, 0.1], false));
+        u.observe(&state(1000, [0.2, 0.1], false));
+        let gaze = |u: &mut TaskUser, rng: &mut rand_chacha::ChaCha8Rng, t| match u.act(rng, t) {
+            Seen::Act(i) => i.gaze_au,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(gaze(&mut u, &mut rng, 100), [0.7, 0.0]);
+        assert_eq!(gaze(&mut u, &mut rng, 500), [0.2, 0.1]);
+        assert_eq!(gaze(&mut u, &mut rng, 900), [0.7, 0.0]);
+    }
+
+    #[test]
     fn prompted_tasks_follow_the_prompt() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut u = TaskUser::new(350, 0.5);
+        let mut u = TaskUser::new(350, 0.5, 0);
         let mut s = state(0, [0.0, 0.0], false);
         s.task = task_kind::DECORRELATED;
         s.prompted = Some(2);

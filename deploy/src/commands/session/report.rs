@@ -39,12 +39,29 @@ pub struct DaySummary {
     pub day: u32,
     /// `clda` or `fixed` (day 1 is shared and listed under both).
     pub arm: String,
-    /// Mean success over the day's center-out blocks (%).
+    /// Acquired radial targets over all the day's center-out trials, every size (%).
     pub center_out_success_pct: f64,
-    /// Success of the day's 7 cm evaluation block (%).
+    /// Acquired radial targets over the day's 7 cm trials (its blocks with CLDA or without, and the 7 cm
+    /// evaluation block): the figure that compares days at one difficulty (%).
     pub success_7cm_pct: Option<f64>,
+    /// Radial trials at 7 cm that day.
+    pub trials_7cm: usize,
     /// Median trial time over the day's acquired radial trials, mean of the blocks' medians (s).
     pub median_trial_time_s: Option<f64>,
+}
+
+/// Acquired radial targets and radial trials of a block (from its sets).
+fn hits_and_trials(b: &SessionBlock) -> (f64, usize) {
+    b.metrics.sets.iter().fold((0.0, 0), |(h, n), s| {
+        (h + s.success_pct * s.trials as f64 / 100.0, n + s.trials)
+    })
+}
+
+fn pooled_pct<'a>(blocks: impl Iterator<Item = &'a SessionBlock>) -> (Option<f64>, usize) {
+    let (hits, trials) = blocks
+        .map(hits_and_trials)
+        .fold((0.0, 0), |(h, n), (bh, bn)| (h + bh, n + bn));
+    ((trials > 0).then(|| 100.0 * hits / trials as f64), trials)
 }
 
 /// The whole `metrics.json`.
@@ -86,20 +103,23 @@ pub fn summarise_days(blocks: &[SessionBlock], days: u32) -> Vec<DaySummary> {
             if of_day.is_empty() {
                 continue;
             }
-            let n = of_day.len() as f64;
             let medians: Vec<f64> = of_day
                 .iter()
                 .filter_map(|b| b.metrics.median_trial_time_s)
                 .collect();
+            let (all, _) = pooled_pct(of_day.iter().copied());
+            let (at7, trials_7cm) = pooled_pct(
+                of_day
+                    .iter()
+                    .copied()
+                    .filter(|b| (b.metrics.target_diameter_cm - 7.0).abs() < 0.05),
+            );
             out.push(DaySummary {
                 day,
                 arm: arm.into(),
-                center_out_success_pct: of_day.iter().map(|b| b.metrics.success_pct).sum::<f64>()
-                    / n,
-                success_7cm_pct: of_day
-                    .iter()
-                    .find(|b| b.evaluation && (b.metrics.target_diameter_cm - 7.0).abs() < 0.05)
-                    .map(|b| b.metrics.success_pct),
+                center_out_success_pct: all.unwrap_or(0.0),
+                success_7cm_pct: at7,
+                trials_7cm,
                 median_trial_time_s: (!medians.is_empty())
                     .then(|| medians.iter().sum::<f64>() / medians.len() as f64),
             });
@@ -160,9 +180,9 @@ pub fn print_days(days: &[DaySummary]) {
         let cell = |d: Option<&DaySummary>| {
             d.map_or("-".to_string(), |d| {
                 format!(
-                    "{:.1}% ({})",
+                    "{:.1}% ({} %)",
                     d.center_out_success_pct,
-                    opt(d.success_7cm_pct, 0)
+                    opt(d.success_7cm_pct, 1)
                 )
             })
         };
@@ -171,5 +191,52 @@ pub fn print_days(days: &[DaySummary]) {
             cell(find(day, "clda")),
             cell(find(day, "fixed"))
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aibmi_referee::SetMetrics;
+
+    fn block(day: u32, arm: &str, cm: f64, sets: &[(usize, f64)]) -> SessionBlock {
+        let mut m = BlockMetrics::empty("center_out");
+        m.day = day;
+        m.target_diameter_cm = cm;
+        m.sets = sets
+            .iter()
+            .map(|&(trials, success_pct)| SetMetrics {
+                trials,
+                success_pct,
+                hit_rate_per_min: 0.0,
+                median_trial_time_s: None,
+            })
+            .collect();
+        m.success_pct = sets.iter().map(|s| s.1).sum::<f64>() / sets.len() as f64;
+        SessionBlock {
+            name: format!("d{day}"),
+            arm: arm.into(),
+            evaluation: false,
+            metrics: m,
+        }
+    }
+
+    #[test]
+    fn days_pool_their_trials_and_the_7cm_figure_keeps_to_one_size() {
+        let blocks = vec![
+            block(1, "day1", 7.0, &[(8, 100.0), (8, 75.0)]),
+            block(1, "day1", 2.9, &[(8, 50.0)]),
+            block(2, "clda", 7.0, &[(8, 87.5), (4, 50.0)]),
+            block(2, "fixed", 7.0, &[(8, 25.0)]),
+        ];
+        let days = summarise_days(&blocks, 2);
+        let find = |day, arm: &str| days.iter().find(|d| d.day == day && d.arm == arm).unwrap();
+        // day 1: 14 of 16 at 7 cm, 18 of 24 overall, shared by both arms
+        assert!((find(1, "clda").success_7cm_pct.unwrap() - 87.5).abs() < 1e-9);
+        assert!((find(1, "fixed").center_out_success_pct - 75.0).abs() < 1e-9);
+        assert_eq!(find(1, "clda").trials_7cm, 16);
+        // a partial set weighs by its trials: 9 of 12
+        assert!((find(2, "clda").success_7cm_pct.unwrap() - 75.0).abs() < 1e-9);
+        assert!((find(2, "fixed").success_7cm_pct.unwrap() - 25.0).abs() < 1e-9);
     }
 }
