@@ -173,7 +173,7 @@ pub fn print_days(days: &[DaySummary]) {
         return;
     }
     println!(
-        "\ncenter-out success by day (mean over the day's blocks; 7 cm evaluation block in brackets)"
+        "\ncenter-out success by day: all the day's radial trials (its 7 cm radial trials in brackets)"
     );
     println!("{:>4} {:>20} {:>20}", "day", "with CLDA", "adaptation off");
     for day in 1..=last {
