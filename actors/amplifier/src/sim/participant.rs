@@ -79,6 +79,15 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     acc.iter().sum::<f64>() + tail
 }
 
+/// `p` rotated by `ax` about the left-right axis (front-back tilt), then by `ay` about the front-back
+/// axis (sideways tilt).
+fn rotate_xy(p: [f64; 3], ax: f64, ay: f64) -> [f64; 3] {
+    let (s, c) = ax.sin_cos();
+    let q = [p[0], c * p[1] - s * p[2], s * p[1] + c * p[2]];
+    let (s, c) = ay.sin_cos();
+    [c * q[0] + s * q[2], q[1], -s * q[0] + c * q[2]]
+}
+
 fn chord(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -127,8 +136,16 @@ impl SimParticipant {
             })
             .collect();
         let n_src = sources.len();
+        // the cap sits a little differently every day (day 0 is the reference): the electrodes move over
+        // the same cortical sources, which per-channel normalisation cannot undo
+        let placed: Vec<[f64; 3]> = {
+            let mut cap = ChaCha8Rng::seed_from_u64(seed ^ 0xCA95 ^ (u64::from(day) << 40));
+            let sd = if day == 0 { 0.0 } else { profile.cap_shift_deg_per_day.to_radians() };
+            let (ax, ay) = (sd * normal(&mut cap), sd * normal(&mut cap));
+            scalp.iter().map(|&p| rotate_xy(p, ax, ay)).collect()
+        };
         let mut mixing = vec![0.0; n_scalp * n_src];
-        for (e, pe) in scalp.iter().enumerate() {
+        for (e, pe) in placed.iter().enumerate() {
             let row = &mut mixing[e * n_src..(e + 1) * n_src];
             for (k, pk) in scalp.iter().enumerate() {
                 row[k] =

@@ -42,6 +42,9 @@ pub struct Profile {
     pub gain_change_per_day: f64,
     /// Change of ERD depth from one day to the next, standard deviation (fraction of depth).
     pub erd_change_per_day: f64,
+    /// How differently the cap sits from one day to the next: a tilt of this standard deviation about
+    /// each horizontal axis, degrees (1 cm on the scalp is about 6 degrees).
+    pub cap_shift_deg_per_day: f64,
     /// Reaction delay of the simulated user, ms.
     pub reaction_ms: f64,
     /// In a closed-loop task the eyes alternate between the target and the cursor, this long on each
@@ -72,6 +75,7 @@ impl Profile {
             gain_drift_per_sqrt_min: 0.01,
             gain_change_per_day: 0.1,
             erd_change_per_day: 0.1,
+            cap_shift_deg_per_day: 6.0,
             reaction_ms: 350.0,
             fixation_ms: 400.0,
             error_rate: 0.05,
