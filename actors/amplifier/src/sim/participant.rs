@@ -140,7 +140,11 @@ impl SimParticipant {
         // the same cortical sources, which per-channel normalisation cannot undo
         let placed: Vec<[f64; 3]> = {
             let mut cap = ChaCha8Rng::seed_from_u64(seed ^ 0xCA95 ^ (u64::from(day) << 40));
-            let sd = if day == 0 { 0.0 } else { profile.cap_shift_deg_per_day.to_radians() };
+            let sd = if day == 0 {
+                0.0
+            } else {
+                profile.cap_shift_deg_per_day.to_radians()
+            };
             let (ax, ay) = (sd * normal(&mut cap), sd * normal(&mut cap));
             scalp.iter().map(|&p| rotate_xy(p, ax, ay)).collect()
         };
