@@ -139,10 +139,7 @@ impl Task for CenterOut {
 
     fn step(&mut self, tick: Tick) -> TaskState {
         if self.finished {
-            let flags = Flags {
-                done: true,
-                ..Flags::default()
-            };
+            let flags = Flags::DONE;
             return task_state(
                 self.kind(),
                 tick.end_sample,
@@ -184,12 +181,7 @@ impl Task for CenterOut {
             outcome = Some(false);
         }
         let trial_end = outcome.is_some();
-        let flags = Flags {
-            adapt: self.adaptation.adapt(t, trial_end),
-            trial_end,
-            sync: trial_end && self.adaptation.enabled,
-            done: false,
-        };
+        let flags = self.adaptation.flags(t, trial_end);
         if let Some(success) = outcome {
             self.close_trial(tick.end_sample, t, success);
         }

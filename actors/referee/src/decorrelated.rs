@@ -115,10 +115,7 @@ impl Task for Decorrelated {
 
     fn step(&mut self, tick: Tick) -> TaskState {
         if self.done() {
-            let flags = Flags {
-                done: true,
-                ..Flags::default()
-            };
+            let flags = Flags::DONE;
             return task_state(
                 self.kind(),
                 tick.end_sample,
@@ -149,12 +146,7 @@ impl Task for Decorrelated {
             .distance
             .push(crate::geometry::distance(c, target) as f32);
         let trial_end = t >= self.cfg.shown_s - 1e-9;
-        let flags = Flags {
-            adapt: self.adaptation.adapt(t, trial_end),
-            trial_end,
-            sync: trial_end && self.adaptation.enabled,
-            done: false,
-        };
+        let flags = self.adaptation.flags(t, trial_end);
         if trial_end {
             let mut r = self.record.clone();
             r.end_sample = tick.end_sample;

@@ -27,6 +27,17 @@ impl Adaptation {
     pub fn adapt(&self, t_s: f64, trial_end: bool) -> bool {
         self.enabled && !trial_end && t_s > self.after_s + 1e-9
     }
+
+    /// The flags of a closed-loop tick ending `t_s` into its trial: adapting past the first second, and
+    /// a sync at each trial end of an adapting block.
+    pub fn flags(&self, t_s: f64, trial_end: bool) -> Flags {
+        Flags {
+            adapt: self.adapt(t_s, trial_end),
+            trial_end,
+            sync: trial_end && self.enabled,
+            done: false,
+        }
+    }
 }
 
 /// What is on the screen after a tick.
@@ -55,6 +66,16 @@ pub struct Flags {
     pub sync: bool,
     /// The block is over.
     pub done: bool,
+}
+
+impl Flags {
+    /// The block is over: nothing else.
+    pub const DONE: Flags = Flags {
+        adapt: false,
+        trial_end: false,
+        sync: false,
+        done: true,
+    };
 }
 
 /// Builds the wire message for a screen.
