@@ -50,6 +50,34 @@ pub struct TrainOptions {
     pub progress: bool,
 }
 
+impl TrainOptions {
+    /// SPEC's defaults for everything but the data and the output: no held-out data, no baseline, at most
+    /// `max_epochs` epochs per fold.
+    pub fn defaults(
+        data: Vec<String>,
+        out: PathBuf,
+        max_epochs: usize,
+        progress: bool,
+    ) -> TrainOptions {
+        TrainOptions {
+            data,
+            holdout: Vec::new(),
+            labels: LabelMap::default(),
+            dsp: DspConfig::default(),
+            window: WindowSpec::default(),
+            net: EegNetConfig::default(),
+            train: TrainConfig {
+                max_epochs,
+                ..TrainConfig::default()
+            },
+            kf: KfConfig::default(),
+            out,
+            baseline: false,
+            progress,
+        }
+    }
+}
+
 /// One fold's summary for `training.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct FoldSummary {

@@ -75,25 +75,15 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
     let (decorrelated, trials) = target_accuracy(&hidden_of(&ticks), &ticks, FOLDS);
     // an EEGNet trained on center-out data, labelled by the target's direction
     let out = session.join("analysis").join("center-out-trained");
-    let summary = train_decoder(&TrainOptions {
-        data: train
+    let summary = train_decoder(&TrainOptions::defaults(
+        train
             .iter()
             .map(|p| format!("targets:{}", p.display()))
             .collect(),
-        holdout: Vec::new(),
-        labels: Default::default(),
-        dsp: Default::default(),
-        window: Default::default(),
-        net: Default::default(),
-        train: aibmi_learn::eegnet::train::TrainConfig {
-            max_epochs,
-            ..Default::default()
-        },
-        kf: Default::default(),
-        out: out.clone(),
-        baseline: false,
-        progress: !json,
-    })?;
+        out.clone(),
+        max_epochs,
+        !json,
+    ))?;
     let dir = DecoderDir::load(&out)?;
     let (c, t) = (dir.manifest.channels.len(), dir.manifest.samples);
     let mut runner = EegNetRunner::load(&dir.model_path(), 64, c, t)?;

@@ -98,19 +98,12 @@ pub fn train(minutes: f64, profile: &str, seed: u64, out: Option<&Path>) -> Resu
         .map(Path::to_path_buf)
         .unwrap_or_else(|| tmp.join("decoder"));
     let started = Instant::now();
-    let opts = TrainOptions {
-        data: vec![format!("sim:{profile}:{seed}:{minutes}")],
-        holdout: Vec::new(),
-        labels: aibmi_learn::dataset::LabelMap::default(),
-        dsp: Default::default(),
-        window: Default::default(),
-        net: Default::default(),
-        train: Default::default(),
-        kf: Default::default(),
-        out: out.clone(),
-        baseline: false,
-        progress: true,
-    };
+    let opts = TrainOptions::defaults(
+        vec![format!("sim:{profile}:{seed}:{minutes}")],
+        out.clone(),
+        aibmi_learn::eegnet::train::TrainConfig::default().max_epochs,
+        true,
+    );
     let s = train_decoder(&opts)?;
     super::train::print_folds(&s);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

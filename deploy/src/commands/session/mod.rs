@@ -151,22 +151,12 @@ impl Runner<'_> {
     async fn train(&mut self, data: &Path, block: &str, out: PathBuf) -> Result<PathBuf> {
         self.bar
             .set_message(format!("training EEGNet + KF on {block}"));
-        let opts = TrainOptions {
-            data: vec![data.display().to_string()],
-            holdout: Vec::new(),
-            labels: aibmi_learn::dataset::LabelMap::default(),
-            dsp: Default::default(),
-            window: Default::default(),
-            net: Default::default(),
-            train: aibmi_learn::eegnet::train::TrainConfig {
-                max_epochs: self.plan.max_epochs,
-                ..Default::default()
-            },
-            kf: Default::default(),
-            out: out.clone(),
-            baseline: false,
-            progress: false,
-        };
+        let opts = TrainOptions::defaults(
+            vec![data.display().to_string()],
+            out.clone(),
+            self.plan.max_epochs,
+            false,
+        );
         let summary = self
             .bar
             .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
