@@ -104,6 +104,20 @@ enum Command {
         #[command(subcommand)]
         command: KfCommand,
     },
+    /// The rerun view.
+    Viz {
+        #[command(subcommand)]
+        command: VizCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum VizCommand {
+    /// What a .rrd holds: its recordings and the rows of each entity.
+    Inspect {
+        /// The file.
+        file: PathBuf,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -220,6 +234,9 @@ enum BenchCommand {
         /// Without the CLDA trainer.
         #[arg(long)]
         no_adapt: bool,
+        /// Run the blocks again with the rerun view saved to a .rrd, and print its cost as a ratio.
+        #[arg(long)]
+        view: bool,
     },
     /// 5-fold EEGNet training on simulated open-loop data (1000 Hz, 58 decoding channels).
     Train {
@@ -298,6 +315,9 @@ async fn main() -> std::process::ExitCode {
                 },
         } => commands::record::export_edf(&recording, &out, bdf),
         Command::Session(args) => commands::session::run(&args).await,
+        Command::Viz {
+            command: VizCommand::Inspect { file },
+        } => commands::viz::inspect(&file),
         Command::Analyze {
             command:
                 AnalyzeCommand::Decodability {
@@ -315,10 +335,19 @@ async fn main() -> std::process::ExitCode {
                     radial_trials,
                     blocks,
                     no_adapt,
+                    view,
                 },
         } => {
-            commands::bench_loop::run(&decoder, &profile, seed, radial_trials, blocks, !no_adapt)
-                .await
+            commands::bench_loop::run(
+                &decoder,
+                &profile,
+                seed,
+                radial_trials,
+                blocks,
+                !no_adapt,
+                view,
+            )
+            .await
         }
         Command::Bench {
             command: BenchCommand::Dsp { seconds, no_scipy },

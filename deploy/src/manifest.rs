@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActorEntry {
-    /// `amplifier`, `dsp`, `recorder`, `decoder` or `clda`.
+    /// `amplifier`, `dsp`, `recorder`, `decoder`, `clda`, `referee` or `viz`.
     pub kind: String,
     /// Host that runs it in a multi-host deployment (default: the only host).
     #[serde(default)]
@@ -73,6 +73,8 @@ pub enum ActorConfig {
     Clda(TrainerConfig),
     /// The task referee.
     Referee(RefereeConfig),
+    /// The rerun view.
+    Viz(aibmi_viz::VizConfig),
 }
 
 impl ActorConfig {
@@ -87,6 +89,8 @@ impl ActorConfig {
             },
             ActorConfig::Dsp(_) => vec![keys::EEG_INFO, keys::EEG_RAW, keys::EEG_END],
             ActorConfig::Recorder(_) => vec![],
+            // it shows whatever of its topics the session has
+            ActorConfig::Viz(_) => vec![],
             // parameters and task state are optional: without a trainer or referee it decodes open loop
             ActorConfig::Decoder(_) => vec![keys::DSP_INFO, keys::DSP_WINDOW],
             ActorConfig::Clda(_) => vec![keys::DECODER_OUTPUT, keys::TASK_STATE],
@@ -112,6 +116,7 @@ impl ActorConfig {
             ActorConfig::Decoder(_) => vec![keys::DECODER_OUTPUT],
             ActorConfig::Clda(_) => vec![keys::CLDA_PARAMS],
             ActorConfig::Referee(_) => vec![keys::TASK_STATE],
+            ActorConfig::Viz(_) => vec![],
         }
     }
 }
@@ -162,8 +167,9 @@ impl Manifest {
                     entry.config.clone(),
                     Some(RefereeConfig::default()),
                 )?),
+                "viz" => ActorConfig::Viz(typed(name, entry.config.clone(), None)?),
                 other => bail!(
-                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee)"
+                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee, viz)"
                 ),
             };
             if let Some(host) = &entry.host
@@ -219,13 +225,19 @@ impl Manifest {
             .collect())
     }
 
-    /// Points the recorders' relative paths into `out`.
+    /// Points the recorders' (and a saving viz's) relative paths into `out`.
     pub fn place_outputs(&mut self, out: &Path) {
         for config in self.actors.values_mut() {
             if let ActorConfig::Recorder(r) = config
                 && r.path.is_relative()
             {
                 r.path = out.join(&r.path);
+            }
+            if let ActorConfig::Viz(v) = config
+                && let aibmi_viz::RerunTarget::Save { path } = &mut v.target
+                && path.is_relative()
+            {
+                *path = out.join(&*path);
             }
         }
     }

@@ -3,12 +3,11 @@
 use crate::{McapSink, RecorderConfig};
 use aibmi_proto::{AnyMessage, Topic};
 use aibmi_runtime::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    Checkpoint, EndWatch, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox,
+    Received, next_part, part_path,
 };
-use std::collections::BTreeSet;
-use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The recorder node.
 pub struct RecorderNode {
@@ -16,21 +15,8 @@ pub struct RecorderNode {
     config: RecorderConfig,
     sink: McapSink,
     part: u32,
-    ended: BTreeSet<String>,
-    first_end: Option<Instant>,
+    ends: EndWatch,
     finished: bool,
-}
-
-/// The file a recorder writes in its `part`th life (0: the configured path).
-pub fn part_path(path: &std::path::Path, part: u32) -> PathBuf {
-    if part == 0 {
-        return path.to_owned();
-    }
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "recording".into());
-    path.with_file_name(format!("{stem}.part{part}.mcap"))
 }
 
 impl RecorderNode {
@@ -38,9 +24,7 @@ impl RecorderNode {
     /// holds everything up to its last flush); it continues in the next part file.
     pub fn factory(config: RecorderConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
-            let part = cp
-                .and_then(|c| c.downcast_ref::<u32>().copied())
-                .map_or(0, |p| p + 1);
+            let part = next_part(cp);
             let path = part_path(&config.path, part);
             let sink = McapSink::create(&path).map_err(|e| e.to_string())?;
             tracing::info!(actor = %ctx.name, path = %path.display(), "recording");
@@ -49,8 +33,10 @@ impl RecorderNode {
                 config: config.clone(),
                 sink,
                 part,
-                ended: BTreeSet::new(),
-                first_end: None,
+                ends: EndWatch::new(
+                    config.end_topics.clone(),
+                    Duration::from_secs_f64(config.end_grace_s.max(0.0)),
+                ),
                 finished: false,
             }) as Box<dyn Node>)
         })
@@ -79,23 +65,23 @@ impl Node for RecorderNode {
             tracing::warn!(actor = %self.name, key = input.key, "message after the recording was finished: not recorded");
             return Ok(Flow::Done);
         }
-        self.sink
-            .write(input.key, &input.message.header, input.bytes)
-            .map_err(|e| NodeError::Fatal(e.to_string()))?;
+        if !self
+            .config
+            .skip_topics
+            .iter()
+            .any(|t| t == input.topic.suffix)
+        {
+            self.sink
+                .write(input.key, &input.message.header, input.bytes)
+                .map_err(|e| NodeError::Fatal(e.to_string()))?;
+        }
         self.sink
             .flush_if_due(self.flush_every())
             .map_err(|e| NodeError::Fatal(e.to_string()))?;
-        if let AnyMessage::EndOfStream(_) = &input.message.body {
-            self.ended.insert(input.topic.suffix.to_owned());
-            self.first_end.get_or_insert_with(Instant::now);
-            if self
-                .config
-                .end_topics
-                .iter()
-                .all(|t| self.ended.contains(t))
-            {
-                return Ok(Flow::Done);
-            }
+        if let AnyMessage::EndOfStream(_) = &input.message.body
+            && self.ends.seen(input.topic.suffix)
+        {
+            return Ok(Flow::Done);
         }
         Ok(Flow::Wait)
     }
@@ -104,16 +90,8 @@ impl Node for RecorderNode {
         self.sink
             .flush_if_due(self.flush_every())
             .map_err(|e| NodeError::Fatal(e.to_string()))?;
-        if let Some(t) = self.first_end
-            && t.elapsed().as_secs_f64() > self.config.end_grace_s
-        {
-            let missing: Vec<&String> = self
-                .config
-                .end_topics
-                .iter()
-                .filter(|t| !self.ended.contains(*t))
-                .collect();
-            tracing::warn!(actor = %self.name, "no end of stream on {missing:?} within {} s: stopping", self.config.end_grace_s);
+        if self.ends.expired() {
+            tracing::warn!(actor = %self.name, "no end of stream on {:?} within {} s: stopping", self.ends.missing(), self.config.end_grace_s);
             return Ok(Flow::Done);
         }
         Ok(Flow::After(self.flush_every()))

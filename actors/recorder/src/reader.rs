@@ -56,7 +56,7 @@ pub fn read_messages(
 pub fn recording_parts(path: &Path) -> Vec<std::path::PathBuf> {
     let mut parts = vec![path.to_owned()];
     for n in 1.. {
-        let part = crate::actor::part_path(path, n);
+        let part = aibmi_runtime::part_path(path, n);
         if !part.exists() {
             break;
         }

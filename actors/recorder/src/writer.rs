@@ -204,14 +204,4 @@ mod tests {
         read_messages(&path, |_| n += 1).unwrap();
         assert!(n >= 50, "only {n} of the 50 flushed messages survived");
     }
-
-    #[test]
-    fn parts_of_a_restarted_recorder_sit_beside_the_first_file() {
-        let p = Path::new("/x/session.mcap");
-        assert_eq!(crate::actor::part_path(p, 0), Path::new("/x/session.mcap"));
-        assert_eq!(
-            crate::actor::part_path(p, 2),
-            Path::new("/x/session.part2.mcap")
-        );
-    }
 }

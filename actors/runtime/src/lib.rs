@@ -15,17 +15,21 @@
 //!   checkpoint, and publishes an [`aibmi_proto::ActorEvent`]; too many failures in a window escalate.
 #![deny(missing_docs)]
 
+mod end_watch;
 mod liveliness;
 mod node;
 mod node_actor;
+mod part_file;
 mod rejections;
 mod session;
 mod supervisor;
 
+pub use end_watch::EndWatch;
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
 pub use node::{
     Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Received,
 };
+pub use part_file::{next_part, part_path};
 pub use session::{ZenohConfig, open_session};
 pub use supervisor::{RestartPolicy, RunReport, run_nodes};
 

@@ -12,6 +12,7 @@ pub mod record;
 pub mod run;
 pub mod session;
 pub mod train;
+pub mod viz;
 
 /// Reads a TOML file into a config type, or its default when no path is given.
 pub fn read_toml<T: serde::de::DeserializeOwned + Default>(

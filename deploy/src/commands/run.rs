@@ -18,6 +18,7 @@ pub(crate) fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64
         ActorConfig::Decoder(c) => aibmi_decoder::actor::DecoderNode::factory(c.clone()),
         ActorConfig::Clda(c) => aibmi_decoder::trainer_actor::TrainerNode::factory(c.clone()),
         ActorConfig::Referee(c) => aibmi_referee::actor::RefereeNode::factory(c.clone()),
+        ActorConfig::Viz(c) => aibmi_viz::VizNode::factory(c.clone()),
     };
     NodeSpec {
         name: name.to_owned(),

@@ -1,0 +1,137 @@
+//! The viz actor shell: the session's messages into a [`VizLogger`].
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use aibmi_proto::{AnyMessage, Topic, keys};
+use aibmi_runtime::{
+    Checkpoint, EndWatch, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox,
+    Received, next_part, part_path,
+};
+
+use crate::eeg::EegPicker;
+use crate::screen::ScreenTracker;
+use crate::{RerunTarget, VizConfig, VizLogger};
+
+/// How long to wait for the other ends of stream after the first.
+const END_GRACE: Duration = Duration::from_secs(3);
+
+/// The viz node.
+pub struct VizNode {
+    config: VizConfig,
+    logger: VizLogger,
+    screen: ScreenTracker,
+    eeg: Option<EegPicker>,
+    last_sample: u64,
+    ends: EndWatch,
+    part: u32,
+}
+
+impl VizNode {
+    /// Factory for the runtime.
+    pub fn factory(config: VizConfig) -> NodeFactory {
+        Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
+            // a restarted view never truncates what its previous life saved
+            let part = next_part(cp);
+            let target = match &config.target {
+                RerunTarget::Save { path } => RerunTarget::Save {
+                    path: part_path(path, part),
+                },
+                other => other.clone(),
+            };
+            let recording = config.recording.clone().unwrap_or(ctx.session.clone());
+            let rec = target.open(&recording).map_err(|e| e.to_string())?;
+            tracing::info!(actor = %ctx.name, ?target, %recording, "viz: logging to rerun");
+            Ok(Box::new(VizNode {
+                logger: VizLogger::new(rec, config.arrow_s),
+                screen: ScreenTracker::new(config.trail_ticks, 1000.0),
+                eeg: None,
+                last_sample: 0,
+                ends: EndWatch::new(config.end_topics.clone(), END_GRACE),
+                part,
+                config: config.clone(),
+            }) as Box<dyn Node>)
+        })
+    }
+}
+
+impl Node for VizNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(vec![
+            keys::EEG_INFO,
+            keys::EEG_RAW,
+            keys::EEG_END,
+            keys::DSP_END,
+            keys::DECODER_OUTPUT,
+            keys::CLDA_PARAMS,
+            keys::TASK_STATE,
+        ])
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        Vec::new()
+    }
+
+    fn on_message(&mut self, input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        self.last_sample = self.last_sample.max(input.message.header.sample_index);
+        match &input.message.body {
+            AnyMessage::StreamInfo(info) => {
+                if self.eeg.is_none() {
+                    self.screen = ScreenTracker::new(self.config.trail_ticks, info.rate_hz);
+                }
+                self.eeg = Some(EegPicker::new(
+                    info,
+                    &self.config.eeg_channels,
+                    self.config.eeg_decimate,
+                ));
+            }
+            AnyMessage::RawChunk(chunk) => {
+                if let Some(picker) = &self.eeg {
+                    let series = picker.pick(chunk);
+                    self.logger.eeg(&series);
+                }
+            }
+            AnyMessage::TaskState(state) => {
+                if let Some(frame) = self.screen.update(state) {
+                    self.logger.frame(&frame);
+                }
+            }
+            AnyMessage::DecoderOutput(o) => self.logger.decoder(o),
+            AnyMessage::DecoderParams(p) => self.logger.params(self.last_sample, p),
+            AnyMessage::EndOfStream(_) if self.ends.seen(input.topic.suffix) => {
+                return Ok(Flow::Done);
+            }
+            _ => {}
+        }
+        Ok(if self.ends.started() {
+            Flow::After(END_GRACE)
+        } else {
+            Flow::Wait
+        })
+    }
+
+    fn tick(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        Ok(if self.ends.expired() {
+            Flow::Done
+        } else if self.ends.started() {
+            Flow::After(END_GRACE)
+        } else {
+            Flow::Wait
+        })
+    }
+
+    fn checkpoint(&self) -> Option<Checkpoint> {
+        Some(Arc::new(self.part))
+    }
+
+    fn finish(&mut self, _out: &mut Outbox) -> Result<(), NodeError> {
+        self.logger.flush();
+        if self.logger.failures() > 0 {
+            tracing::warn!(
+                failures = self.logger.failures(),
+                "viz: rerun refused some log calls"
+            );
+        }
+        Ok(())
+    }
+}
