@@ -6,5 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
 ./scripts/setup.sh
-cargo build --bin aibmi
+# the very build the test command makes (same crates, same features): the two commands share it, and
+# neither rebuilds what the other built
+cargo build --workspace --all-targets
 exec "$CARGO_TARGET_DIR/debug/aibmi" session "$@"

@@ -34,21 +34,43 @@ fn target_index(t: [f64; 2]) -> Option<usize> {
     Some(((deg / 45.0).round() as usize) % TARGETS)
 }
 
-/// The radial ticks of a center-out recording: each decoder output with its window and the target shown
-/// while it was decoded (the screen before the tick).
-pub fn target_ticks(path: &Path, recording: usize) -> anyhow::Result<Vec<TargetTick>> {
+/// The radial ticks of a closed-loop recording: each decoder output with its window and the target shown
+/// while it was decoded (the screen before the tick). The windows are the DSP's: recorded ones if the
+/// recording kept `dsp/window`, otherwise recomputed from the raw EEG with the same chain (`dsp`), which
+/// gives the same windows sample for sample.
+pub fn target_ticks(
+    path: &Path,
+    recording: usize,
+    dsp: &aibmi_dsp::DspConfig,
+) -> anyhow::Result<Vec<TargetTick>> {
     let mut windows: std::collections::HashMap<u64, EegWindow> = Default::default();
     let mut outputs: Vec<DecoderOutput> = Vec::new();
     let mut states: Vec<TaskState> = Vec::new();
+    let mut info: Option<aibmi_proto::StreamInfo> = None;
+    let mut chunks: Vec<aibmi_proto::RawChunk> = Vec::new();
     aibmi_recorder::reader::read_recording(path, |m| match m.message.body {
         AnyMessage::EegWindow(w) => {
             windows.insert(w.end_sample, w);
         }
         AnyMessage::DecoderOutput(o) => outputs.push(o),
         AnyMessage::TaskState(s) => states.push(s),
+        AnyMessage::StreamInfo(i) => {
+            info.get_or_insert(i);
+        }
+        AnyMessage::RawChunk(c) => chunks.push(c),
         _ => {}
     })
     .with_context(|| format!("reading {}", path.display()))?;
+    if windows.is_empty() {
+        let info = info.with_context(|| format!("{}: no stream info", path.display()))?;
+        let mut chain = aibmi_dsp::Chain::new(dsp, &info.channels, info.rate_hz, true)?;
+        chunks.sort_by_key(|c| c.first_sample);
+        for c in &chunks {
+            for w in chain.push(c.first_sample, &c.samples)?.windows {
+                windows.insert(w.end_sample, w);
+            }
+        }
+    }
     states.sort_by_key(|s| s.end_sample);
     let mut ticks = Vec::new();
     for o in outputs {

@@ -1,12 +1,18 @@
 //! `aibmi session`: a short simulated day end to end (open loop -> training -> decorrelated -> training
-//! -> center-out with CLDA -> evaluation), its metrics.json, and the same seed giving the same bytes.
+//! -> center-out with CLDA -> evaluation), its metrics.json, its rerun view read back, and the same seed
+//! giving the same bytes (with the view on the first run and off on the second).
 
 use crate::support::{aibmi, run_ok};
+use aibmi_proto::AnyMessage;
 use std::path::Path;
 
-fn short_session(out: &Path) -> serde_json::Value {
-    run_ok(aibmi().args([
-        "session",
+fn short_session(out: &Path, view: Option<&Path>) -> serde_json::Value {
+    let mut cmd = aibmi();
+    cmd.arg("session");
+    if let Some(rrd) = view {
+        cmd.args(["--rerun", "save", rrd.to_str().unwrap()]);
+    }
+    run_ok(cmd.args([
         "--seed",
         "3",
         "--out",
@@ -32,7 +38,8 @@ fn short_session(out: &Path) -> serde_json::Value {
 fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    let m = short_session(&a);
+    let rrd = dir.path().join("view").join("session.rrd");
+    let m = short_session(&a, Some(&rrd));
     let blocks = m["blocks"].as_array().unwrap();
     let tasks: Vec<&str> = blocks.iter().map(|b| b["task"].as_str().unwrap()).collect();
     // open loop, decorrelated, one CLDA block, one evaluation block per target size
@@ -85,6 +92,7 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
         assert!(a.join("day1").join(format!("{name}.mcap")).exists());
         assert!(a.join("day1").join(format!("{name}.trials.jsonl")).exists());
     }
+    check_view(&rrd, &a, blocks);
     // the eye-artefact check runs on the session and reports both decoders
     run_ok(aibmi().args([
         "analyze",
@@ -101,21 +109,88 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
     .unwrap();
     assert_eq!(d["chance"], 0.125);
     assert_eq!(
-        d["test_trials"], 32,
+        d["tests"][0]["trials"], 24,
+        "the decorrelated block's 24 trials"
+    );
+    assert_eq!(
+        d["tests"][1]["trials"], 32,
         "four evaluation blocks of 8 radial trials"
     );
-    for key in [
-        "decorrelated_decoder_accuracy",
-        "center_out_decoder_accuracy",
+    // both decoders on the decorrelated block; the center-out one was trained on the evaluation blocks
+    for (test, key) in [
+        (0, "decorrelated_decoder_accuracy"),
+        (0, "center_out_decoder_accuracy"),
+        (1, "decorrelated_decoder_accuracy"),
     ] {
-        let acc = d[key].as_f64().unwrap();
+        let acc = d["tests"][test][key].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&acc), "{key} {acc}");
     }
+    assert!(d["tests"][1]["center_out_decoder_accuracy"].is_null());
+    assert_eq!(
+        d["decorrelated_decoder_accuracy"], d["tests"][0]["decorrelated_decoder_accuracy"],
+        "the headline is the decorrelated test set"
+    );
     // the same seed again: byte-identical metrics
-    short_session(&b);
+    short_session(&b, None);
     let (ja, jb) = (
         std::fs::read(a.join("metrics.json")).unwrap(),
         std::fs::read(b.join("metrics.json")).unwrap(),
     );
     assert!(ja == jb, "metrics.json differs between two runs of seed 3");
+}
+
+/// The saved view holds one recording per block and, for the closed-loop blocks, a cursor and target per
+/// referee tick and a decoded-velocity arrow per decoder output, as the recordings have them.
+fn check_view(rrd: &Path, out: &Path, blocks: &[serde_json::Value]) {
+    let view = aibmi_viz::rrd::summarize(rrd).unwrap();
+    assert_eq!(view.recordings.len(), blocks.len(), "{:?}", view.recordings);
+    let (mut states, mut outputs, mut windows) = (0u64, 0u64, 0u64);
+    for b in &blocks[1..] {
+        let name = b["name"].as_str().unwrap();
+        let mcap = out.join("day1").join(format!("{name}.mcap"));
+        aibmi_recorder::reader::read_recording(&mcap, |m| match m.message.body {
+            AnyMessage::TaskState(_) => states += 1,
+            AnyMessage::DecoderOutput(_) => outputs += 1,
+            AnyMessage::EegWindow(_) => windows += 1,
+            _ => {}
+        })
+        .unwrap();
+        assert!(
+            !out.join("day1").join(format!("{name}.rrd")).exists(),
+            "a block's view is joined into the session's file and removed"
+        );
+    }
+    assert_eq!(
+        windows, 0,
+        "a session's recordings leave the DSP windows out (recomputed from the raw EEG)"
+    );
+    let near = |got: u64, want: u64, what: &str| {
+        // a block's last message or two may arrive after its end of stream
+        assert!(
+            got.abs_diff(want) <= 2 * blocks.len() as u64 && want > 1000,
+            "{what}: {got} rows in the view, {want} in the recordings"
+        );
+    };
+    near(view.rows("screen/cursor"), states, "cursor");
+    near(view.rows("screen/trail"), states, "trail");
+    near(
+        view.rows("screen/velocity/decoded"),
+        outputs,
+        "decoded velocity",
+    );
+    near(view.rows("decoder/logits"), outputs, "logits");
+    // the target is drawn (or cleared) on every tick of every block, open loop included
+    assert!(view.rows("screen/target") > states, "{view:?}");
+    assert!(
+        view.rows("screen/velocity/blended") > states / 2,
+        "{view:?}"
+    );
+    // raw channels at 100 Hz: a closed-loop tick (50 ms) is 5 rows, and the open loop adds its own
+    let c3 = view.rows("eeg/C3");
+    assert!(c3 > 5 * outputs && c3 == view.rows("eeg/AF3"), "{c3}");
+    assert!(
+        view.rows("kf/gain") >= 2,
+        "a CLDA sync per adapting block at least"
+    );
+    assert!(view.rows("events") > 100, "trial events");
 }

@@ -1,7 +1,9 @@
 //! The simulated participant as an amplifier source: following the built-in open-loop cue schedule, or
 //! watching the task referee's screen ([`TaskUser`]) when a task closes the loop.
 
-use crate::sim::{Intent, OpenLoopSchedule, Profile, SIM_RATE_HZ, Seen, SimParticipant, TaskUser};
+use crate::sim::{
+    Fixations, Intent, OpenLoopSchedule, Profile, SIM_RATE_HZ, Seen, SimParticipant, TaskUser,
+};
 use crate::source::{ReadOutcome, Source, SourceError};
 use aibmi_proto::{StreamInfo, TaskState};
 use rand::{Rng, SeedableRng};
@@ -51,8 +53,12 @@ impl SimSource {
         duration_s: f64,
     ) -> SimSource {
         let lag = (profile.reaction_ms * SIM_RATE_HZ / 1000.0).round() as u64;
-        let fixation = (profile.fixation_ms * SIM_RATE_HZ / 1000.0).round() as u64;
-        let user = TaskUser::new(lag, profile.error_rate, fixation);
+        let ms = |ms: f64| (ms * SIM_RATE_HZ / 1000.0).round() as u64;
+        let fixations = Fixations {
+            target_samples: ms(profile.fixation_target_ms),
+            cursor_samples: ms(profile.fixation_cursor_ms),
+        };
+        let user = TaskUser::new(lag, profile.error_rate, fixations);
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A5C ^ u64::from(day) << 32);
         let mut s = SimSource::new(profile, seed, day, line_hz, duration_s);
         s.user = Some((user, rng));
@@ -64,7 +70,7 @@ impl SimSource {
     pub fn with_block(mut self, block: u32) -> SimSource {
         if block > 0 {
             let salt = u64::from(block).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-            *self.sim.rng() = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed ^ salt);
+            self.sim.reseed_noise(self.seed ^ salt);
             self.gaze_rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed ^ salt ^ 0x6A2E);
             if let Some((_, rng)) = self.user.as_mut() {
                 *rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed ^ salt ^ 0x7A5C);
@@ -96,7 +102,9 @@ impl Source for SimSource {
             .min(to_fixation);
         let intent = match self.user.as_mut() {
             Some((user, rng)) => {
-                n = n.min(TICK_SAMPLES - at % TICK_SAMPLES);
+                n = n
+                    .min(TICK_SAMPLES - at % TICK_SAMPLES)
+                    .min(user.fixations().samples_to_switch(at));
                 match user.act(rng, at) {
                     Seen::NotYet => return Ok(ReadOutcome::Pending),
                     Seen::Done => return Ok(ReadOutcome::End),

@@ -20,6 +20,10 @@ pub struct RecorderConfig {
     /// (default 10).
     #[serde(default = "default_grace")]
     pub end_grace_s: f64,
+    /// Topic suffixes not written (default none). `dsp/window` is the one worth leaving out: the DSP's
+    /// windows are twice the raw EEG in bytes and the same chain recomputes them from it sample for sample.
+    #[serde(default)]
+    pub skip_topics: Vec<String>,
 }
 
 fn default_flush() -> u64 {
@@ -40,6 +44,7 @@ impl RecorderConfig {
             flush_ms: default_flush(),
             end_topics: default_end_topics(),
             end_grace_s: default_grace(),
+            skip_topics: Vec::new(),
         }
     }
 }

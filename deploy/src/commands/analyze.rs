@@ -1,7 +1,12 @@
-//! `aibmi analyze decodability --session DIR`: the paper's eye-artefact check on a session's day-1
-//! center-out data. An 8-way classifier of the radial target from the CNN's hidden state, held out by
-//! trial, for the session's decoder (trained on decorrelated data) and for an EEGNet trained on the day's
-//! center-out blocks with CLDA (labels: the direction of the target; the eyes follow the target).
+//! `aibmi analyze decodability --session DIR`: the paper's eye-artefact check on a session's day 1. An
+//! 8-way classifier of the target's location from the CNN's hidden state, held out by trial, for the
+//! session's decoder (trained on decorrelated data) and for an EEGNet trained on all the day's center-out
+//! blocks (labels: the direction of the target; the eyes follow the target).
+//!
+//! The test set that answers the question is the day's decorrelated block: there the prompted action is
+//! independent of where the box is and only the eyes follow it, so what a hidden state knows of the
+//! location came from the eyes. The evaluation blocks, where the imagined action itself points at the
+//! target, are a second test set for the session's decoder (the center-out EEGNet trained on them).
 
 use std::path::{Path, PathBuf};
 
@@ -15,14 +20,25 @@ use serde::Serialize;
 /// Folds of the held-out split (by trial).
 const FOLDS: usize = 5;
 
+/// The two decoders' held-out accuracy on one test set.
+#[derive(Debug, Serialize)]
+struct TestSet {
+    data: String,
+    blocks: Vec<String>,
+    trials: usize,
+    ticks: usize,
+    decorrelated_decoder_accuracy: f64,
+    /// `None` where the test blocks were its training data.
+    center_out_decoder_accuracy: Option<f64>,
+}
+
 #[derive(Debug, Serialize)]
 struct Decodability {
     chance: f64,
-    test_blocks: Vec<String>,
-    test_trials: usize,
-    test_ticks: usize,
+    /// On the decorrelated block (eyes only): the paper's question.
     decorrelated_decoder_accuracy: f64,
     center_out_decoder_accuracy: f64,
+    tests: Vec<TestSet>,
     center_out_training_blocks: Vec<String>,
     center_out_decoder_val_accuracy: f64,
 }
@@ -54,26 +70,40 @@ fn hidden_of(ticks: &[TargetTick]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+fn ticks_of(paths: &[PathBuf]) -> Result<Vec<TargetTick>> {
+    let mut ticks = Vec::new();
+    for (i, p) in paths.iter().enumerate() {
+        ticks.extend(target_ticks(p, i, &aibmi_dsp::DspConfig::default())?);
+    }
+    if ticks.is_empty() {
+        bail!("no ticks toward a radial target in {:?}", names(paths));
+    }
+    Ok(ticks)
+}
+
 /// Runs the analysis on `session` (an `aibmi session --out` directory).
 pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()> {
     let day1 = session.join("day1");
-    let train = recordings(&day1, |n| n.contains("center_out"))?;
-    let test = recordings(&day1, |n| n.contains("evaluation"))?;
-    if train.is_empty() || test.is_empty() {
+    let train = recordings(&day1, |n| {
+        n.contains("center_out") || n.contains("evaluation")
+    })?;
+    let test_sets = [
+        (
+            "decorrelated (action independent of the target)",
+            recordings(&day1, |n| n.contains("decorrelated"))?,
+        ),
+        (
+            "center-out evaluation (action toward the target)",
+            recordings(&day1, |n| n.contains("evaluation"))?,
+        ),
+    ];
+    if train.is_empty() || test_sets.iter().any(|(_, p)| p.is_empty()) {
         bail!(
-            "{} holds no day-1 center-out blocks with CLDA and evaluation blocks (run aibmi session first)",
+            "{} needs day-1 decorrelated, center-out (CLDA) and evaluation blocks (run aibmi session first)",
             day1.display()
         );
     }
-    let mut ticks = Vec::new();
-    for (i, p) in test.iter().enumerate() {
-        ticks.extend(target_ticks(p, i)?);
-    }
-    if ticks.is_empty() {
-        bail!("no radial ticks in {:?}", names(&test));
-    }
-    let (decorrelated, trials) = target_accuracy(&hidden_of(&ticks), &ticks, FOLDS);
-    // an EEGNet trained on center-out data, labelled by the target's direction
+    // an EEGNet trained on the day's center-out data, labelled by the target's direction
     let out = session.join("analysis").join("center-out-trained");
     let summary = train_decoder(&TrainOptions::defaults(
         train
@@ -87,23 +117,37 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
     let dir = DecoderDir::load(&out)?;
     let (c, t) = (dir.manifest.channels.len(), dir.manifest.samples);
     let mut runner = EegNetRunner::load(&dir.model_path(), 64, c, t)?;
-    let windows: Vec<f32> = ticks
-        .iter()
-        .flat_map(|k| k.window.iter().copied())
-        .collect();
-    let hidden_b: Vec<Vec<f64>> = runner
-        .run_all(&windows)?
-        .iter()
-        .map(|o| o.hidden.iter().map(|v| f64::from(*v)).collect())
-        .collect();
-    let (center_out, _) = target_accuracy(&hidden_b, &ticks, FOLDS);
+    let mut tests = Vec::new();
+    for (data, paths) in &test_sets {
+        let ticks = ticks_of(paths)?;
+        let (decorrelated, trials) = target_accuracy(&hidden_of(&ticks), &ticks, FOLDS);
+        let windows: Vec<f32> = ticks
+            .iter()
+            .flat_map(|k| k.window.iter().copied())
+            .collect();
+        let hidden_b: Vec<Vec<f64>> = runner
+            .run_all(&windows)?
+            .iter()
+            .map(|o| o.hidden.iter().map(|v| f64::from(*v)).collect())
+            .collect();
+        let trained_on = paths.iter().any(|p| train.contains(p));
+        let center_out = (!trained_on).then(|| target_accuracy(&hidden_b, &ticks, FOLDS).0);
+        tests.push(TestSet {
+            data: (*data).into(),
+            blocks: names(paths),
+            trials,
+            ticks: ticks.len(),
+            decorrelated_decoder_accuracy: decorrelated,
+            center_out_decoder_accuracy: center_out,
+        });
+    }
     let report = Decodability {
         chance: 1.0 / TARGETS as f64,
-        test_blocks: names(&test),
-        test_trials: trials,
-        test_ticks: ticks.len(),
-        decorrelated_decoder_accuracy: decorrelated,
-        center_out_decoder_accuracy: center_out,
+        decorrelated_decoder_accuracy: tests[0].decorrelated_decoder_accuracy,
+        center_out_decoder_accuracy: tests[0]
+            .center_out_decoder_accuracy
+            .expect("the decorrelated block is not center-out training data"),
+        tests,
         center_out_training_blocks: names(&train),
         center_out_decoder_val_accuracy: summary.folds[summary.chosen_fold - 1].val_accuracy,
     };
@@ -112,26 +156,32 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
         .with_context(|| format!("writing {}", path.display()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        println!(
-            "target location (8 radial targets) from the CNN hidden state, {FOLDS}-fold by trial over {} ticks of {} trials ({}):",
-            report.test_ticks,
-            report.test_trials,
-            report.test_blocks.join(", ")
-        );
-        println!(
-            "  decoder trained on decorrelated data:                 {:5.1} %",
-            100.0 * decorrelated
-        );
-        println!(
-            "  decoder trained on center-out data (eye artefacts):   {:5.1} %",
-            100.0 * center_out
-        );
-        println!(
-            "  chance                                               {:5.1} %",
-            100.0 / TARGETS as f64
-        );
-        println!("written to {}", path.display());
+        return Ok(());
     }
+    println!(
+        "target location (8 targets) from the CNN hidden state, shrinkage LDA {FOLDS}-fold by trial (chance {:.1} %):",
+        100.0 / TARGETS as f64
+    );
+    println!(
+        "  {:<50} {:>7} {:>7} {:>13} {:>11}",
+        "test data", "trials", "ticks", "decorrelated", "center-out"
+    );
+    for t in &report.tests {
+        println!(
+            "  {:<50} {:>7} {:>7} {:>12.1}% {:>11}",
+            t.data,
+            t.trials,
+            t.ticks,
+            100.0 * t.decorrelated_decoder_accuracy,
+            t.center_out_decoder_accuracy
+                .map_or("(trained)".into(), |a| format!("{:.1}%", 100.0 * a))
+        );
+    }
+    println!(
+        "  (columns: the session's decoder, trained on decorrelated data; an EEGNet trained on the day's \
+         center-out blocks, cardinal targets, validation accuracy {:.1} %)",
+        100.0 * report.center_out_decoder_val_accuracy
+    );
+    println!("written to {}", path.display());
     Ok(())
 }

@@ -21,7 +21,13 @@ pub fn dsp(seconds: f64, with_scipy: bool) -> Result<()> {
     let frames = (seconds * rate) as usize;
     let mut sim = SimParticipant::new(Profile::healthy(), 42, 0, 60.0);
     let mut raw = Vec::with_capacity(frames * 65);
+    let started = Instant::now();
     sim.generate(frames, &mut raw);
+    let generated = started.elapsed().as_secs_f64();
+    println!(
+        "simulated participant (65 channels at 1000 Hz, one core): {seconds:.0} s generated in {generated:.3} s = {:.0}x real time",
+        seconds / generated
+    );
     // 64 channels: the 63 scalp electrodes and the EOG (the trigger is dropped).
     let channels: Vec<_> = sim
         .info()

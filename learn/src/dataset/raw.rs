@@ -116,8 +116,13 @@ pub fn action_toward(target: [f64; 2]) -> Action {
     }
 }
 
+fn is_diagonal(t: [f64; 2]) -> bool {
+    (t[0].abs() - t[1].abs()).abs() < 0.25 * t[0].hypot(t[1])
+}
+
 /// Center-out trials labelled by where their radial target is (the action pointing at it): what a decoder
-/// trained on center-out data learns, eye movements toward the target included.
+/// trained on center-out data learns, eye movements toward the target included. A diagonal target has no
+/// single action (the user alternates two), so its trials are left out.
 pub fn trials_from_targets(states: &[TaskState]) -> Vec<Trial> {
     let mut trials: Vec<Trial> = Vec::new();
     let mut current: Option<(u64, u32, [f64; 2])> = None;
@@ -131,7 +136,9 @@ pub fn trials_from_targets(states: &[TaskState]) -> Vec<Trial> {
         match (current, key) {
             (Some((_, trial, _)), Some((t2, _))) if trial == t2 => {}
             (cur, next) => {
-                if let Some((start, _, target)) = cur {
+                if let Some((start, _, target)) = cur
+                    && !is_diagonal(target)
+                {
                     trials.push(Trial {
                         start,
                         end: s.map_or(last_end, |s| s.end_sample),
@@ -390,6 +397,8 @@ mod tests {
             co(5000, 1, [0.0, 0.0]),
             co(7000, 2, [-0.49, -0.49]),
             co(9000, 3, [0.0, 0.0]),
+            co(11000, 4, [-0.7, 0.0]),
+            co(12000, 5, [0.0, 0.0]),
         ];
         assert_eq!(
             trials_from_targets(&states),
@@ -400,11 +409,12 @@ mod tests {
                     class: Action::Up
                 },
                 Trial {
-                    start: 7000,
-                    end: 9000,
+                    start: 11000,
+                    end: 12000,
                     class: Action::Left
                 },
-            ]
+            ],
+            "the diagonal target's trial is left out"
         );
         assert_eq!(
             action_toward([0.49, -0.49]),

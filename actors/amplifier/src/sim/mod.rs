@@ -9,4 +9,4 @@ pub mod task_user;
 pub use intent::{CursorPolicy, Intent, MotorClass, OpenLoopSchedule};
 pub use participant::{SIM_RATE_HZ, SimParticipant};
 pub use profile::Profile;
-pub use task_user::{Seen, TaskUser};
+pub use task_user::{Fixations, Seen, TaskUser};

@@ -12,6 +12,7 @@ use aibmi_proto::{ChannelInfo, ChannelKind, StreamInfo};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64Mcg;
 
 /// Sampling rate of the simulated amplifier, Hz (SPEC section 1).
 pub const SIM_RATE_HZ: f64 = 1000.0;
@@ -34,11 +35,17 @@ struct CorticalSource {
     site_weight: [f64; 3],
 }
 
+/// Samples per step of the slow random walks (10 ms): far below the DSP's 4 Hz high-pass, and a tenth
+/// of the normal draws they would cost per sample.
+const SLOW_STEP: u64 = 10;
+
 /// Generator of the simulated participant's raw EEG, 63 scalp channels + EOG + trigger at 1000 Hz.
 pub struct SimParticipant {
     profile: Profile,
     info: StreamInfo,
-    rng: ChaCha8Rng,
+    /// The sample-by-sample noise: ~300 normal draws per sample, so a fast generator (PCG) rather than
+    /// ChaCha, which the once-per-participant draws (anatomy, day, cap) keep.
+    rng: Pcg64Mcg,
     sources: Vec<CorticalSource>,
     /// `mixing[e * n_sources + k]`: source k's contribution to scalp electrode e.
     mixing: Vec<f64>,
@@ -92,7 +99,7 @@ fn chord(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
+fn normal(rng: &mut impl Rng) -> f64 {
     StandardNormal.sample(rng)
 }
 
@@ -209,7 +216,7 @@ impl SimParticipant {
             channels,
         };
         SimParticipant {
-            rng: ChaCha8Rng::seed_from_u64(
+            rng: Pcg64Mcg::seed_from_u64(
                 seed.wrapping_add(0x5EED).wrapping_add((day as u64) << 32),
             ),
             sources,
@@ -264,8 +271,9 @@ impl SimParticipant {
     }
 
     /// Random numbers for the user's own decisions (one stream with the EEG, so a session is reproducible).
-    pub fn rng(&mut self) -> &mut ChaCha8Rng {
-        &mut self.rng
+    /// Restarts the sample-by-sample noise from `seed` (a fresh block of the same participant and day).
+    pub fn reseed_noise(&mut self, seed: u64) {
+        self.rng = Pcg64Mcg::seed_from_u64(seed);
     }
 
     fn site_targets(class: MotorClass) -> [f64; 3] {
@@ -286,8 +294,10 @@ impl SimParticipant {
         let n_ch = self.n_scalp + 1;
         let erd_alpha = 1.0 - (-1000.0 / (p.erd_tau_ms.max(1.0) * fs)).exp();
         let gaze_alpha = 1.0 - (-1.0 / (0.02 * fs)).exp(); // saccades settle in ~20 ms
-        let drift_step = p.drift_uv_per_sqrt_s / fs.sqrt();
-        let gain_step = p.gain_drift_per_sqrt_min / (60.0 * fs).sqrt();
+        // the slow random walks (baseline drift, gain drift) step every SLOW_STEP samples
+        let slow_fs = fs / SLOW_STEP as f64;
+        let drift_step = p.drift_uv_per_sqrt_s / slow_fs.sqrt();
+        let gain_step = p.gain_drift_per_sqrt_min / (60.0 * slow_fs).sqrt();
         let targets = Self::site_targets(self.intent.class);
         let blink_p = p.blink_rate_hz / fs;
         let blink_len = (0.2 * fs) as u64;
@@ -325,6 +335,7 @@ impl SimParticipant {
             } else {
                 0.0
             };
+            let slow_step = self.sample.is_multiple_of(SLOW_STEP);
             let t = self.sample as f64 / fs;
             let harmonics: [(f64, f64); 3] = std::array::from_fn(|h| {
                 (std::f64::consts::TAU * self.line_hz * (h + 1) as f64 * t).sin_cos()
@@ -348,8 +359,10 @@ impl SimParticipant {
                     line += self.line_quadrature[e][h][0] * sin_h
                         + self.line_quadrature[e][h][1] * cos_h;
                 }
-                self.drift[e] += drift_step * normal(&mut self.rng);
-                self.gains[e] *= 1.0 + gain_step * normal(&mut self.rng);
+                if slow_step {
+                    self.drift[e] += drift_step * normal(&mut self.rng);
+                    self.gains[e] *= 1.0 + gain_step * normal(&mut self.rng);
+                }
                 let v = self.gains[e] * (brain + eog)
                     + line
                     + self.offsets[e]
@@ -431,27 +444,36 @@ mod tests {
     #[test]
     fn gaze_moves_frontal_potentials_not_occipital_ones() {
         let n_ch = 65;
-        let profile = Profile {
-            blink_rate_hz: 0.0,
-            drift_uv_per_sqrt_s: 0.0,
-            ..Profile::healthy()
-        };
-        let mut sim = SimParticipant::new(profile, 5, 0, 60.0);
-        let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
-        let mut centre = Vec::new();
-        sim.generate(2000, &mut centre);
-        sim.set_intent(Intent {
+        // the same participant and noise twice, once looking up: the difference is the eyes' alone
+        let (mut still, mut looking) = (
+            SimParticipant::new(Profile::healthy(), 5, 0, 60.0),
+            SimParticipant::new(Profile::healthy(), 5, 0, 60.0),
+        );
+        looking.set_intent(Intent {
             class: MotorClass::Rest,
             gaze_au: [0.0, 0.8],
         });
-        let mut up = Vec::new();
-        sim.generate(2000, &mut up);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        still.generate(2000, &mut a);
+        looking.generate(2000, &mut b);
+        let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
         let shift = |label: &str| {
-            (mean(&channel(&up[200 * n_ch..], n_ch, label)) - mean(&channel(&centre, n_ch, label)))
-                .abs()
+            (mean(&channel(&b[200 * n_ch..], n_ch, label))
+                - mean(&channel(&a[200 * n_ch..], n_ch, label)))
+            .abs()
         };
-        assert!(shift("Fpz") > 40.0, "Fpz shift {}", shift("Fpz"));
-        assert!(shift("Oz") < 10.0, "Oz shift {}", shift("Oz"));
+        // 200 uV per a.u. at the most frontal sites: 0.8 a.u. up is ~130 uV at Fpz, ~70 uV at AF3
+        assert!(
+            (110.0..150.0).contains(&shift("Fpz")),
+            "Fpz shift {}",
+            shift("Fpz")
+        );
+        assert!(
+            shift("AF3") > 40.0 && shift("AF3") < shift("Fpz"),
+            "AF3 {}",
+            shift("AF3")
+        );
+        assert!(shift("Oz") < 1e-9, "Oz shift {}", shift("Oz"));
     }
 
     #[test]

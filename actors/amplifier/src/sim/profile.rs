@@ -47,9 +47,11 @@ pub struct Profile {
     pub cap_shift_deg_per_day: f64,
     /// Reaction delay of the simulated user, ms.
     pub reaction_ms: f64,
-    /// In a closed-loop task the eyes alternate between the target and the cursor, this long on each
-    /// (ms): every switch is a saccade, whose direction follows where the target is.
-    pub fixation_ms: f64,
+    /// In a closed-loop task the eyes dwell on the target this long (ms), then glance at the cursor:
+    /// every switch is a saccade, whose direction follows where the target is.
+    pub fixation_target_ms: f64,
+    /// How long each glance at the cursor lasts, ms.
+    pub fixation_cursor_ms: f64,
     /// Probability that a chosen action is a wrong one.
     pub error_rate: f64,
 }
@@ -67,7 +69,7 @@ impl Profile {
             beta_uv: 3.0,
             sensor_noise_uv: 1.0,
             line_noise_uv: 15.0,
-            eog_uv_per_au: 120.0,
+            eog_uv_per_au: 200.0,
             blink_rate_hz: 0.2,
             blink_uv: 150.0,
             offset_uv: 5000.0,
@@ -77,7 +79,8 @@ impl Profile {
             erd_change_per_day: 0.1,
             cap_shift_deg_per_day: 6.0,
             reaction_ms: 350.0,
-            fixation_ms: 400.0,
+            fixation_target_ms: 600.0,
+            fixation_cursor_ms: 200.0,
             error_rate: 0.05,
         }
     }

@@ -39,22 +39,60 @@ pub struct TaskUser {
     policy: CursorPolicy,
     /// Inside this fraction of the target's radius the user stops imagining movement.
     rest_fraction: f64,
-    /// Samples the eyes rest on the target, then on the cursor, in turn (0: on the target only).
-    fixation_samples: u64,
+    /// Where the eyes rest in a closed-loop task.
+    fixations: Fixations,
+}
+
+/// The eyes' rhythm in a closed-loop task: they dwell on the target and glance at the cursor, in turn.
+/// The dwell and the glance differ in length, so the saccades' order in a 1 s window says on which side
+/// the target is (with equal lengths only its axis would show after the DSP's high-pass).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Fixations {
+    /// Samples on the target (0: the eyes stay on the target).
+    pub target_samples: u64,
+    /// Samples on the cursor after each dwell on the target.
+    pub cursor_samples: u64,
+}
+
+impl Fixations {
+    /// Whether the eyes are on the cursor at `sample`.
+    pub fn on_cursor(&self, sample: u64) -> bool {
+        let period = self.target_samples + self.cursor_samples;
+        self.target_samples > 0 && self.cursor_samples > 0 && sample % period >= self.target_samples
+    }
+
+    /// Samples from `sample` to the next saccade (`u64::MAX` if the eyes never move).
+    pub fn samples_to_switch(&self, sample: u64) -> u64 {
+        let period = self.target_samples + self.cursor_samples;
+        if self.target_samples == 0 || self.cursor_samples == 0 {
+            return u64::MAX;
+        }
+        let phase = sample % period;
+        if phase < self.target_samples {
+            self.target_samples - phase
+        } else {
+            period - phase
+        }
+    }
 }
 
 impl TaskUser {
     /// A user reacting `lag_samples` late, choosing a wrong action with probability `error_rate`, looking
-    /// at the target and the cursor in turn for `fixation_samples` each.
-    pub fn new(lag_samples: u64, error_rate: f64, fixation_samples: u64) -> TaskUser {
+    /// at the target and the cursor in turn as `fixations` says.
+    pub fn new(lag_samples: u64, error_rate: f64, fixations: Fixations) -> TaskUser {
         TaskUser {
             lag_samples: lag_samples.max(1),
             states: VecDeque::new(),
             // the lag is the reaction delay: decisions take effect at once on the delayed view
             policy: CursorPolicy::new(0.0, 1000.0, error_rate),
             rest_fraction: 0.5,
-            fixation_samples,
+            fixations,
         }
+    }
+
+    /// Where the eyes rest.
+    pub fn fixations(&self) -> Fixations {
+        self.fixations
     }
 
     /// A screen from the referee (in sample order).
@@ -91,7 +129,7 @@ impl TaskUser {
         if s.done {
             return Seen::Done;
         }
-        let on_cursor = self.fixation_samples > 0 && (sample / self.fixation_samples) % 2 == 1;
+        let on_cursor = self.fixations.on_cursor(sample);
         let gaze = match s.target {
             Some(_) if on_cursor && s.task != task_kind::OPEN_LOOP => s.cursor,
             Some(t) => t,
@@ -146,7 +184,7 @@ mod tests {
     #[test]
     fn the_user_sees_the_screen_a_lag_late_and_waits_for_it() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut u = TaskUser::new(350, 0.0, 0);
+        let mut u = TaskUser::new(350, 0.0, Fixations::default());
         assert_eq!(u.act(&mut rng, 0), Seen::NotYet);
         u.observe(&state(1000, [0.0, 0.0], false));
         // before the first screen's stamp + lag, the first screen is what is seen
@@ -176,9 +214,16 @@ mod tests {
     }
 
     #[test]
-    fn the_eyes_alternate_between_target_and_cursor() {
+    fn the_eyes_dwell_on_the_target_and_glance_at_the_cursor() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut u = TaskUser::new(350, 0.0, 400);
+        let fixations = Fixations {
+            target_samples: 600,
+            cursor_samples: 200,
+        };
+        assert_eq!(fixations.samples_to_switch(0), 600);
+        assert_eq!(fixations.samples_to_switch(650), 150);
+        assert_eq!(fixations.samples_to_switch(799), 1);
+        let mut u = TaskUser::new(350, 0.0, fixations);
         u.observe(&state(0, [0.2, 0.1], false));
         u.observe(&state(1000, [0.2, 0.1], false));
         let gaze = |u: &mut TaskUser, rng: &mut rand_chacha::ChaCha8Rng, t| match u.act(rng, t) {
@@ -186,14 +231,16 @@ mod tests {
             other => panic!("{other:?}"),
         };
         assert_eq!(gaze(&mut u, &mut rng, 100), [0.7, 0.0]);
-        assert_eq!(gaze(&mut u, &mut rng, 500), [0.2, 0.1]);
-        assert_eq!(gaze(&mut u, &mut rng, 900), [0.7, 0.0]);
+        assert_eq!(gaze(&mut u, &mut rng, 599), [0.7, 0.0]);
+        assert_eq!(gaze(&mut u, &mut rng, 600), [0.2, 0.1]);
+        assert_eq!(gaze(&mut u, &mut rng, 799), [0.2, 0.1]);
+        assert_eq!(gaze(&mut u, &mut rng, 800), [0.7, 0.0]);
     }
 
     #[test]
     fn prompted_tasks_follow_the_prompt() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut u = TaskUser::new(350, 0.5, 0);
+        let mut u = TaskUser::new(350, 0.5, Fixations::default());
         let mut s = state(0, [0.0, 0.0], false);
         s.task = task_kind::DECORRELATED;
         s.prompted = Some(2);

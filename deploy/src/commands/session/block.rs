@@ -12,6 +12,7 @@ use aibmi_proto::SessionKeys;
 use aibmi_recorder::RecorderConfig;
 use aibmi_referee::{RefereeConfig, TaskConfig, TrialRecord};
 use aibmi_runtime::{NodeSpec, RestartPolicy, Session, run_nodes};
+use aibmi_viz::{RerunTarget, VizConfig};
 use anyhow::{Context, Result, bail};
 
 use crate::manifest::ActorConfig;
@@ -32,6 +33,15 @@ pub struct SessionContext {
     pub out: PathBuf,
     /// Adaptation constants.
     pub clda: CldaConfig,
+    /// Where the live view goes, if anywhere (a saved view is written per block, then joined).
+    pub rerun: Option<RerunTarget>,
+}
+
+/// The `.rrd` a block's view is saved to before it is appended to the session's file.
+pub fn block_rrd(ctx: &SessionContext, spec: &BlockSpec) -> PathBuf {
+    ctx.out
+        .join(format!("day{}", spec.day))
+        .join(format!("{}.rrd", spec.name))
 }
 
 /// One block to run.
@@ -103,6 +113,8 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
                 vec!["eeg/end".into(), "dsp/end".into()]
             },
             end_grace_s: 10.0,
+            // recomputed from the raw EEG when needed (aibmi analyze): half the bytes
+            skip_topics: vec!["dsp/window".into()],
         }),
     ));
     if !open_loop {
@@ -127,6 +139,26 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
                 }),
             ));
         }
+    }
+    if let Some(target) = &ctx.rerun {
+        let target = match target {
+            RerunTarget::Save { .. } => RerunTarget::Save {
+                path: block_rrd(ctx, spec),
+            },
+            live => live.clone(),
+        };
+        actors.push((
+            "viz".into(),
+            ActorConfig::Viz(VizConfig {
+                recording: Some(format!("s{}-{}", ctx.seed, spec.name)),
+                end_topics: if open_loop {
+                    vec!["eeg/end".into()]
+                } else {
+                    vec!["eeg/end".into(), "dsp/end".into()]
+                },
+                ..VizConfig::new(target)
+            }),
+        ));
     }
     // the referee waits for the amplifier instead (the participant needs its first screen), and a
     // mutual wait would hold both at the end

@@ -19,7 +19,8 @@ use aibmi_runtime::{Session, ZenohConfig, open_session};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use block::{BlockResult, BlockSpec, SessionContext, run_block};
+use aibmi_viz::RerunTarget;
+use block::{BlockResult, BlockSpec, SessionContext, block_rrd, run_block};
 use plan::SessionPlan;
 use report::{SessionBlock, SessionMetrics, TrainingRecord};
 
@@ -71,6 +72,10 @@ pub struct SessionArgs {
     /// Cap on training epochs per fold.
     #[arg(long)]
     pub max_epochs: Option<usize>,
+    /// Live view in rerun 0.36.3: `spawn` (start a viewer), `connect [URL]` (a running one) or
+    /// `save FILE.rrd` (every block, one recording each, in one file).
+    #[arg(long, num_args = 1..=2, value_names = ["MODE", "URL|FILE"])]
+    pub rerun: Vec<String>,
 }
 
 impl SessionArgs {
@@ -120,6 +125,10 @@ impl Runner<'_> {
         let result = run_block(self.session, &self.ctx, &spec)
             .await
             .with_context(|| format!("block {}", spec.name))?;
+        if let Some(RerunTarget::Save { path }) = &self.ctx.rerun {
+            aibmi_viz::rrd::append(&block_rrd(&self.ctx, &spec), path, self.blocks.is_empty())
+                .with_context(|| format!("the view of block {}", spec.name))?;
+        }
         let mut m = BlockMetrics::from_records(spec.task.name(), &result.records, 1000.0);
         m.index = self.blocks.len();
         m.day = spec.day;
@@ -252,6 +261,9 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
     if aibmi_amplifier::sim::Profile::named(&args.profile).is_none() {
         anyhow::bail!("unknown profile {:?} (healthy, low-snr)", args.profile);
     }
+    let rerun = (!args.rerun.is_empty())
+        .then(|| RerunTarget::from_words(&args.rerun))
+        .transpose()?;
     let session = open_session(&ZenohConfig::default())
         .await
         .map_err(anyhow::Error::msg)?;
@@ -279,6 +291,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
             },
             out: args.out.clone(),
             clda: plan.clda.clone(),
+            rerun: rerun.clone(),
         },
         plan: plan.clone(),
         blocks: Vec::new(),
@@ -368,6 +381,13 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         r.simulated_closed_loop_s / r.closed_loop_wall_s.max(1e-9)
     );
     println!("metrics: {}", path.display());
+    if let Some(RerunTarget::Save { path }) = &rerun {
+        println!(
+            "view: {} (open with `rerun {}`)",
+            path.display(),
+            path.display()
+        );
+    }
     session
         .close()
         .await

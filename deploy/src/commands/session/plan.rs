@@ -36,7 +36,7 @@ impl Default for SessionPlan {
             decorrelated: DecorrelatedConfig::default(),
             center_out: CenterOutConfig::default(),
             adaptation_blocks: 3,
-            later_adaptation_blocks: 2,
+            later_adaptation_blocks: 3,
             evaluation_radial_trials: 16,
             difficulty: DifficultyRule::default(),
             clda: CldaConfig::default(),
