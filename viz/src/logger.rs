@@ -187,8 +187,8 @@ impl VizLogger {
             .with_dim_names(["state", "observation"]),
         );
         self.check(r);
-        // state order [p_x, p_y, v+x, v-x, v+y, v-y, 1]: the velocity rows are 2..6
-        for (row, name) in (2..6).zip(["v+x", "v-x", "v+y", "v-y"]) {
+        // state order [p_x, p_y, v+x, v-x, v+y, v-y, 1]: the velocity rows are 2..6 (right, left, up, down)
+        for (row, name) in (2..6).zip(["right", "left", "up", "down"]) {
             let norm = p.k[row * m..(row + 1) * m]
                 .iter()
                 .map(|k| k * k)

@@ -27,7 +27,7 @@ pub const VELOCITY_SERIES: &str = "decoder/velocity";
 pub const LATENCY: &str = "decoder/latency_ms";
 /// The Kalman gain K (7 x m) at the newest CLDA sync.
 pub const KF_GAIN: &str = "kf/gain";
-/// Norm of the gain's velocity rows over time (`kf/gain_norm/vx`, `.../vy`).
+/// Norm of the gain's velocity rows over time (`kf/gain_norm/right`, `left`, `up`, `down`).
 pub const KF_GAIN_NORM: &str = "kf/gain_norm";
 /// Trial and block events.
 pub const EVENTS: &str = "events";
