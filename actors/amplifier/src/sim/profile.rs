@@ -43,7 +43,8 @@ pub struct Profile {
     /// Change of ERD depth from one day to the next, standard deviation (fraction of depth).
     pub erd_change_per_day: f64,
     /// How differently the cap sits from one day to the next: a tilt of this standard deviation about
-    /// each horizontal axis, degrees (1 cm on the scalp is about 6 degrees).
+    /// each horizontal axis, degrees (1 cm on the scalp is about 6 degrees). The default 3.5 (0.6 cm per
+    /// axis, 0.8 cm radial RMS) is the repeat-placement error cap studies report (0.5-1 cm).
     pub cap_shift_deg_per_day: f64,
     /// Reaction delay of the simulated user, ms.
     pub reaction_ms: f64,
@@ -77,7 +78,7 @@ impl Profile {
             gain_drift_per_sqrt_min: 0.01,
             gain_change_per_day: 0.1,
             erd_change_per_day: 0.1,
-            cap_shift_deg_per_day: 6.0,
+            cap_shift_deg_per_day: 3.5,
             reaction_ms: 350.0,
             fixation_target_ms: 600.0,
             fixation_cursor_ms: 200.0,
