@@ -143,6 +143,8 @@ enum EvalCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Center-out 8 with each copilot, SPEC 7's figures side by side.
+    Copilot(commands::eval_copilot::EvalCopilotOptions),
 }
 
 #[derive(Subcommand, Debug)]
@@ -376,6 +378,9 @@ async fn main() -> std::process::ExitCode {
                     json,
                 },
         } => commands::eval::decoder(&decoder, &data, labels.as_deref(), json),
+        Command::Eval {
+            command: EvalCommand::Copilot(opts),
+        } => commands::eval_copilot::run(&opts),
         Command::Kf {
             command: KfCommand::Run(args),
         } => commands::kf::run(&args),

@@ -75,6 +75,8 @@ pub enum ActorConfig {
     Referee(RefereeConfig),
     /// The rerun view.
     Viz(aibmi_viz::VizConfig),
+    /// The cursor copilot.
+    Copilot(aibmi_copilot::CopilotConfig),
 }
 
 impl ActorConfig {
@@ -94,10 +96,13 @@ impl ActorConfig {
             // parameters and task state are optional: without a trainer or referee it decodes open loop
             ActorConfig::Decoder(_) => vec![keys::DSP_INFO, keys::DSP_WINDOW],
             ActorConfig::Clda(_) => vec![keys::DECODER_OUTPUT, keys::TASK_STATE],
-            ActorConfig::Referee(r) => match r.task {
-                aibmi_referee::TaskConfig::OpenLoop(_) => vec![keys::EEG_RAW, keys::EEG_END],
-                _ => vec![keys::DECODER_OUTPUT],
+            ActorConfig::Referee(r) => match (&r.task, r.velocity_from) {
+                (aibmi_referee::TaskConfig::OpenLoop(_), _) => vec![keys::EEG_RAW, keys::EEG_END],
+                (_, aibmi_referee::VelocityFrom::Decoder) => vec![keys::DECODER_OUTPUT],
+                (_, aibmi_referee::VelocityFrom::Copilot) => vec![keys::COPILOT_OUTPUT],
             },
+            // the task state is optional (it marks trial starts): without it the LSTM never resets
+            ActorConfig::Copilot(_) => vec![keys::DECODER_OUTPUT],
         }
     }
 
@@ -117,6 +122,7 @@ impl ActorConfig {
             ActorConfig::Clda(_) => vec![keys::CLDA_PARAMS],
             ActorConfig::Referee(_) => vec![keys::TASK_STATE],
             ActorConfig::Viz(_) => vec![],
+            ActorConfig::Copilot(_) => vec![keys::COPILOT_OUTPUT],
         }
     }
 }
@@ -168,8 +174,13 @@ impl Manifest {
                     Some(RefereeConfig::default()),
                 )?),
                 "viz" => ActorConfig::Viz(typed(name, entry.config.clone(), None)?),
+                "copilot" => ActorConfig::Copilot(typed(
+                    name,
+                    entry.config.clone(),
+                    Some(aibmi_copilot::CopilotConfig::default()),
+                )?),
                 other => bail!(
-                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee, viz)"
+                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee, viz, copilot)"
                 ),
             };
             if let Some(host) = &entry.host

@@ -127,6 +127,70 @@ pub fn target_accuracy(features: &[Vec<f64>], ticks: &[TargetTick], folds: usize
     (right as f64 / total.max(1) as f64, trials.len())
 }
 
+/// Accuracies of [`target_accuracy`] with the targets shuffled across trials (each trial keeps one
+/// label for all its ticks, so the within-trial dependence of the ticks is kept): the null distribution
+/// against which an accuracy is "above chance". `reps` shuffles, reproducible from `seed`.
+pub fn permutation_null(
+    features: &[Vec<f64>],
+    ticks: &[TargetTick],
+    folds: usize,
+    reps: usize,
+    seed: u64,
+) -> Vec<f64> {
+    use rand::SeedableRng;
+    use rand::seq::SliceRandom;
+    let mut trials: Vec<((usize, u32), usize)> =
+        ticks.iter().map(|t| (t.trial, t.target)).collect();
+    trials.sort_unstable();
+    trials.dedup();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..reps)
+        .map(|_| {
+            let mut labels: Vec<usize> = trials.iter().map(|t| t.1).collect();
+            labels.shuffle(&mut rng);
+            let shuffled: Vec<TargetTick> = ticks
+                .iter()
+                .map(|t| {
+                    let i = trials.partition_point(|k| k.0 < t.trial);
+                    TargetTick {
+                        target: labels[i],
+                        trial: t.trial,
+                        window: Vec::new(),
+                        hidden: Vec::new(),
+                    }
+                })
+                .collect();
+            target_accuracy(features, &shuffled, folds).0
+        })
+        .collect()
+}
+
+/// Features of the decoder's input where the eyes show: each frontal channel's window (`channels` x
+/// `samples`, channel-major) averaged in `bins` equal time bins. A ceiling for what a hidden state could
+/// know of the eyes.
+pub fn frontal_features(
+    window: &[f32],
+    labels: &[String],
+    samples: usize,
+    bins: usize,
+) -> Vec<f64> {
+    let per_bin = (samples / bins.max(1)).max(1);
+    let mut f = Vec::new();
+    for (c, label) in labels.iter().enumerate() {
+        let frontal = label.starts_with("AF")
+            || (label.starts_with('F') && !label.starts_with("FC") && !label.starts_with("FT"));
+        if !frontal {
+            continue;
+        }
+        let row = &window[c * samples..(c + 1) * samples];
+        f.extend(
+            row.chunks(per_bin)
+                .map(|b| b.iter().map(|v| f64::from(*v)).sum::<f64>() / b.len() as f64),
+        );
+    }
+    f
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,6 +228,27 @@ mod tests {
         let (f, t) = ticks(false);
         let (acc, _) = target_accuracy(&f, &t, 5);
         assert!(acc < 0.2, "noise features: {acc}");
+    }
+
+    #[test]
+    fn the_permutation_null_sits_at_chance_even_for_informative_features() {
+        let (f, t) = ticks(true);
+        let null = permutation_null(&f, &t, 5, 20, 1);
+        let mean = null.iter().sum::<f64>() / null.len() as f64;
+        assert!((mean - 0.125).abs() < 0.04, "null mean {mean}");
+        let (acc, _) = target_accuracy(&f, &t, 5);
+        assert!(null.iter().all(|n| *n < acc), "{null:?} vs {acc}");
+    }
+
+    #[test]
+    fn frontal_features_bin_the_frontal_channels_only() {
+        let labels: Vec<String> = ["AF3", "FC1", "F7", "C3"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let window: Vec<f32> = (0..40).map(|v| v as f32).collect(); // 4 channels x 10 samples
+        let f = frontal_features(&window, &labels, 10, 2);
+        assert_eq!(f, vec![2.0, 7.0, 22.0, 27.0]);
     }
 
     #[test]

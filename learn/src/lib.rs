@@ -4,6 +4,7 @@
 #![deny(missing_docs)]
 
 pub mod baseline;
+pub mod copilot;
 pub mod dataset;
 pub mod decodability;
 pub mod eegnet;

@@ -173,6 +173,7 @@ pub fn decode_any(bytes: &[u8]) -> Result<Envelope<AnyMessage>, DecodeError> {
         Kind::DecoderOutput => AnyMessage::DecoderOutput(decode_body(bytes)?),
         Kind::DecoderParams => AnyMessage::DecoderParams(decode_body(bytes)?),
         Kind::TaskState => AnyMessage::TaskState(decode_body(bytes)?),
+        Kind::CopilotOutput => AnyMessage::CopilotOutput(decode_body(bytes)?),
     };
     Ok(Envelope { header, body })
 }

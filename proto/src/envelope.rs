@@ -44,11 +44,13 @@ pub enum Kind {
     DecoderParams = 12,
     /// [`crate::TaskState`]: the referee's cursor, target and trial flags for one tick.
     TaskState = 13,
+    /// [`crate::CopilotOutput`]: the copilot's charges and the blended velocity for one tick.
+    CopilotOutput = 14,
 }
 
 impl Kind {
     /// Every kind, in tag order.
-    pub const ALL: [Kind; 13] = [
+    pub const ALL: [Kind; 14] = [
         Kind::StreamInfo,
         Kind::RawChunk,
         Kind::DspInfo,
@@ -62,6 +64,7 @@ impl Kind {
         Kind::DecoderOutput,
         Kind::DecoderParams,
         Kind::TaskState,
+        Kind::CopilotOutput,
     ];
 
     /// The kind with this tag, if any.
@@ -85,6 +88,7 @@ impl Kind {
             Kind::DecoderOutput => "aibmi.DecoderOutput",
             Kind::DecoderParams => "aibmi.DecoderParams",
             Kind::TaskState => "aibmi.TaskState",
+            Kind::CopilotOutput => "aibmi.CopilotOutput",
         }
     }
 }

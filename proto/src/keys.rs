@@ -152,8 +152,16 @@ pub const TASK_STATE: Topic = Topic {
     per_actor: false,
 };
 
+/// The cursor copilot's output for each decoder output: charges, v_CP and the velocity the referee applies.
+pub const COPILOT_OUTPUT: Topic = Topic {
+    suffix: "copilot/output",
+    kind: Kind::CopilotOutput,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+
 /// Every data topic above (liveliness keys are not topics).
-pub const ALL_TOPICS: [Topic; 15] = [
+pub const ALL_TOPICS: [Topic; 16] = [
     EEG_RAW,
     EEG_INFO,
     EEG_END,
@@ -169,6 +177,7 @@ pub const ALL_TOPICS: [Topic; 15] = [
     DECODER_OUTPUT,
     CLDA_PARAMS,
     TASK_STATE,
+    COPILOT_OUTPUT,
 ];
 
 /// The topic with this key suffix, if any (`status/rejections/dsp` -> the rejections topic).

@@ -32,6 +32,7 @@ pub fn describe(kind: Kind) -> String {
         Kind::DecoderOutput => tracer.trace_simple_type::<DecoderOutput>().map(|_| ()),
         Kind::DecoderParams => tracer.trace_simple_type::<DecoderParams>().map(|_| ()),
         Kind::TaskState => tracer.trace_simple_type::<TaskState>().map(|_| ()),
+        Kind::CopilotOutput => tracer.trace_simple_type::<CopilotOutput>().map(|_| ()),
     });
     let registry = traced
         .and_then(|()| tracer.registry())

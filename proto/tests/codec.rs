@@ -451,9 +451,27 @@ fn golden_bytes_of_every_kind_do_not_drift() {
             )
             .unwrap(),
         ),
+        (
+            Kind::CopilotOutput,
+            encode(
+                &h(Kind::CopilotOutput),
+                &CopilotOutput {
+                    end_sample: 50,
+                    cursor: [0.5, 0.0],
+                    decoded: [0.25, 0.0],
+                    copilot: [1.0, 0.0],
+                    velocity: [0.5, 0.0],
+                    goals: vec![[0.7, 0.0]],
+                    charges: vec![1.0],
+                    reset: true,
+                    latency_ns: 9,
+                },
+            )
+            .unwrap(),
+        ),
     ];
     let hex = |b: &[u8]| b.iter().map(|x| format!("{x:02x}")).collect::<String>();
-    let golden: [(Kind, &str); 13] = GOLDEN;
+    let golden: [(Kind, &str); 14] = GOLDEN;
     for ((kind, bytes), (gkind, ghex)) in encoded.iter().zip(golden) {
         assert_eq!(*kind, gkind);
         assert_eq!(
@@ -465,7 +483,7 @@ fn golden_bytes_of_every_kind_do_not_drift() {
     }
 }
 
-const GOLDEN: [(Kind, &str); 13] = [
+const GOLDEN: [(Kind, &str); 14] = [
     (Kind::StreamInfo, "01730000000000408f400102433300027556"),
     (Kind::RawChunk, "0701010000003f"),
     (
@@ -490,5 +508,9 @@ const GOLDEN: [(Kind, &str); 13] = [
     (
         Kind::TaskState,
         "320203000000000000e03f000000000000e0bf01666666666666e63f0000000000000000333333333333e33f000001000000",
+    ),
+    (
+        Kind::CopilotOutput,
+        "32000000000000e03f0000000000000000000000000000d03f0000000000000000000000000000f03f0000000000000000000000000000e03f000000000000000001666666666666e63f000000000000000001000000000000f03f0109",
     ),
 ];

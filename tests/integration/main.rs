@@ -2,6 +2,7 @@
 //! runtime in-process) over Zenoh on this machine only: loopback sockets, or an in-process session.
 
 mod bad_input;
+mod copilot;
 mod crash;
 mod decoder_restart;
 mod dsp_reference;

@@ -6,12 +6,12 @@
 use std::io::Write;
 use std::sync::Arc;
 
-use aibmi_proto::keys::{DECODER_OUTPUT, DSP_END, EEG_END, EEG_RAW, TASK_STATE};
+use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, EEG_END, EEG_RAW, TASK_STATE};
 use aibmi_proto::{AnyMessage, TaskState, Topic};
 use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
 
 use crate::center_out::CenterOut;
-use crate::config::{RefereeConfig, TaskConfig};
+use crate::config::{RefereeConfig, TaskConfig, VelocityFrom};
 use crate::decorrelated::Decorrelated;
 use crate::open_loop::OpenLoop;
 use crate::task::{Adaptation, Task, Tick};
@@ -111,12 +111,43 @@ impl RefereeNode {
     }
 }
 
+impl RefereeNode {
+    /// One closed-loop tick moved by `velocity` (the decoder's or the copilot's).
+    fn closed_loop_tick(
+        &mut self,
+        end_sample: u64,
+        velocity: [f64; 2],
+        out: &mut Outbox,
+    ) -> Result<Flow, NodeError> {
+        if self.task.done() || end_sample <= self.last_tick {
+            return Ok(Flow::Wait);
+        }
+        if !velocity.iter().all(|v| v.is_finite()) {
+            return Err(NodeError::Rejected(format!(
+                "non-finite velocity at sample {end_sample}"
+            )));
+        }
+        self.last_tick = end_sample;
+        self.tick(
+            Tick {
+                end_sample,
+                velocity: Some(velocity),
+            },
+            out,
+        )?;
+        Ok(Flow::Wait)
+    }
+}
+
 impl Node for RefereeNode {
     fn inputs(&self) -> Inputs {
         Inputs::Topics(if self.open_loop {
             vec![EEG_RAW, EEG_END]
         } else {
-            vec![DECODER_OUTPUT, DSP_END]
+            match self.config.velocity_from {
+                VelocityFrom::Decoder => vec![DECODER_OUTPUT, DSP_END],
+                VelocityFrom::Copilot => vec![COPILOT_OUTPUT, DSP_END],
+            }
         })
     }
 
@@ -163,24 +194,10 @@ impl Node for RefereeNode {
                 Ok(Flow::Wait)
             }
             AnyMessage::DecoderOutput(o) if !self.open_loop => {
-                if self.task.done() || o.end_sample <= self.last_tick {
-                    return Ok(Flow::Wait);
-                }
-                if !o.velocity.iter().all(|v| v.is_finite()) {
-                    return Err(NodeError::Rejected(format!(
-                        "non-finite velocity at sample {}",
-                        o.end_sample
-                    )));
-                }
-                self.last_tick = o.end_sample;
-                self.tick(
-                    Tick {
-                        end_sample: o.end_sample,
-                        velocity: Some(o.velocity),
-                    },
-                    out,
-                )?;
-                Ok(Flow::Wait)
+                self.closed_loop_tick(o.end_sample, o.velocity, out)
+            }
+            AnyMessage::CopilotOutput(o) if !self.open_loop => {
+                self.closed_loop_tick(o.end_sample, o.velocity, out)
             }
             AnyMessage::EndOfStream(_) => Ok(Flow::Done),
             other => Err(NodeError::Rejected(format!("unexpected message {other:?}"))),

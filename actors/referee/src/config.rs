@@ -144,6 +144,19 @@ pub struct RefereeConfig {
     /// Actors that must be alive before the first screen goes out: whoever watches it (the amplifier of
     /// a simulated participant), so the first screen is not lost.
     pub wait_for: Vec<String>,
+    /// Whose velocity moves the cursor in closed loop.
+    pub velocity_from: VelocityFrom,
+}
+
+/// Whose velocity moves the cursor in closed loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityFrom {
+    /// The decoder's (`decoder/output`): no copilot.
+    #[default]
+    Decoder,
+    /// The copilot's blend (`copilot/output`).
+    Copilot,
 }
 
 impl Default for RefereeConfig {
@@ -158,6 +171,7 @@ impl Default for RefereeConfig {
             warmup_samples: 1000,
             trials_path: None,
             wait_for: Vec::new(),
+            velocity_from: VelocityFrom::Decoder,
         }
     }
 }

@@ -20,7 +20,9 @@ pub mod schedule;
 pub mod task;
 pub mod trial;
 
-pub use config::{CenterOutConfig, DecorrelatedConfig, OpenLoopConfig, RefereeConfig, TaskConfig};
+pub use config::{
+    CenterOutConfig, DecorrelatedConfig, OpenLoopConfig, RefereeConfig, TaskConfig, VelocityFrom,
+};
 pub use metrics::{BlockMetrics, SetMetrics};
 pub use task::Task;
 pub use trial::TrialRecord;

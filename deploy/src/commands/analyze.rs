@@ -12,13 +12,42 @@ use std::path::{Path, PathBuf};
 
 use aibmi_decoder::decoder_dir::DecoderDir;
 use aibmi_decoder::eegnet::EegNetRunner;
-use aibmi_learn::decodability::{TARGETS, TargetTick, target_accuracy, target_ticks};
+use aibmi_learn::decodability::{
+    TARGETS, TargetTick, frontal_features, permutation_null, target_accuracy, target_ticks,
+};
 use aibmi_learn::train_decoder::{TrainOptions, train_decoder};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 /// Folds of the held-out split (by trial).
 const FOLDS: usize = 5;
+/// Label shuffles of the permutation test.
+const SHUFFLES: usize = 1000;
+/// Time bins per frontal channel in the input features.
+const INPUT_BINS: usize = 10;
+
+/// An accuracy against its permutation null (targets shuffled across trials).
+#[derive(Debug, Serialize)]
+struct Significance {
+    accuracy: f64,
+    null_mean: f64,
+    null_p95: f64,
+    /// Fraction of shuffles at least as accurate (with the +1 correction).
+    p_value: f64,
+}
+
+fn significance(features: &[Vec<f64>], ticks: &[TargetTick], seed: u64) -> Significance {
+    let accuracy = target_accuracy(features, ticks, FOLDS).0;
+    let mut null = permutation_null(features, ticks, FOLDS, SHUFFLES, seed);
+    null.sort_by(f64::total_cmp);
+    let above = null.iter().filter(|n| **n >= accuracy).count();
+    Significance {
+        accuracy,
+        null_mean: null.iter().sum::<f64>() / null.len().max(1) as f64,
+        null_p95: null[(null.len() * 95 / 100).min(null.len().saturating_sub(1))],
+        p_value: (above + 1) as f64 / (null.len() + 1) as f64,
+    }
+}
 
 /// The two decoders' held-out accuracy on one test set.
 #[derive(Debug, Serialize)]
@@ -30,6 +59,8 @@ struct TestSet {
     decorrelated_decoder_accuracy: f64,
     /// `None` where the test blocks were its training data.
     center_out_decoder_accuracy: Option<f64>,
+    /// The decoder's input itself (frontal channels, binned): how much the eyes left to find.
+    frontal_input_accuracy: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -38,6 +69,9 @@ struct Decodability {
     /// On the decorrelated block (eyes only): the paper's question.
     decorrelated_decoder_accuracy: f64,
     center_out_decoder_accuracy: f64,
+    /// Both accuracies on the decorrelated block against their permutation nulls.
+    decorrelated_decoder_significance: Significance,
+    center_out_decoder_significance: Significance,
     tests: Vec<TestSet>,
     center_out_training_blocks: Vec<String>,
     center_out_decoder_val_accuracy: f64,
@@ -118,6 +152,7 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
     let (c, t) = (dir.manifest.channels.len(), dir.manifest.samples);
     let mut runner = EegNetRunner::load(&dir.model_path(), 64, c, t)?;
     let mut tests = Vec::new();
+    let mut significances = Vec::new();
     for (data, paths) in &test_sets {
         let ticks = ticks_of(paths)?;
         let (decorrelated, trials) = target_accuracy(&hidden_of(&ticks), &ticks, FOLDS);
@@ -132,6 +167,15 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
             .collect();
         let trained_on = paths.iter().any(|p| train.contains(p));
         let center_out = (!trained_on).then(|| target_accuracy(&hidden_b, &ticks, FOLDS).0);
+        let frontal: Vec<Vec<f64>> = ticks
+            .iter()
+            .map(|k| frontal_features(&k.window, &dir.manifest.channels, t, INPUT_BINS))
+            .collect();
+        let frontal_input = target_accuracy(&frontal, &ticks, FOLDS).0;
+        if significances.is_empty() {
+            significances.push(significance(&hidden_of(&ticks), &ticks, 1));
+            significances.push(significance(&hidden_b, &ticks, 2));
+        }
         tests.push(TestSet {
             data: (*data).into(),
             blocks: names(paths),
@@ -139,6 +183,7 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
             ticks: ticks.len(),
             decorrelated_decoder_accuracy: decorrelated,
             center_out_decoder_accuracy: center_out,
+            frontal_input_accuracy: frontal_input,
         });
     }
     let report = Decodability {
@@ -147,6 +192,8 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
         center_out_decoder_accuracy: tests[0]
             .center_out_decoder_accuracy
             .expect("the decorrelated block is not center-out training data"),
+        center_out_decoder_significance: significances.pop().expect("two"),
+        decorrelated_decoder_significance: significances.pop().expect("two"),
         tests,
         center_out_training_blocks: names(&train),
         center_out_decoder_val_accuracy: summary.folds[summary.chosen_fold - 1].val_accuracy,
@@ -163,18 +210,32 @@ pub fn decodability(session: &Path, max_epochs: usize, json: bool) -> Result<()>
         100.0 / TARGETS as f64
     );
     println!(
-        "  {:<50} {:>7} {:>7} {:>13} {:>11}",
-        "test data", "trials", "ticks", "decorrelated", "center-out"
+        "  {:<50} {:>7} {:>7} {:>13} {:>11} {:>15}",
+        "test data", "trials", "ticks", "decorrelated", "center-out", "frontal input"
     );
     for t in &report.tests {
         println!(
-            "  {:<50} {:>7} {:>7} {:>12.1}% {:>11}",
+            "  {:<50} {:>7} {:>7} {:>12.1}% {:>11} {:>14.1}%",
             t.data,
             t.trials,
             t.ticks,
             100.0 * t.decorrelated_decoder_accuracy,
             t.center_out_decoder_accuracy
-                .map_or("(trained)".into(), |a| format!("{:.1}%", 100.0 * a))
+                .map_or("(trained)".into(), |a| format!("{:.1}%", 100.0 * a)),
+            100.0 * t.frontal_input_accuracy
+        );
+    }
+    for (who, s) in [
+        ("decorrelated", &report.decorrelated_decoder_significance),
+        ("center-out", &report.center_out_decoder_significance),
+    ] {
+        println!(
+            "  {who:<12} decoder on the decorrelated block: {:.1} % vs {SHUFFLES} trial-label shuffles \
+             (mean {:.1} %, 95th percentile {:.1} %): p = {:.3}",
+            100.0 * s.accuracy,
+            100.0 * s.null_mean,
+            100.0 * s.null_p95,
+            s.p_value
         );
     }
     println!(

@@ -12,7 +12,8 @@ use std::time::Instant;
 
 /// The scipy reference script, in the repository.
 fn scipy_script() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/dsp_scipy.py")
+    super::repo_file("scripts/dsp_scipy.py")
+        .unwrap_or_else(|_| PathBuf::from("scripts/dsp_scipy.py"))
 }
 
 /// Runs the benchmark and prints the figures.

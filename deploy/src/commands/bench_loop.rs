@@ -55,6 +55,7 @@ pub async fn run(
                 adapt,
                 decoder: Some(decoder.to_path_buf()),
                 save_decoder: adapt.then(|| out.join(format!("decoder-b{b:02}-{with_view}"))),
+                copilot: None,
             };
             let r = run_block(&session, &ctx, &spec).await?;
             let size = if with_view {

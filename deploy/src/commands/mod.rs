@@ -6,6 +6,7 @@ pub mod bench_decoder;
 pub mod bench_loop;
 pub mod dsp;
 pub mod eval;
+pub mod eval_copilot;
 pub mod kf;
 pub mod lsl;
 pub mod record;
@@ -13,6 +14,22 @@ pub mod run;
 pub mod session;
 pub mod train;
 pub mod viz;
+
+/// A file of the repository (`rel` from its root): under the current directory when the command runs
+/// from the checkout (the README's commands do), else where this binary was built from.
+pub fn repo_file(rel: &str) -> anyhow::Result<std::path::PathBuf> {
+    let here = std::path::PathBuf::from(rel);
+    if here.is_file() {
+        return Ok(here);
+    }
+    let built = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(rel);
+    if built.is_file() {
+        return Ok(built);
+    }
+    anyhow::bail!("{rel} not found (run from the repository's root)")
+}
 
 /// Reads a TOML file into a config type, or its default when no path is given.
 pub fn read_toml<T: serde::de::DeserializeOwned + Default>(

@@ -19,6 +19,7 @@ pub(crate) fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64
         ActorConfig::Clda(c) => aibmi_decoder::trainer_actor::TrainerNode::factory(c.clone()),
         ActorConfig::Referee(c) => aibmi_referee::actor::RefereeNode::factory(c.clone()),
         ActorConfig::Viz(c) => aibmi_viz::VizNode::factory(c.clone()),
+        ActorConfig::Copilot(c) => aibmi_copilot::actor::CopilotNode::factory(c.clone()),
     };
     NodeSpec {
         name: name.to_owned(),

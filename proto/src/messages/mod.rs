@@ -1,11 +1,13 @@
 //! Message bodies, grouped by the part of the system that publishes them.
 
 mod control;
+mod copilot;
 mod decoder;
 mod dsp;
 mod eeg;
 
 pub use control::{ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport};
+pub use copilot::CopilotOutput;
 pub use decoder::{DecoderOutput, DecoderParams, TaskState, task_kind};
 pub use dsp::{Artefacts, DspInfo, EegWindow, GapReason, StreamGap};
 pub use eeg::{ChannelInfo, ChannelKind, RawChunk, StreamInfo};
@@ -29,4 +31,5 @@ pub enum AnyMessage {
     DecoderOutput(DecoderOutput),
     DecoderParams(DecoderParams),
     TaskState(TaskState),
+    CopilotOutput(CopilotOutput),
 }

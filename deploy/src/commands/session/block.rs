@@ -10,7 +10,7 @@ use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_dsp::DspConfig;
 use aibmi_proto::SessionKeys;
 use aibmi_recorder::RecorderConfig;
-use aibmi_referee::{RefereeConfig, TaskConfig, TrialRecord};
+use aibmi_referee::{RefereeConfig, TaskConfig, TrialRecord, VelocityFrom};
 use aibmi_runtime::{NodeSpec, RestartPolicy, Session, run_nodes};
 use aibmi_viz::{RerunTarget, VizConfig};
 use anyhow::{Context, Result, bail};
@@ -61,6 +61,8 @@ pub struct BlockSpec {
     pub decoder: Option<PathBuf>,
     /// Where an adapting block saves the adapted decoder.
     pub save_decoder: Option<PathBuf>,
+    /// A copilot between the decoder and the referee (closed loop).
+    pub copilot: Option<aibmi_copilot::CopilotConfig>,
 }
 
 /// What a block left.
@@ -99,6 +101,11 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
         adapt: spec.adapt,
         trials_path: Some(dir.join(format!("{}.trials.jsonl", spec.name))),
         wait_for: vec!["amplifier".into()],
+        velocity_from: if spec.copilot.is_some() && !open_loop {
+            VelocityFrom::Copilot
+        } else {
+            VelocityFrom::Decoder
+        },
         ..RefereeConfig::default()
     };
     actors.push(("referee".into(), ActorConfig::Referee(referee)));
@@ -129,6 +136,15 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
                 lockstep: true,
             }),
         ));
+        if let Some(copilot) = &spec.copilot {
+            actors.push((
+                "copilot".into(),
+                ActorConfig::Copilot(aibmi_copilot::CopilotConfig {
+                    lockstep: true,
+                    ..copilot.clone()
+                }),
+            ));
+        }
         if spec.adapt {
             actors.push((
                 "clda".into(),

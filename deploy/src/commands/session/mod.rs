@@ -226,6 +226,7 @@ impl Runner<'_> {
                 adapt,
                 decoder: Some(decoder.clone()),
                 save_decoder: save.clone(),
+                copilot: None,
             };
             self.block(spec, arm, false).await?;
             level = rule.next_level(level, &self.blocks.last().expect("just run").metrics);
@@ -243,6 +244,7 @@ impl Runner<'_> {
                 adapt: false,
                 decoder: Some(decoder.clone()),
                 save_decoder: None,
+                copilot: None,
             };
             self.block(spec, arm, true).await?;
             b += 1;
@@ -311,6 +313,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
                 adapt: false,
                 decoder: None,
                 save_decoder: None,
+                copilot: None,
             },
             "day1",
             false,
@@ -333,6 +336,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
                 adapt: true,
                 decoder: Some(seed_decoder),
                 save_decoder: Some(r.decoder_dir("d1-b02-decorrelated")),
+                copilot: None,
             },
             "day1",
             false,

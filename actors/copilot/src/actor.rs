@@ -1,0 +1,130 @@
+//! The copilot actor shell: each decoder output becomes one copilot output (the velocity the referee
+//! applies). In lock-step it handles a decoder output only once the referee answered the previous one,
+//! so the trial boundaries it sees (and the LSTM resets) are exact and a seed replays bit for bit.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::Instant;
+
+use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, TASK_STATE};
+use aibmi_proto::{AnyMessage, CopilotOutput, DecoderOutput, Topic};
+use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+
+use crate::assist::Assist;
+use crate::config::CopilotConfig;
+use crate::copilot::Observation;
+
+/// The copilot node.
+pub struct CopilotNode {
+    name: String,
+    assist: Assist,
+    lockstep: bool,
+    queue: VecDeque<DecoderOutput>,
+    /// The last output the referee has not answered yet (lock-step).
+    unanswered: Option<u64>,
+    /// The next tick starts a trial.
+    reset_next: bool,
+    failures: u64,
+}
+
+impl CopilotNode {
+    /// A copilot node for `config` (the model is loaded now: a bad file fails here, clearly).
+    pub fn new(name: &str, config: &CopilotConfig) -> Result<CopilotNode, String> {
+        let assist = config.build().map_err(|e| format!("{name}: {e}"))?;
+        tracing::info!(actor = %name, copilot = %assist.name(), "copilot ready");
+        Ok(CopilotNode {
+            name: name.to_owned(),
+            assist,
+            lockstep: config.lockstep,
+            queue: VecDeque::new(),
+            unanswered: None,
+            reset_next: true,
+            failures: 0,
+        })
+    }
+
+    /// Factory for the runtime. A restarted copilot starts with a fresh LSTM state.
+    pub fn factory(config: CopilotConfig) -> NodeFactory {
+        Arc::new(move |ctx: &NodeContext, _| {
+            Ok(Box::new(CopilotNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+        })
+    }
+
+    fn drain(&mut self, out: &mut Outbox) {
+        while !(self.lockstep && self.unanswered.is_some()) {
+            let Some(o) = self.queue.pop_front() else {
+                return;
+            };
+            let reset = std::mem::take(&mut self.reset_next);
+            if reset {
+                self.assist.reset();
+            }
+            let started = Instant::now();
+            let obs = Observation {
+                cursor: o.cursor,
+                decoded: o.velocity,
+            };
+            let (copilot, velocity, charges) = match self.assist.step(obs) {
+                Ok(a) => (a.copilot, a.velocity, a.charges),
+                Err(e) => {
+                    // the loop goes on with the decoded velocity alone; the failure is logged
+                    self.failures += 1;
+                    if self.failures.is_power_of_two() {
+                        tracing::warn!(actor = %self.name, count = self.failures, "copilot failed, decoded velocity used: {e}");
+                    }
+                    ([0.0, 0.0], o.velocity, vec![0.0; self.assist.goals().len()])
+                }
+            };
+            let charges = if charges.is_empty() {
+                vec![0.0; self.assist.goals().len()]
+            } else {
+                charges
+            };
+            let msg = CopilotOutput {
+                end_sample: o.end_sample,
+                cursor: o.cursor,
+                decoded: o.velocity,
+                copilot,
+                velocity,
+                goals: self.assist.goals().to_vec(),
+                charges,
+                reset,
+                latency_ns: started.elapsed().as_nanos() as u64,
+            };
+            out.publish(&COPILOT_OUTPUT, o.end_sample, &msg);
+            self.unanswered = Some(o.end_sample);
+        }
+    }
+}
+
+impl Node for CopilotNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(vec![DECODER_OUTPUT, TASK_STATE, DSP_END])
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![COPILOT_OUTPUT]
+    }
+
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
+        match &input.message.body {
+            AnyMessage::DecoderOutput(o) => {
+                self.queue.push_back(o.clone());
+            }
+            AnyMessage::TaskState(t) => {
+                if self.unanswered == Some(t.end_sample) {
+                    self.unanswered = None;
+                }
+                if t.trial_end {
+                    self.reset_next = true;
+                }
+            }
+            AnyMessage::EndOfStream(_) => return Ok(Flow::Done),
+            other => {
+                return Err(NodeError::Rejected(format!("unexpected message {other:?}")));
+            }
+        }
+        self.drain(out);
+        Ok(Flow::Wait)
+    }
+}

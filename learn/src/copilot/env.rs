@@ -1,0 +1,300 @@
+//! The copilot's training and evaluation environment (SPEC 8): center-out-and-back over the 8 targets,
+//! run by the referee's own center-out rules ([`aibmi_referee::center_out::CenterOut`], no second copy),
+//! with the surrogate user standing in for the decoder, and the copilot's actions going through the same
+//! charge field and blend as in a session ([`aibmi_copilot::from_actions`]).
+//!
+//! A tick: the user, seeing the cursor and the target, produces the "decoded" velocity; the copilot sees
+//! `(cursor, decoded)` and acts; the blend moves the cursor. The reward is `k (d_{t-1} - d_t)`, d the
+//! distance to the true target, with `k = 1 / radius` by default so a trial's return lies in [-1, 1].
+//! An episode is one trial (radial or centre); the copilot's state resets at each trial start.
+
+use aibmi_copilot::candidates::{Vec2, center_out};
+use aibmi_copilot::charge::ChargeConfig;
+use aibmi_copilot::{Blend, CopilotError, Observation, from_actions};
+use aibmi_referee::center_out::CenterOut;
+use aibmi_referee::task::{Adaptation, Task, Tick};
+use aibmi_referee::{CenterOutConfig, TrialRecord};
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use super::surrogate::{SurrogateConfig, SurrogateUser};
+
+/// The environment's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvConfig {
+    /// The center-out block (radius, target size, hold, timeout, trials per block).
+    pub task: CenterOutConfig,
+    /// The surrogate user.
+    pub user: SurrogateConfig,
+    /// The charge field.
+    pub charge: ChargeConfig,
+    /// The blend.
+    pub blend: Blend,
+    /// Tick (s).
+    pub tick_s: f64,
+    /// Reward per a.u. of distance gained (`None`: 1 / radius).
+    pub reward_per_au: Option<f64>,
+}
+
+impl Default for EnvConfig {
+    /// SPEC 8's training environment: radius 0.8, 0.2 a.u. targets, the hold raised to 2 s, the authors'
+    /// 10 s trial limit.
+    fn default() -> Self {
+        EnvConfig {
+            task: CenterOutConfig {
+                radial_trials: 64,
+                radius: 0.8,
+                diameter: 0.2,
+                hold_s: 2.0,
+                timeout_s: 10.0,
+                bound: 1.0,
+            },
+            user: SurrogateConfig::default(),
+            charge: ChargeConfig::default(),
+            blend: Blend::default(),
+            tick_s: 0.05,
+            reward_per_au: None,
+        }
+    }
+}
+
+/// What one step left.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvStep {
+    /// The reward of this tick.
+    pub reward: f64,
+    /// The tick ended a trial (the episode).
+    pub trial_end: bool,
+    /// That trial was acquired.
+    pub success: bool,
+    /// The block is over: no more steps (start a new environment).
+    pub finished: bool,
+}
+
+/// One environment: a center-out block with the surrogate user.
+pub struct CursorEnv {
+    cfg: EnvConfig,
+    goals: Vec<Vec2>,
+    task: CenterOut,
+    user: SurrogateUser,
+    rng: rand_pcg::Pcg64Mcg,
+    tick_samples: u64,
+    sample: u64,
+    cursor: Vec2,
+    target: Option<Vec2>,
+    decoded: Vec2,
+    k: f64,
+}
+
+impl std::fmt::Debug for CursorEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CursorEnv")
+            .field("sample", &self.sample)
+            .field("cursor", &self.cursor)
+            .field("target", &self.target)
+            .finish()
+    }
+}
+
+impl CursorEnv {
+    /// A block of `cfg`, reproducible from `seed` (target order and the user's noise).
+    pub fn new(cfg: EnvConfig, seed: u64) -> CursorEnv {
+        let tick_samples = (cfg.tick_s * 1000.0).round() as u64;
+        let adaptation = Adaptation {
+            enabled: false,
+            after_s: 1.0,
+        };
+        let task = CenterOut::new(&cfg.task, adaptation, cfg.tick_s, tick_samples, seed);
+        let first = task.initial(0);
+        let k = cfg.reward_per_au.unwrap_or(1.0 / cfg.task.radius.max(1e-9));
+        let mut env = CursorEnv {
+            goals: center_out(cfg.task.radius),
+            user: SurrogateUser::new(cfg.user.clone(), cfg.tick_s),
+            rng: rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x5EED_C0DE),
+            tick_samples,
+            sample: 0,
+            cursor: first.cursor,
+            target: first.target,
+            decoded: [0.0, 0.0],
+            k,
+            task,
+            cfg,
+        };
+        env.decide();
+        env
+    }
+
+    fn decide(&mut self) {
+        self.decoded = match self.target {
+            Some(t) => self.user.step(&mut self.rng, self.cursor, t),
+            None => [0.0, 0.0],
+        };
+    }
+
+    /// The candidate goals, in action order.
+    pub fn goals(&self) -> &[Vec2] {
+        &self.goals
+    }
+
+    /// What the copilot sees before this tick's action.
+    pub fn observation(&self) -> Observation {
+        Observation {
+            cursor: self.cursor,
+            decoded: self.decoded,
+        }
+    }
+
+    /// The block is over.
+    pub fn finished(&self) -> bool {
+        self.task.done()
+    }
+
+    /// The trials finished so far (the referee's records: SPEC 7's metrics come from them).
+    pub fn records(&self) -> &[TrialRecord] {
+        self.task.records()
+    }
+
+    /// One tick with the copilot's `actions` (one per goal), or without a copilot (`None`: the decoded
+    /// velocity moves the cursor).
+    pub fn step(&mut self, actions: Option<Vec<f64>>) -> Result<EnvStep, CopilotError> {
+        let Some(target) = self.target else {
+            return Ok(EnvStep {
+                reward: 0.0,
+                trial_end: false,
+                success: false,
+                finished: true,
+            });
+        };
+        let obs = self.observation();
+        let velocity = match actions {
+            Some(a) => {
+                from_actions(
+                    a,
+                    &self.goals,
+                    &self.cfg.charge,
+                    &self.cfg.blend,
+                    obs,
+                    self.cfg.tick_s,
+                )?
+                .velocity
+            }
+            None => obs.decoded,
+        };
+        let d_before = dist(self.cursor, target);
+        self.sample += self.tick_samples;
+        let trials_before = self.task.records().len();
+        let state = self.task.step(Tick {
+            end_sample: self.sample,
+            velocity: Some(velocity),
+        });
+        // the distance to the target this tick aimed at, before a trial end reset or moved on
+        let moved = self
+            .task
+            .records()
+            .get(trials_before)
+            .and_then(|r| r.distance.last().copied())
+            .map_or_else(|| dist(state.cursor, target), f64::from);
+        let reward = self.k * (d_before - moved);
+        let success = state.trial_end && self.task.records().last().is_some_and(|r| r.success);
+        self.cursor = state.cursor;
+        self.target = state.target;
+        if state.trial_end {
+            self.user.reset();
+        }
+        self.decide();
+        Ok(EnvStep {
+            reward,
+            trial_end: state.trial_end,
+            success,
+            finished: state.done,
+        })
+    }
+}
+
+fn dist(a: Vec2, b: Vec2) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aibmi_copilot::Copilot;
+    use aibmi_copilot::bayes::{BayesConfig, BayesCopilot};
+
+    /// Runs a whole block; returns (radial successes, radial trials, return of the first trial).
+    fn run(env: &mut CursorEnv, mut copilot: Option<&mut dyn Copilot>) -> (usize, usize, f64) {
+        let (mut first_return, mut first_done) = (0.0, false);
+        if let Some(c) = copilot.as_deref_mut() {
+            c.reset();
+        }
+        while !env.finished() {
+            let actions = copilot
+                .as_deref_mut()
+                .map(|c| c.act(env.observation()).unwrap());
+            let s = env.step(actions).unwrap();
+            if !first_done {
+                first_return += s.reward;
+            }
+            if s.trial_end {
+                first_done = true;
+                if let Some(c) = copilot.as_deref_mut() {
+                    c.reset();
+                }
+            }
+        }
+        let radial: Vec<_> = env
+            .records()
+            .iter()
+            .filter(|r| r.target_index.is_some())
+            .collect();
+        (
+            radial.iter().filter(|r| r.success).count(),
+            radial.len(),
+            first_return,
+        )
+    }
+
+    fn cfg(trials: usize) -> EnvConfig {
+        let mut c = EnvConfig::default();
+        c.task.radial_trials = trials;
+        c
+    }
+
+    #[test]
+    fn the_surrogate_alone_rarely_holds_a_small_target_for_two_seconds_and_bayes_helps() {
+        let (alone, n, ret) = run(&mut CursorEnv::new(cfg(16), 1), None);
+        assert_eq!(n, 16);
+        assert!(ret.abs() <= 1.0 + 1e-9, "return {ret}");
+        let mut env = CursorEnv::new(cfg(16), 1);
+        let goals = env.goals().to_vec();
+        let mut bayes = BayesCopilot::new(BayesConfig::default(), goals);
+        let (helped, _, _) = run(&mut env, Some(&mut bayes));
+        assert!(alone <= 4, "alone {alone}/16");
+        assert!(helped >= alone + 4, "bayes {helped}/16 vs alone {alone}/16");
+    }
+
+    #[test]
+    fn a_seed_replays_and_the_return_of_a_straight_run_is_one() {
+        let a = run(&mut CursorEnv::new(cfg(8), 5), None);
+        let b = run(&mut CursorEnv::new(cfg(8), 5), None);
+        assert_eq!(a, b);
+        // a copilot that charges only the true target of the first trial drives straight there
+        let mut env = CursorEnv::new(cfg(8), 5);
+        let target = env.target.unwrap();
+        let idx = aibmi_copilot::candidates::nearest(env.goals(), target).unwrap();
+        let mut total = 0.0;
+        loop {
+            let mut a = vec![-1.0; 9];
+            a[idx] = 1.0;
+            let s = env.step(Some(a)).unwrap();
+            total += s.reward;
+            if s.trial_end {
+                assert!(s.success);
+                break;
+            }
+        }
+        // from the centre to within the target and held there: about the whole radius gained
+        assert!(total > 0.85 && total <= 1.0 + 1e-9, "return {total}");
+    }
+}

@@ -1,0 +1,69 @@
+//! `aibmi eval copilot`: the copilots side by side through the referee's center-out rules.
+
+use crate::support::{aibmi, run_ok};
+
+#[test]
+fn eval_copilot_prints_one_metrics_block_per_copilot_and_bayes_beats_none() {
+    let out = run_ok(aibmi().args([
+        "eval",
+        "copilot",
+        "--copilot",
+        "none",
+        "--copilot",
+        "bayes",
+        "--user",
+        "surrogate",
+        "--target-diameter",
+        "0.2",
+        "--trials",
+        "32",
+        "--seed",
+        "3",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let results = v["results"].as_array().expect("results");
+    assert_eq!(results.len(), 2);
+    for (r, name) in results.iter().zip(["none", "bayes"]) {
+        assert_eq!(r["copilot"], name);
+        assert_eq!(r["task"], "center_out");
+        assert_eq!(r["trials"], 32);
+        assert!((r["target_diameter"].as_f64().unwrap() - 0.2).abs() < 1e-12);
+        for key in [
+            "success_pct",
+            "hit_rate_per_min",
+            "median_trial_time_s",
+            "median_dial_in_s",
+            "path_efficiency_pct",
+            "fitts_itr_bps",
+        ] {
+            assert!(r[key].is_number(), "{name}: {key} = {}", r[key]);
+        }
+    }
+    let hits = |i: usize| results[i]["hit_rate_per_min"].as_f64().unwrap();
+    assert!(
+        hits(1) > 1.3 * hits(0),
+        "bayes {} vs none {}",
+        hits(1),
+        hits(0)
+    );
+}
+
+#[test]
+fn eval_copilot_refuses_a_missing_model_clearly() {
+    let out = aibmi()
+        .args(["eval", "copilot", "--copilot", "/nonexistent/policy.onnx"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/policy.onnx"), "{err}");
+    let out = aibmi()
+        .args(["eval", "copilot", "--copilot", "mystery"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("expected none, ppo, bayes or a FILE.onnx")
+    );
+}
