@@ -130,6 +130,25 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
         d["decorrelated_decoder_accuracy"], d["tests"][0]["decorrelated_decoder_accuracy"],
         "the headline is the decorrelated test set"
     );
+    for who in ["decorrelated", "center_out"] {
+        let sig = &d[format!("{who}_decoder_significance")];
+        assert_eq!(
+            sig["accuracy"],
+            d[format!("{who}_decoder_accuracy")],
+            "{who}"
+        );
+        let p = sig["p_value"].as_f64().unwrap();
+        // 1000 shuffles: p is a multiple of 1/1001, at least 1/1001
+        assert!((1.0 / 1001.0 - 1e-12..=1.0).contains(&p), "{who}: p = {p}");
+        let (mean, p95) = (
+            sig["null_mean"].as_f64().unwrap(),
+            sig["null_p95"].as_f64().unwrap(),
+        );
+        assert!(
+            mean > 0.05 && mean < 0.2 && p95 >= mean,
+            "{who}: null {mean} / {p95}"
+        );
+    }
     // the same seed again: byte-identical metrics
     short_session(&b, None);
     let (ja, jb) = (
