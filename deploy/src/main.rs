@@ -124,6 +124,8 @@ enum VizCommand {
 enum TrainCommand {
     /// Train EEGNet (k-fold) and write a decoder directory (ONNX model, seed Kalman filter, manifest).
     Eegnet(commands::train::EegnetArgs),
+    /// Recurrent PPO for the cursor copilot on the surrogate-user environment; exports ONNX.
+    Copilot(commands::train_copilot::TrainCopilotArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -214,6 +216,15 @@ enum BenchCommand {
         decoder: Option<PathBuf>,
         /// Ticks to time.
         #[arg(long, default_value_t = 5000)]
+        ticks: usize,
+    },
+    /// One copilot tick (inference + charge field + blend) on one thread, per copilot.
+    Copilot {
+        /// none, ppo, bayes or FILE.onnx; several allowed.
+        #[arg(long = "copilot", default_values = ["ppo", "bayes"])]
+        copilots: Vec<commands::eval_copilot::CopilotArg>,
+        /// Ticks to time.
+        #[arg(long, default_value_t = 20000)]
         ticks: usize,
     },
     /// Closed-loop center-out blocks in lock-step, in simulated seconds per wall second.
@@ -358,6 +369,9 @@ async fn main() -> std::process::ExitCode {
             command: BenchCommand::Decoder { decoder, ticks },
         } => commands::bench_decoder::decoder(decoder.as_deref(), ticks),
         Command::Bench {
+            command: BenchCommand::Copilot { copilots, ticks },
+        } => commands::bench_copilot::copilot(&copilots, ticks),
+        Command::Bench {
             command:
                 BenchCommand::Train {
                     minutes,
@@ -369,6 +383,9 @@ async fn main() -> std::process::ExitCode {
         Command::Train {
             command: TrainCommand::Eegnet(args),
         } => commands::train::eegnet(&args),
+        Command::Train {
+            command: TrainCommand::Copilot(args),
+        } => commands::train_copilot::run(&args),
         Command::Eval {
             command:
                 EvalCommand::Decoder {
@@ -380,7 +397,7 @@ async fn main() -> std::process::ExitCode {
         } => commands::eval::decoder(&decoder, &data, labels.as_deref(), json),
         Command::Eval {
             command: EvalCommand::Copilot(opts),
-        } => commands::eval_copilot::run(&opts),
+        } => commands::eval_copilot::run(&opts).await,
         Command::Kf {
             command: KfCommand::Run(args),
         } => commands::kf::run(&args),

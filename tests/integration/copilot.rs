@@ -3,7 +3,7 @@
 use crate::support::{aibmi, run_ok};
 
 #[test]
-fn eval_copilot_prints_one_metrics_block_per_copilot_and_bayes_beats_none() {
+fn eval_copilot_prints_one_metrics_block_per_copilot_and_both_copilots_beat_none() {
     let out = run_ok(aibmi().args([
         "eval",
         "copilot",
@@ -11,6 +11,8 @@ fn eval_copilot_prints_one_metrics_block_per_copilot_and_bayes_beats_none() {
         "none",
         "--copilot",
         "bayes",
+        "--copilot",
+        "ppo",
         "--user",
         "surrogate",
         "--target-diameter",
@@ -23,8 +25,8 @@ fn eval_copilot_prints_one_metrics_block_per_copilot_and_bayes_beats_none() {
     ]));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     let results = v["results"].as_array().expect("results");
-    assert_eq!(results.len(), 2);
-    for (r, name) in results.iter().zip(["none", "bayes"]) {
+    assert_eq!(results.len(), 3);
+    for (r, name) in results.iter().zip(["none", "bayes", "ppo"]) {
         assert_eq!(r["copilot"], name);
         assert_eq!(r["task"], "center_out");
         assert_eq!(r["trials"], 32);
@@ -64,6 +66,7 @@ fn eval_copilot_refuses_a_missing_model_clearly() {
         .unwrap();
     assert!(!out.status.success());
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("expected none, ppo, bayes or a FILE.onnx")
+        String::from_utf8_lossy(&out.stderr)
+            .contains("expected none, ppo, bayes, oracle or a FILE.onnx")
     );
 }

@@ -3,6 +3,7 @@
 
 mod bad_input;
 mod copilot;
+mod copilot_actor;
 mod crash;
 mod decoder_restart;
 mod dsp_reference;

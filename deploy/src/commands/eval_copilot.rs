@@ -27,6 +27,8 @@ pub enum CopilotArg {
     Bayes,
     /// Any ONNX policy that meets the contract.
     File(PathBuf),
+    /// The upper bound (surrogate user only): all the charge on the true target.
+    Oracle,
 }
 
 impl std::str::FromStr for CopilotArg {
@@ -36,10 +38,11 @@ impl std::str::FromStr for CopilotArg {
             "none" => CopilotArg::None,
             "ppo" => CopilotArg::Ppo,
             "bayes" => CopilotArg::Bayes,
+            "oracle" => CopilotArg::Oracle,
             f if f.ends_with(".onnx") => CopilotArg::File(PathBuf::from(f)),
             other => {
                 return Err(format!(
-                    "`{other}`: expected none, ppo, bayes or a FILE.onnx"
+                    "`{other}`: expected none, ppo, bayes, oracle or a FILE.onnx"
                 ));
             }
         })
@@ -53,6 +56,7 @@ impl CopilotArg {
             CopilotArg::None => "none".into(),
             CopilotArg::Ppo => "ppo".into(),
             CopilotArg::Bayes => "bayes".into(),
+            CopilotArg::Oracle => "oracle".into(),
             CopilotArg::File(p) => p.display().to_string(),
         }
     }
@@ -68,6 +72,7 @@ impl CopilotArg {
                 })?,
             },
             CopilotArg::File(p) => CopilotChoice::Onnx { path: p.clone() },
+            CopilotArg::Oracle => bail!("the oracle copilot knows the goal: only with --user surrogate"),
         })
     }
 
@@ -110,12 +115,25 @@ pub struct EvalCopilotOptions {
     /// Radial trials per copilot.
     #[arg(long, default_value_t = 64)]
     pub trials: usize,
+    /// Hold that acquires a target (s; SPEC 6: 0.5; the copilot's training environment: 2).
+    #[arg(long, default_value_t = 0.5)]
+    pub hold_s: f64,
+    /// Trial timeout (s; SPEC 6: 24; the training environment: 10).
+    #[arg(long, default_value_t = 24.0)]
+    pub timeout_s: f64,
+    /// Radius of the radial targets (a.u.; SPEC 6: 0.7; the training environment: 0.8).
+    #[arg(long, default_value_t = 0.7)]
+    pub radius: f64,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Print one JSON object whose `results` list has one metrics.json block per copilot.
     #[arg(long)]
     pub json: bool,
+    /// sim-eeg: where the participant's decoder and the recordings go (and where a decoder from an
+    /// earlier run is reused); default `aibmi-eval-PROFILE-sSEED` in the system's temporary directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Serialize)]
@@ -127,24 +145,31 @@ struct Report {
     results: Vec<BlockMetrics>,
 }
 
+/// The center-out block of `opts` (SPEC 6's unless overridden).
+fn task_config(opts: &EvalCopilotOptions) -> aibmi_referee::CenterOutConfig {
+    aibmi_referee::CenterOutConfig {
+        radial_trials: opts.trials,
+        diameter: opts.target_diameter,
+        hold_s: opts.hold_s,
+        timeout_s: opts.timeout_s,
+        radius: opts.radius,
+        ..aibmi_referee::CenterOutConfig::default()
+    }
+}
+
 /// One center-out block with the surrogate user and `copilot`.
-pub fn surrogate_block(
-    copilot: &CopilotArg,
-    target_diameter: f64,
-    trials: usize,
-    seed: u64,
-) -> Result<BlockMetrics> {
-    // SPEC 6's center-out task, not the training variant
+pub fn surrogate_block(copilot: &CopilotArg, opts: &EvalCopilotOptions) -> Result<BlockMetrics> {
     let cfg = EnvConfig {
-        task: aibmi_referee::CenterOutConfig {
-            radial_trials: trials,
-            diameter: target_diameter,
-            ..aibmi_referee::CenterOutConfig::default()
-        },
+        task: task_config(opts),
         ..EnvConfig::default()
     };
+    let seed = opts.seed;
     let mut env = CursorEnv::new(cfg.clone(), seed);
-    let mut policy = copilot.build(cfg.task.radius)?;
+    let mut policy = if *copilot == CopilotArg::Oracle {
+        None
+    } else {
+        copilot.build(cfg.task.radius)?
+    };
     if let Some(p) = policy.as_mut() {
         if p.n_actions() != env.goals().len() {
             bail!(
@@ -159,6 +184,16 @@ pub fn surrogate_block(
     while !env.finished() {
         let actions = match policy.as_mut() {
             Some(p) => Some(p.act(env.observation()).map_err(anyhow::Error::msg)?),
+            None if *copilot == CopilotArg::Oracle => {
+                let goal = env
+                    .target()
+                    .and_then(|t| aibmi_copilot::candidates::nearest(env.goals(), t));
+                Some(
+                    (0..env.goals().len())
+                        .map(|i| if Some(i) == goal { 1.0 } else { -1.0 })
+                        .collect(),
+                )
+            }
             None => None,
         };
         let step = env.step(actions).map_err(anyhow::Error::msg)?;
@@ -173,8 +208,17 @@ pub fn surrogate_block(
     Ok(m)
 }
 
+/// The copilot actor's configuration for `arg` on center-out at `radius`.
+fn actor_config(arg: &CopilotArg, radius: f64) -> Result<aibmi_copilot::CopilotConfig> {
+    Ok(aibmi_copilot::CopilotConfig {
+        copilot: arg.choice()?,
+        radius,
+        ..aibmi_copilot::CopilotConfig::default()
+    })
+}
+
 /// Runs the command.
-pub fn run(opts: &EvalCopilotOptions) -> Result<()> {
+pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
     if opts.copilots.is_empty() {
         bail!("give at least one --copilot");
     }
@@ -188,11 +232,34 @@ pub fn run(opts: &EvalCopilotOptions) -> Result<()> {
         EvalUser::Surrogate => opts
             .copilots
             .iter()
-            .map(|c| surrogate_block(c, opts.target_diameter, opts.trials, opts.seed))
+            .map(|c| surrogate_block(c, opts))
             .collect::<Result<Vec<_>>>()?,
-        EvalUser::SimEeg => bail!(
-            "--user sim-eeg: the closed loop with the copilot actor is not wired yet (issue 5)"
-        ),
+        EvalUser::SimEeg => {
+            let copilots = opts
+                .copilots
+                .iter()
+                .map(|c| Ok((c.label(), actor_config(c, opts.radius)?)))
+                .collect::<Result<Vec<_>>>()?;
+            let out = opts.out.clone().unwrap_or_else(|| {
+                std::env::temp_dir().join(format!("aibmi-eval-{}-s{}", opts.profile, opts.seed))
+            });
+            if !opts.json {
+                println!(
+                    "participant {} seed {}: decoder and recordings in {}",
+                    opts.profile,
+                    opts.seed,
+                    out.display()
+                );
+            }
+            super::session::copilot_blocks(
+                &opts.profile,
+                opts.seed,
+                &out,
+                &copilots,
+                &task_config(opts),
+            )
+            .await?
+        }
     };
     let report = Report {
         user: match opts.user {

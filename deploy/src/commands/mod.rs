@@ -2,6 +2,7 @@
 
 pub mod analyze;
 pub mod bench;
+pub mod bench_copilot;
 pub mod bench_decoder;
 pub mod bench_loop;
 pub mod dsp;
@@ -13,6 +14,7 @@ pub mod record;
 pub mod run;
 pub mod session;
 pub mod train;
+pub mod train_copilot;
 pub mod viz;
 
 /// A file of the repository (`rel` from its root): under the current directory when the command runs

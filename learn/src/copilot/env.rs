@@ -35,6 +35,9 @@ pub struct EnvConfig {
     pub tick_s: f64,
     /// Reward per a.u. of distance gained (`None`: 1 / radius).
     pub reward_per_au: Option<f64>,
+    /// Added to the reward of a tick that acquires the target. SPEC 8's reward has none (0): the
+    /// distance reward alone barely tells a held target from one hovered at the edge until the timeout.
+    pub success_bonus: f64,
 }
 
 impl Default for EnvConfig {
@@ -55,6 +58,7 @@ impl Default for EnvConfig {
             blend: Blend::default(),
             tick_s: 0.05,
             reward_per_au: None,
+            success_bonus: 0.0,
         }
     }
 }
@@ -145,6 +149,11 @@ impl CursorEnv {
         }
     }
 
+    /// The target on the screen (what the user aims at; a copilot never sees it).
+    pub fn target(&self) -> Option<Vec2> {
+        self.target
+    }
+
     /// The block is over.
     pub fn finished(&self) -> bool {
         self.task.done()
@@ -195,8 +204,9 @@ impl CursorEnv {
             .get(trials_before)
             .and_then(|r| r.distance.last().copied())
             .map_or_else(|| dist(state.cursor, target), f64::from);
-        let reward = self.k * (d_before - moved);
         let success = state.trial_end && self.task.records().last().is_some_and(|r| r.success);
+        let bonus = if success { self.cfg.success_bonus } else { 0.0 };
+        let reward = self.k * (d_before - moved) + bonus;
         self.cursor = state.cursor;
         self.target = state.target;
         if state.trial_end {

@@ -1,5 +1,9 @@
-//! The cursor copilot's training side (SPEC 8): the surrogate user and the environment it is trained
-//! and evaluated in.
+//! The cursor copilot's training side (SPEC 8): the surrogate user, the environment it is trained and
+//! evaluated in, the recurrent actor-critic, PPO, and the ONNX export of the trained policy.
 
 pub mod env;
+pub mod export;
+pub mod gae;
+pub mod net;
+pub mod ppo;
 pub mod surrogate;

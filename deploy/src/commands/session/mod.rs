@@ -115,7 +115,25 @@ struct Runner<'a> {
     closed_loop_wall_s: f64,
 }
 
-impl Runner<'_> {
+impl<'a> Runner<'a> {
+    fn new(
+        session: &'a Session,
+        ctx: SessionContext,
+        plan: SessionPlan,
+        bar: ProgressBar,
+    ) -> Runner<'a> {
+        Runner {
+            session,
+            ctx,
+            plan,
+            blocks: Vec::new(),
+            training: Vec::new(),
+            bar,
+            simulated_closed_loop_s: 0.0,
+            closed_loop_wall_s: 0.0,
+        }
+    }
+
     fn decoder_dir(&self, name: &str) -> PathBuf {
         self.ctx.out.join("decoders").join(name)
     }
@@ -191,6 +209,56 @@ impl Runner<'_> {
         });
         self.bar.inc(1);
         Ok(out)
+    }
+
+    /// Day 1's decoder training: the open-loop block, the seed EEGNet + KF on it, the decorrelated block
+    /// (adapting), and EEGNet + KF trained on that; returns the decorrelated-trained decoder.
+    async fn day1_decoder(&mut self) -> Result<PathBuf> {
+        let open = self
+            .block(
+                BlockSpec {
+                    name: "d1-b01-open_loop".into(),
+                    day: 1,
+                    block: 1,
+                    task: TaskConfig::OpenLoop(self.plan.open_loop.clone()),
+                    adapt: false,
+                    decoder: None,
+                    save_decoder: None,
+                    copilot: None,
+                },
+                "day1",
+                false,
+            )
+            .await?;
+        let seed_decoder = self
+            .train(
+                &open.recording,
+                "d1-b01-open_loop",
+                self.decoder_dir("d1-seed"),
+            )
+            .await?;
+        let decorrelated = self
+            .block(
+                BlockSpec {
+                    name: "d1-b02-decorrelated".into(),
+                    day: 1,
+                    block: 2,
+                    task: TaskConfig::Decorrelated(self.plan.decorrelated.clone()),
+                    adapt: true,
+                    decoder: Some(seed_decoder),
+                    save_decoder: Some(self.decoder_dir("d1-b02-decorrelated")),
+                    copilot: None,
+                },
+                "day1",
+                false,
+            )
+            .await?;
+        self.train(
+            &decorrelated.recording,
+            "d1-b02-decorrelated",
+            self.decoder_dir("d1-decorrelated-trained"),
+        )
+        .await
     }
 
     fn center_out(&self, radial_trials: usize, diameter: f64) -> TaskConfig {
@@ -282,73 +350,19 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
     );
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let started = std::time::Instant::now();
-    let mut r = Runner {
-        session: &session,
-        ctx: SessionContext {
-            profile: args.profile.clone(),
-            seed: args.seed,
-            speed: match args.speed {
-                SpeedArg::Fast => Speed::Fast,
-                SpeedArg::Realtime => Speed::Realtime,
-            },
-            out: args.out.clone(),
-            clda: plan.clda.clone(),
-            rerun: rerun.clone(),
+    let ctx = SessionContext {
+        profile: args.profile.clone(),
+        seed: args.seed,
+        speed: match args.speed {
+            SpeedArg::Fast => Speed::Fast,
+            SpeedArg::Realtime => Speed::Realtime,
         },
-        plan: plan.clone(),
-        blocks: Vec::new(),
-        training: Vec::new(),
-        bar,
-        simulated_closed_loop_s: 0.0,
-        closed_loop_wall_s: 0.0,
+        out: args.out.clone(),
+        clda: plan.clda.clone(),
+        rerun: rerun.clone(),
     };
-    // day 1
-    let open = r
-        .block(
-            BlockSpec {
-                name: "d1-b01-open_loop".into(),
-                day: 1,
-                block: 1,
-                task: TaskConfig::OpenLoop(plan.open_loop.clone()),
-                adapt: false,
-                decoder: None,
-                save_decoder: None,
-                copilot: None,
-            },
-            "day1",
-            false,
-        )
-        .await?;
-    let seed_decoder = r
-        .train(
-            &open.recording,
-            "d1-b01-open_loop",
-            r.decoder_dir("d1-seed"),
-        )
-        .await?;
-    let decorrelated = r
-        .block(
-            BlockSpec {
-                name: "d1-b02-decorrelated".into(),
-                day: 1,
-                block: 2,
-                task: TaskConfig::Decorrelated(plan.decorrelated.clone()),
-                adapt: true,
-                decoder: Some(seed_decoder),
-                save_decoder: Some(r.decoder_dir("d1-b02-decorrelated")),
-                copilot: None,
-            },
-            "day1",
-            false,
-        )
-        .await?;
-    let closed_loop = r
-        .train(
-            &decorrelated.recording,
-            "d1-b02-decorrelated",
-            r.decoder_dir("d1-decorrelated-trained"),
-        )
-        .await?;
+    let mut r = Runner::new(&session, ctx, plan.clone(), bar);
+    let closed_loop = r.day1_decoder().await?;
     let day1 = r
         .center_out_day(1, 3, plan.adaptation_blocks, true, "day1", closed_loop)
         .await?;
@@ -397,4 +411,88 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         .await
         .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
     Ok(())
+}
+
+/// `aibmi eval copilot --user sim-eeg`: the simulated participant's day-1 decoder (open loop,
+/// decorrelated block, EEGNet + KF, one center-out block with CLDA at the largest targets; reused from
+/// `out` when it is there), then one center-out block per copilot, the decoder fixed, with
+/// the same targets and the same participant noise for every copilot (`task`: the block, its size, hold
+/// and trials); returns the blocks' metrics.
+pub async fn copilot_blocks(
+    profile: &str,
+    seed: u64,
+    out: &Path,
+    copilots: &[(String, aibmi_copilot::CopilotConfig)],
+    task: &CenterOutConfig,
+) -> Result<Vec<BlockMetrics>> {
+    if aibmi_amplifier::sim::Profile::named(profile).is_none() {
+        anyhow::bail!("unknown profile {profile:?} (healthy, low-snr)");
+    }
+    let plan = SessionPlan::default();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let session = open_session(&ZenohConfig::default())
+        .await
+        .map_err(anyhow::Error::msg)?;
+    let bar = ProgressBar::new(5 + copilots.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} step {pos}/{len} [{bar:30}] {elapsed} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let ctx = SessionContext {
+        profile: profile.to_owned(),
+        seed,
+        speed: Speed::Fast,
+        out: out.to_path_buf(),
+        clda: plan.clda.clone(),
+        rerun: None,
+    };
+    let mut r = Runner::new(&session, ctx, plan.clone(), bar);
+    let adapted = r.decoder_dir("d1-b03-center_out-day1");
+    if adapted.join("decoder.toml").is_file() {
+        r.bar
+            .suspend(|| println!("reusing the decoder in {}", adapted.display()));
+        r.bar.inc(5);
+    } else {
+        let trained = r.day1_decoder().await?;
+        r.block(
+            BlockSpec {
+                name: "d1-b03-center_out-day1".into(),
+                day: 1,
+                block: 3,
+                task: r.center_out(plan.center_out.radial_trials, plan.difficulty.diameter(0)),
+                adapt: true,
+                decoder: Some(trained),
+                save_decoder: Some(adapted.clone()),
+                copilot: None,
+            },
+            "day1",
+            false,
+        )
+        .await?;
+    }
+    let mut metrics = Vec::new();
+    for (i, (label, config)) in copilots.iter().enumerate() {
+        let spec = BlockSpec {
+            name: format!("d1-copilot{}", i + 1),
+            day: 1,
+            // the same block number for every copilot: the same targets and participant noise
+            block: 20,
+            task: TaskConfig::CenterOut(task.clone()),
+            adapt: false,
+            decoder: Some(adapted.clone()),
+            save_decoder: None,
+            copilot: Some(config.clone()),
+        };
+        r.block(spec, label, true).await?;
+        let mut m = r.blocks.last().expect("just run").metrics.clone();
+        m.copilot = label.clone();
+        metrics.push(m);
+    }
+    r.bar.finish_and_clear();
+    session
+        .close()
+        .await
+        .map_err(|e| anyhow::anyhow!("closing the Zenoh session: {e}"))?;
+    Ok(metrics)
 }

@@ -1,0 +1,138 @@
+//! `aibmi train copilot`: recurrent PPO on the surrogate-user environment (SPEC 8), with a progress bar,
+//! a periodic evaluation, the best model kept and exported to ONNX, a CSV of returns and success, and a
+//! final check on 100 center-out-and-back trials with the 2 s hold.
+
+use std::path::PathBuf;
+
+use aibmi_learn::copilot::export::ActorWeights;
+use aibmi_learn::copilot::ppo::{PpoConfig, evaluate, train};
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+/// The command's options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TrainCopilotArgs {
+    /// Environment steps.
+    #[arg(long, default_value_t = 1_200_000)]
+    pub steps: usize,
+    /// Output directory: `ppo.onnx`, `training.csv`, `training.json`.
+    #[arg(long, default_value = "models/copilot")]
+    pub out: PathBuf,
+    /// PPO settings (TOML, every key optional; `aibmi_learn::copilot::ppo::PpoConfig`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// LSTM width H.
+    #[arg(long)]
+    pub hidden: Option<usize>,
+}
+
+#[derive(Debug, Serialize)]
+struct Summary {
+    config: PpoConfig,
+    steps: usize,
+    wall_s: f64,
+    steps_per_s: f64,
+    rollout_s: f64,
+    update_s: f64,
+    eval_s: f64,
+    best_step: usize,
+    best_eval_success_pct: f64,
+    final_trials: usize,
+    final_successes: usize,
+    final_mean_return: f64,
+}
+
+/// Trials of the final check: 20 environments of 3 radial trials and the 2 centre trials between them.
+const FINAL_ENVS: usize = 20;
+const FINAL_RADIAL: usize = 3;
+
+/// Runs the command.
+pub fn run(args: &TrainCopilotArgs) -> Result<()> {
+    let mut cfg: PpoConfig = super::read_toml(args.config.as_deref())?;
+    cfg.total_steps = args.steps;
+    if let Some(s) = args.seed {
+        cfg.seed = s;
+    }
+    if let Some(h) = args.hidden {
+        cfg.hidden = h;
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let bar = ProgressBar::new(cfg.total_steps as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{bar:30}] {pos}/{len} steps {per_sec} eta {eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let outcome = train(&cfg, |steps, row| {
+        bar.set_position(steps as u64);
+        if let Some(r) = row {
+            bar.set_message(format!(
+                "eval {:.0} % (return {:.2}), train {:.0} %",
+                r.eval_success_pct, r.eval_return, r.train_success_pct
+            ));
+        }
+    });
+    bar.finish_and_clear();
+    let final_eval = evaluate(
+        &outcome.best,
+        &cfg.env,
+        FINAL_ENVS,
+        FINAL_RADIAL,
+        cfg.seed ^ 0xF1A1,
+    );
+    let onnx = args.out.join("ppo.onnx");
+    std::fs::write(&onnx, ActorWeights::of(&outcome.best).to_onnx())
+        .with_context(|| format!("writing {}", onnx.display()))?;
+    let csv_path = args.out.join("training.csv");
+    let mut w = csv::Writer::from_path(&csv_path)
+        .with_context(|| format!("writing {}", csv_path.display()))?;
+    for r in &outcome.log {
+        w.serialize(r)?;
+    }
+    w.flush()?;
+    let summary = Summary {
+        steps_per_s: outcome.steps as f64 / outcome.wall_s.max(1e-9),
+        config: cfg,
+        steps: outcome.steps,
+        wall_s: outcome.wall_s,
+        rollout_s: outcome.rollout_s,
+        update_s: outcome.update_s,
+        eval_s: outcome.eval_s,
+        best_step: outcome.best_step,
+        best_eval_success_pct: outcome.best_eval.success_pct(),
+        final_trials: final_eval.trials,
+        final_successes: final_eval.successes,
+        final_mean_return: final_eval.mean_return,
+    };
+    let json = args.out.join("training.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&summary)? + "\n")
+        .with_context(|| format!("writing {}", json.display()))?;
+    println!(
+        "{} steps in {:.0} s ({:.0} steps/s; rollouts {:.0} s, updates {:.0} s, evaluations {:.0} s); best evaluation {:.1} % at step {}",
+        summary.steps,
+        summary.wall_s,
+        summary.steps_per_s,
+        summary.rollout_s,
+        summary.update_s,
+        summary.eval_s,
+        summary.best_eval_success_pct,
+        summary.best_step
+    );
+    println!(
+        "the kept policy on {} surrogate center-out-and-back trials (2 s hold): {}/{} acquired, mean return {:.3}",
+        final_eval.trials, final_eval.successes, final_eval.trials, final_eval.mean_return
+    );
+    println!(
+        "written: {}, {}, {}",
+        onnx.display(),
+        csv_path.display(),
+        json.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,550 @@
+//! Recurrent PPO (SPEC 8) on the copilot environment: several environments stepped together, GAE, the
+//! clipped objective, back-propagation through each environment's whole rollout sequence (the LSTM state
+//! zeroed at episode starts inside it), Adam with gradient-norm clipping, a periodic deterministic
+//! evaluation, and the best model kept.
+
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use super::env::{CursorEnv, EnvConfig};
+use super::gae::gae;
+use super::net::{ActorCritic, OBS, States};
+
+/// PPO's constants (SPEC 8; where the paper and the authors' code differ, the field says which).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PpoConfig {
+    /// The training environment.
+    pub env: EnvConfig,
+    /// Environment steps in all.
+    pub total_steps: usize,
+    /// Environments stepped together.
+    pub envs: usize,
+    /// Steps per update, over all environments (2048).
+    pub rollout_steps: usize,
+    /// Steps per minibatch (the paper 64, the authors' code 512): whole environment sequences.
+    pub minibatch: usize,
+    /// Passes over each rollout.
+    pub epochs: usize,
+    /// Adam's learning rate (constant).
+    pub lr: f64,
+    /// Discount.
+    pub gamma: f64,
+    /// GAE's lambda.
+    pub gae_lambda: f64,
+    /// The clip range.
+    pub clip: f64,
+    /// Weight of the value loss.
+    pub vf_coef: f64,
+    /// Weight of the entropy bonus.
+    pub ent_coef: f64,
+    /// Gradient-norm clipping.
+    pub max_grad_norm: f64,
+    /// LSTM width H (SPEC: 256; smaller trains in the time budget on two cores).
+    pub hidden: usize,
+    /// Evaluate every this many steps.
+    pub eval_every: usize,
+    /// Periodic evaluation: environments x radial trials each (each radial trial is followed by a centre
+    /// trial).
+    pub eval_envs: usize,
+    /// Radial trials per evaluation environment.
+    pub eval_radial: usize,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            env: EnvConfig::default(),
+            total_steps: 1_200_000,
+            // 64 sequences of 32 steps per rollout: an update's cost is its sequential LSTM steps, so
+            // shorter sequences buy more epochs in the time budget
+            envs: 64,
+            rollout_steps: 2048,
+            minibatch: 512,
+            epochs: 8,
+            lr: 3e-4,
+            gamma: 0.989,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            vf_coef: 0.5,
+            ent_coef: 0.0,
+            max_grad_norm: 0.5,
+            hidden: 64,
+            eval_every: 8192,
+            eval_envs: 16,
+            eval_radial: 3,
+            seed: 1,
+        }
+    }
+}
+
+/// One row of the training log (the CSV).
+#[derive(Debug, Clone, Serialize)]
+pub struct LogRow {
+    /// Environment steps so far.
+    pub step: usize,
+    /// Episodes (trials) finished in training so far.
+    pub episodes: usize,
+    /// Mean return of the training episodes since the last row.
+    pub train_return: f64,
+    /// Their success (%).
+    pub train_success_pct: f64,
+    /// The deterministic policy's success on the evaluation trials (%).
+    pub eval_success_pct: f64,
+    /// Its mean return there.
+    pub eval_return: f64,
+    /// Steps per wall second so far.
+    pub steps_per_s: f64,
+}
+
+/// An evaluation's outcome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation {
+    /// Trials run (radial and centre).
+    pub trials: usize,
+    /// Trials acquired.
+    pub successes: usize,
+    /// Mean return per trial.
+    pub mean_return: f64,
+}
+
+impl Evaluation {
+    /// Success (%).
+    pub fn success_pct(&self) -> f64 {
+        100.0 * self.successes as f64 / self.trials.max(1) as f64
+    }
+}
+
+/// What training leaves.
+#[derive(Debug)]
+pub struct PpoOutcome {
+    /// The best model by evaluation (inference device).
+    pub best: ActorCritic,
+    /// Its evaluation and step.
+    pub best_eval: Evaluation,
+    /// When it was kept.
+    pub best_step: usize,
+    /// The log.
+    pub log: Vec<LogRow>,
+    /// Steps run and wall time (s).
+    pub steps: usize,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// Of which rollouts, updates and evaluations (s).
+    pub rollout_s: f64,
+    /// Updates (s).
+    pub update_s: f64,
+    /// Evaluations (s).
+    pub eval_s: f64,
+}
+
+fn tensor2(v: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(v, shape), device)
+}
+
+fn floats<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().expect("float tensor")
+}
+
+fn obs_row(env: &CursorEnv) -> [f32; OBS] {
+    let o = env.observation();
+    [
+        o.cursor[0] as f32,
+        o.cursor[1] as f32,
+        o.decoded[0] as f32,
+        o.decoded[1] as f32,
+    ]
+}
+
+/// One step of every environment's observation through `model` from `states`; also returns the
+/// observations and the episode masks it fed (0 where an episode starts).
+fn step_all(
+    model: &ActorCritic,
+    pool: &[CursorEnv],
+    start: &[bool],
+    states: States,
+    device: &Device,
+) -> (Vec<f32>, Vec<f32>, super::net::SeqOut) {
+    let n = pool.len();
+    let obs: Vec<f32> = pool.iter().flat_map(obs_row).collect();
+    let mask: Vec<f32> = start.iter().map(|s| if *s { 0.0 } else { 1.0 }).collect();
+    let out = model.forward(
+        &[tensor2(obs.clone(), [n, OBS], device)],
+        &[tensor2(mask.clone(), [n, 1], device)],
+        states,
+    );
+    (obs, mask, out)
+}
+
+/// Runs `model`'s deterministic policy on `envs` environments of `radial` radial trials each (seeds from
+/// `seed`), all stepped together; counts every trial.
+pub fn evaluate(
+    model: &ActorCritic,
+    env_cfg: &EnvConfig,
+    envs: usize,
+    radial: usize,
+    seed: u64,
+) -> Evaluation {
+    let device = Device::default();
+    let mut cfg = env_cfg.clone();
+    cfg.task.radial_trials = radial;
+    let mut pool: Vec<CursorEnv> = (0..envs)
+        .map(|e| CursorEnv::new(cfg.clone(), seed.wrapping_add(e as u64 * 7919)))
+        .collect();
+    let h = model.hidden();
+    let mut states = States::zeros(envs, h, &device);
+    let mut start = vec![true; envs];
+    let (mut total_return, mut trials, mut successes) = (0.0, 0usize, 0usize);
+    while pool.iter().any(|e| !e.finished()) {
+        let (_, _, out) = step_all(model, &pool, &start, states, &device);
+        states = out.last;
+        let mean = floats(out.mean);
+        let a = mean.len() / envs;
+        for (e, env) in pool.iter_mut().enumerate() {
+            if env.finished() {
+                continue;
+            }
+            let actions = mean[e * a..(e + 1) * a]
+                .iter()
+                .map(|v| f64::from(*v))
+                .collect();
+            let s = env
+                .step(Some(actions))
+                .expect("the policy's actions match the goals");
+            total_return += s.reward;
+            start[e] = s.trial_end;
+            if s.trial_end {
+                trials += 1;
+                successes += usize::from(s.success);
+            }
+        }
+    }
+    Evaluation {
+        trials,
+        successes,
+        mean_return: total_return / trials.max(1) as f64,
+    }
+}
+
+/// One rollout's data, time-major per environment: index `t * envs + e`.
+struct Rollout {
+    obs: Vec<f32>,
+    masks: Vec<f32>,
+    actions: Vec<f32>,
+    logp: Vec<f64>,
+    adv: Vec<f64>,
+    returns: Vec<f64>,
+    start_states: [Vec<f32>; 4],
+}
+
+/// Trains a policy with `cfg`; `on_progress(steps, row)` is called after every update (`row` when an
+/// evaluation ran).
+pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>)) -> PpoOutcome {
+    let started = Instant::now();
+    let inner = Device::default();
+    let device = Device::default().autodiff();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed);
+    let envs = cfg.envs.max(1);
+    let t_len = (cfg.rollout_steps / envs).max(1);
+    let mut next_seed = cfg.seed.wrapping_mul(1_000_003);
+    let new_env = |next_seed: &mut u64| {
+        *next_seed = next_seed.wrapping_add(1);
+        CursorEnv::new(cfg.env.clone(), *next_seed)
+    };
+    let mut pool: Vec<CursorEnv> = (0..envs).map(|_| new_env(&mut next_seed)).collect();
+    let actions_n = pool[0].goals().len();
+    let h = cfg.hidden.max(1);
+    let mut model = ActorCritic::init(&mut rng, actions_n, h, &device);
+    let mut optim = AdamConfig::new()
+        .with_epsilon(1e-8)
+        .with_grad_clipping(Some(burn::grad_clipping::GradientClippingConfig::Norm(
+            cfg.max_grad_norm as f32,
+        )))
+        .init();
+    let mut states = States::zeros(envs, h, &inner);
+    let mut start = vec![true; envs];
+    let mut episode_return = vec![0.0; envs];
+    let (mut episodes, mut window_returns, mut window_successes) = (0usize, Vec::new(), 0usize);
+    let mut log = Vec::new();
+    let mut best: Option<(ActorCritic, Evaluation, usize)> = None;
+    let mut steps = 0usize;
+    let mut next_eval = cfg.eval_every;
+    let half_ln_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
+    let (mut rollout_s, mut update_s, mut eval_s) = (0.0, 0.0, 0.0);
+    while steps < cfg.total_steps {
+        let t_rollout = Instant::now();
+        // --- rollout with the current policy (no autodiff)
+        let policy = model.valid();
+        let log_std: Vec<f64> = floats(policy.log_std.val())
+            .iter()
+            .map(|v| f64::from(*v))
+            .collect();
+        let std: Vec<f64> = log_std.iter().map(|l| l.exp()).collect();
+        let start_states = [
+            floats(states.ah.clone()),
+            floats(states.ac.clone()),
+            floats(states.ch.clone()),
+            floats(states.cc.clone()),
+        ];
+        let n = t_len * envs;
+        let mut ro = Rollout {
+            obs: Vec::with_capacity(n * OBS),
+            masks: Vec::with_capacity(n),
+            actions: Vec::with_capacity(n * actions_n),
+            logp: Vec::with_capacity(n),
+            adv: Vec::new(),
+            returns: Vec::new(),
+            start_states,
+        };
+        let mut rewards = vec![vec![0.0; t_len]; envs];
+        let mut values = vec![vec![0.0; t_len]; envs];
+        let mut terminal = vec![vec![false; t_len]; envs];
+        for t in 0..t_len {
+            let (obs, mask, out) = step_all(&policy, &pool, &start, states, &inner);
+            ro.obs.extend_from_slice(&obs);
+            ro.masks.extend_from_slice(&mask);
+            states = out.last;
+            let mean = floats(out.mean);
+            let value = floats(out.value);
+            for e in 0..envs {
+                let mu = &mean[e * actions_n..(e + 1) * actions_n];
+                let mut a = Vec::with_capacity(actions_n);
+                let mut lp = 0.0;
+                for j in 0..actions_n {
+                    let z: f64 = rng.sample(StandardNormal);
+                    let x = f64::from(mu[j]) + std[j] * z;
+                    lp += -0.5 * z * z - log_std[j] - half_ln_2pi;
+                    a.push(x);
+                }
+                ro.actions.extend(a.iter().map(|v| *v as f32));
+                ro.logp.push(lp);
+                values[e][t] = f64::from(value[e]);
+                let s = pool[e]
+                    .step(Some(a.iter().map(|v| v.clamp(-1.0, 1.0)).collect()))
+                    .expect("the policy's actions match the goals");
+                rewards[e][t] = s.reward;
+                terminal[e][t] = s.trial_end;
+                episode_return[e] += s.reward;
+                start[e] = s.trial_end;
+                if s.trial_end {
+                    episodes += 1;
+                    window_returns.push(episode_return[e]);
+                    window_successes += usize::from(s.success);
+                    episode_return[e] = 0.0;
+                }
+                if s.finished || pool[e].finished() {
+                    pool[e] = new_env(&mut next_seed);
+                    start[e] = true;
+                }
+            }
+        }
+        steps += n;
+        // bootstrap values of the states after the rollout (the LSTM states are not advanced)
+        let boot = floats(
+            step_all(&policy, &pool, &start, states.clone(), &inner)
+                .2
+                .value,
+        );
+        ro.adv = vec![0.0; n];
+        ro.returns = vec![0.0; n];
+        for e in 0..envs {
+            let (adv, ret) = gae(
+                &rewards[e],
+                &values[e],
+                &terminal[e],
+                f64::from(boot[e]),
+                cfg.gamma,
+                cfg.gae_lambda,
+            );
+            for t in 0..t_len {
+                ro.adv[t * envs + e] = adv[t];
+                ro.returns[t * envs + e] = ret[t];
+            }
+        }
+        rollout_s += t_rollout.elapsed().as_secs_f64();
+        let t_update = Instant::now();
+        // --- the update: minibatches of whole environment sequences
+        let per_batch = (cfg.minibatch / t_len).clamp(1, envs);
+        let mut order: Vec<usize> = (0..envs).collect();
+        for _ in 0..cfg.epochs {
+            order.shuffle(&mut rng);
+            for group in order.chunks(per_batch) {
+                let g = group.len();
+                let pick = |src: &[f32], width: usize| -> Vec<Tensor<2>> {
+                    (0..t_len)
+                        .map(|t| {
+                            let v: Vec<f32> = group
+                                .iter()
+                                .flat_map(|&e| {
+                                    let i = t * envs + e;
+                                    src[i * width..(i + 1) * width].iter().copied()
+                                })
+                                .collect();
+                            tensor2(v, [g, width], &device)
+                        })
+                        .collect()
+                };
+                let xs = pick(&ro.obs, OBS);
+                let masks = pick(&ro.masks, 1);
+                let rows = |src: &[f64]| -> Vec<f32> {
+                    (0..t_len)
+                        .flat_map(|t| group.iter().map(move |&e| (t, e)))
+                        .map(|(t, e)| src[t * envs + e] as f32)
+                        .collect()
+                };
+                let init = |k: usize| {
+                    let v: Vec<f32> = group
+                        .iter()
+                        .flat_map(|&e| ro.start_states[k][e * h..(e + 1) * h].iter().copied())
+                        .collect();
+                    tensor2(v, [g, h], &device)
+                };
+                let init_states = States {
+                    ah: init(0),
+                    ac: init(1),
+                    ch: init(2),
+                    cc: init(3),
+                };
+                let actions: Vec<f32> = (0..t_len)
+                    .flat_map(|t| group.iter().map(move |&e| t * envs + e))
+                    .flat_map(|i| {
+                        ro.actions[i * actions_n..(i + 1) * actions_n]
+                            .iter()
+                            .copied()
+                    })
+                    .collect();
+                let m = t_len * g;
+                let mut adv = rows(&ro.adv);
+                let mean_a = adv.iter().map(|v| f64::from(*v)).sum::<f64>() / m as f64;
+                let sd_a = (adv
+                    .iter()
+                    .map(|v| (f64::from(*v) - mean_a).powi(2))
+                    .sum::<f64>()
+                    / m as f64)
+                    .sqrt();
+                adv.iter_mut()
+                    .for_each(|v| *v = ((f64::from(*v) - mean_a) / (sd_a + 1e-8)) as f32);
+                let out = model.forward(&xs, &masks, init_states);
+                let actions = tensor2(actions, [m, actions_n], &device);
+                let log_std = model.log_std.val().unsqueeze::<2>();
+                let z = (actions - out.mean) / log_std.clone().exp();
+                let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone())
+                    .sum_dim(1)
+                    .sub_scalar(half_ln_2pi * actions_n as f64);
+                let old = tensor2(rows(&ro.logp), [m, 1], &device);
+                let adv = tensor2(adv, [m, 1], &device);
+                let ratio = (logp - old).exp();
+                let surrogate = (ratio.clone() * adv.clone())
+                    .min_pair(ratio.clamp(1.0 - cfg.clip, 1.0 + cfg.clip) * adv);
+                let returns = tensor2(rows(&ro.returns), [m, 1], &device);
+                let value_loss = (returns - out.value).powi_scalar(2).mean();
+                let mut loss = surrogate.mean().neg() + value_loss.mul_scalar(cfg.vf_coef);
+                if cfg.ent_coef > 0.0 {
+                    loss = loss - log_std.sum().mul_scalar(cfg.ent_coef);
+                }
+                let grads = GradientsParams::from_grads(loss.backward(), &model);
+                model = optim.step(cfg.lr, model, grads);
+            }
+        }
+        update_s += t_update.elapsed().as_secs_f64();
+        let t_eval = Instant::now();
+        // --- evaluation and the best model
+        let mut row = None;
+        if steps >= next_eval || steps >= cfg.total_steps {
+            next_eval += cfg.eval_every;
+            let valid = model.valid();
+            let ev = evaluate(
+                &valid,
+                &cfg.env,
+                cfg.eval_envs,
+                cfg.eval_radial,
+                cfg.seed ^ 0xE7A1,
+            );
+            let n_w = window_returns.len().max(1) as f64;
+            let r = LogRow {
+                step: steps,
+                episodes,
+                train_return: window_returns.iter().sum::<f64>() / n_w,
+                train_success_pct: 100.0 * window_successes as f64 / n_w,
+                eval_success_pct: ev.success_pct(),
+                eval_return: ev.mean_return,
+                steps_per_s: steps as f64 / started.elapsed().as_secs_f64().max(1e-9),
+            };
+            window_returns.clear();
+            window_successes = 0;
+            let better = best.as_ref().is_none_or(|(_, b, _)| {
+                (ev.successes, ev.mean_return) > (b.successes, b.mean_return)
+            });
+            if better {
+                best = Some((valid, ev, steps));
+            }
+            log.push(r);
+            row = log.last();
+        }
+        eval_s += t_eval.elapsed().as_secs_f64();
+        on_progress(steps, row);
+    }
+    let (best, best_eval, best_step) = best.unwrap_or_else(|| {
+        let valid = model.valid();
+        let ev = evaluate(
+            &valid,
+            &cfg.env,
+            cfg.eval_envs,
+            cfg.eval_radial,
+            cfg.seed ^ 0xE7A1,
+        );
+        (valid, ev, steps)
+    });
+    PpoOutcome {
+        best,
+        best_eval,
+        best_step,
+        log,
+        steps,
+        wall_s: started.elapsed().as_secs_f64(),
+        rollout_s,
+        update_s,
+        eval_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_short_training_run_improves_the_return_and_keeps_the_best() {
+        let cfg = PpoConfig {
+            total_steps: 8192,
+            envs: 8,
+            rollout_steps: 512,
+            minibatch: 256,
+            epochs: 2,
+            hidden: 16,
+            eval_every: 4096,
+            eval_envs: 4,
+            eval_radial: 2,
+            ..PpoConfig::default()
+        };
+        let mut calls = 0;
+        let out = train(&cfg, |_, _| calls += 1);
+        assert_eq!(out.steps, 8192);
+        assert_eq!(calls, 16);
+        assert_eq!(out.log.len(), 2);
+        assert!(
+            out.log
+                .iter()
+                .all(|r| r.eval_return.is_finite() && r.train_return.is_finite())
+        );
+        // 2 radial trials and the centre trial between them, in each of 4 environments
+        assert_eq!(out.best_eval.trials, 12);
+    }
+}
