@@ -279,6 +279,16 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
     let mut next_eval = cfg.eval_every;
     let half_ln_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
     let (mut rollout_s, mut update_s, mut eval_s) = (0.0, 0.0, 0.0);
+    // the same evaluation trials every time, so that evaluations compare
+    let periodic_eval = |m: &ActorCritic| {
+        evaluate(
+            m,
+            &cfg.env,
+            cfg.eval_envs,
+            cfg.eval_radial,
+            cfg.seed ^ 0xE7A1,
+        )
+    };
     while steps < cfg.total_steps {
         let t_rollout = Instant::now();
         // --- rollout with the current policy (no autodiff)
@@ -461,13 +471,7 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
         if steps >= next_eval || steps >= cfg.total_steps {
             next_eval += cfg.eval_every;
             let valid = model.valid();
-            let ev = evaluate(
-                &valid,
-                &cfg.env,
-                cfg.eval_envs,
-                cfg.eval_radial,
-                cfg.seed ^ 0xE7A1,
-            );
+            let ev = periodic_eval(&valid);
             let n_w = window_returns.len().max(1) as f64;
             let r = LogRow {
                 step: steps,
@@ -494,13 +498,7 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
     }
     let (best, best_eval, best_step) = best.unwrap_or_else(|| {
         let valid = model.valid();
-        let ev = evaluate(
-            &valid,
-            &cfg.env,
-            cfg.eval_envs,
-            cfg.eval_radial,
-            cfg.seed ^ 0xE7A1,
-        );
+        let ev = periodic_eval(&valid);
         (valid, ev, steps)
     });
     PpoOutcome {
