@@ -72,9 +72,10 @@ impl CopilotNode {
                     if self.failures.is_power_of_two() {
                         tracing::warn!(actor = %self.name, count = self.failures, "copilot failed, decoded velocity used: {e}");
                     }
-                    ([0.0, 0.0], o.velocity, vec![0.0; self.assist.goals().len()])
+                    ([0.0, 0.0], o.velocity, Vec::new())
                 }
             };
+            // no copilot, or a failed one: no charges on any goal
             let charges = if charges.is_empty() {
                 vec![0.0; self.assist.goals().len()]
             } else {

@@ -4,9 +4,7 @@
 
 use std::path::PathBuf;
 
-use aibmi_copilot::bayes::{BayesConfig, BayesCopilot};
-use aibmi_copilot::candidates::center_out;
-use aibmi_copilot::policy::OnnxPolicy;
+use aibmi_copilot::bayes::BayesConfig;
 use aibmi_copilot::{Copilot, CopilotChoice};
 use aibmi_learn::copilot::env::{CursorEnv, EnvConfig};
 use aibmi_referee::BlockMetrics;
@@ -76,15 +74,11 @@ impl CopilotArg {
         })
     }
 
-    /// The copilot itself, for `radius`'s candidates.
+    /// The copilot itself, for `radius`'s candidates (built as the actor builds it).
     fn build(&self, radius: f64) -> Result<Option<Box<dyn Copilot>>> {
-        Ok(match self.choice()? {
-            CopilotChoice::None => None,
-            CopilotChoice::Bayes(cfg) => Some(Box::new(BayesCopilot::new(cfg, center_out(radius)))),
-            CopilotChoice::Onnx { path } => Some(Box::new(
-                OnnxPolicy::load(&path, &self.label()).map_err(anyhow::Error::msg)?,
-            )),
-        })
+        actor_config(self, radius)?
+            .copilot()
+            .map_err(anyhow::Error::msg)
     }
 }
 
