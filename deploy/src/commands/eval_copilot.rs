@@ -76,7 +76,7 @@ impl CopilotArg {
 
     /// The copilot itself, for `radius`'s candidates (built as the actor builds it).
     fn build(&self, radius: f64) -> Result<Option<Box<dyn Copilot>>> {
-        actor_config(self, radius)?
+        actor_config(self, radius, &AssistSettings::default())?
             .copilot()
             .map_err(anyhow::Error::msg)
     }
@@ -121,6 +121,10 @@ pub struct EvalCopilotOptions {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The charge field and blend every copilot runs with (TOML with `[charge]` and `[blend]` tables, as
+    /// in the copilot actor's configuration); default SPEC 8's (softmax temperature 0.2, alpha blend).
+    #[arg(long)]
+    pub assist: Option<PathBuf>,
     /// Print one JSON object whose `results` list has one metrics.json block per copilot.
     #[arg(long)]
     pub json: bool,
@@ -130,12 +134,23 @@ pub struct EvalCopilotOptions {
     pub out: Option<PathBuf>,
 }
 
+/// The charge field and the blend (the copilot actor's `charge` and `blend`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AssistSettings {
+    /// The charge field.
+    pub charge: aibmi_copilot::charge::ChargeConfig,
+    /// The blend.
+    pub blend: aibmi_copilot::Blend,
+}
+
 #[derive(Debug, Serialize)]
 struct Report {
     user: String,
     profile: Option<String>,
     target_diameter: f64,
     seed: u64,
+    assist: AssistSettings,
     results: Vec<BlockMetrics>,
 }
 
@@ -152,9 +167,15 @@ fn task_config(opts: &EvalCopilotOptions) -> aibmi_referee::CenterOutConfig {
 }
 
 /// One center-out block with the surrogate user and `copilot`.
-pub fn surrogate_block(copilot: &CopilotArg, opts: &EvalCopilotOptions) -> Result<BlockMetrics> {
+pub fn surrogate_block(
+    copilot: &CopilotArg,
+    opts: &EvalCopilotOptions,
+    assist: &AssistSettings,
+) -> Result<BlockMetrics> {
     let cfg = EnvConfig {
         task: task_config(opts),
+        charge: assist.charge.clone(),
+        blend: assist.blend.clone(),
         ..EnvConfig::default()
     };
     let seed = opts.seed;
@@ -203,10 +224,16 @@ pub fn surrogate_block(copilot: &CopilotArg, opts: &EvalCopilotOptions) -> Resul
 }
 
 /// The copilot actor's configuration for `arg` on center-out at `radius`.
-fn actor_config(arg: &CopilotArg, radius: f64) -> Result<aibmi_copilot::CopilotConfig> {
+fn actor_config(
+    arg: &CopilotArg,
+    radius: f64,
+    assist: &AssistSettings,
+) -> Result<aibmi_copilot::CopilotConfig> {
     Ok(aibmi_copilot::CopilotConfig {
         copilot: arg.choice()?,
         radius,
+        charge: assist.charge.clone(),
+        blend: assist.blend.clone(),
         ..aibmi_copilot::CopilotConfig::default()
     })
 }
@@ -222,17 +249,18 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
             opts.target_diameter
         );
     }
+    let assist: AssistSettings = super::read_toml(opts.assist.as_deref())?;
     let results = match opts.user {
         EvalUser::Surrogate => opts
             .copilots
             .iter()
-            .map(|c| surrogate_block(c, opts))
+            .map(|c| surrogate_block(c, opts, &assist))
             .collect::<Result<Vec<_>>>()?,
         EvalUser::SimEeg => {
             let copilots = opts
                 .copilots
                 .iter()
-                .map(|c| Ok((c.label(), actor_config(c, opts.radius)?)))
+                .map(|c| Ok((c.label(), actor_config(c, opts.radius, &assist)?)))
                 .collect::<Result<Vec<_>>>()?;
             let out = opts.out.clone().unwrap_or_else(|| {
                 std::env::temp_dir().join(format!("aibmi-eval-{}-s{}", opts.profile, opts.seed))
@@ -263,6 +291,7 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
         profile: (opts.user == EvalUser::SimEeg).then(|| opts.profile.clone()),
         target_diameter: opts.target_diameter,
         seed: opts.seed,
+        assist,
         results,
     };
     if opts.json {
@@ -287,6 +316,14 @@ fn print_table(r: &Report) {
         r.target_diameter,
         r.target_diameter * aibmi_referee::config::CM_PER_AU,
         r.seed
+    );
+    println!(
+        "  field: softmax temperature {}; blend {:?}",
+        r.assist
+            .charge
+            .softmax_temperature
+            .map_or("none".into(), |t| t.to_string()),
+        r.assist.blend
     );
     let base = r.results.first().map(|m| m.hit_rate_per_min);
     println!(

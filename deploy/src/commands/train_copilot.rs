@@ -72,10 +72,15 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
     let outcome = train(&cfg, |steps, row| {
         bar.set_position(steps as u64);
         if let Some(r) = row {
-            bar.set_message(format!(
+            let msg = format!(
                 "eval {:.0} % (return {:.2}), train {:.0} %",
                 r.eval_success_pct, r.eval_return, r.train_success_pct
-            ));
+            );
+            if bar.is_hidden() {
+                // not a terminal (a log file, CI): one line per evaluation instead of the bar
+                tracing::info!(step = r.step, steps_per_s = r.steps_per_s as u64, "{msg}");
+            }
+            bar.set_message(msg);
         }
     });
     bar.finish_and_clear();

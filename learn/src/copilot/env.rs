@@ -125,6 +125,7 @@ impl CursorEnv {
             task,
             cfg,
         };
+        env.user.reset(&mut env.rng);
         env.decide();
         env
     }
@@ -210,7 +211,7 @@ impl CursorEnv {
         self.cursor = state.cursor;
         self.target = state.target;
         if state.trial_end {
-            self.user.reset();
+            self.user.reset(&mut self.rng);
         }
         self.decide();
         Ok(EnvStep {

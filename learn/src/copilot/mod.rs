@@ -4,6 +4,7 @@
 pub mod env;
 pub mod export;
 pub mod gae;
+pub mod minibatch;
 pub mod net;
 pub mod ppo;
 pub mod surrogate;

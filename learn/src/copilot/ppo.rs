@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::AdamConfig;
 use burn::prelude::*;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::env::{CursorEnv, EnvConfig};
 use super::gae::gae;
+use super::minibatch::{LossConfig, Rollout};
 use super::net::{ActorCritic, OBS, States};
 
 /// PPO's constants (SPEC 8; where the paper and the authors' code differ, the field says which).
@@ -55,6 +56,9 @@ pub struct PpoConfig {
     pub eval_envs: usize,
     /// Radial trials per evaluation environment.
     pub eval_radial: usize,
+    /// Threads computing a minibatch's gradients (slices of its sequences; the sum does not depend on
+    /// the count's timing, but a different count rounds differently).
+    pub threads: usize,
     /// Seed.
     pub seed: u64,
 }
@@ -81,6 +85,7 @@ impl Default for PpoConfig {
             eval_every: 8192,
             eval_envs: 16,
             eval_radial: 3,
+            threads: 2,
             seed: 1,
         }
     }
@@ -103,6 +108,8 @@ pub struct LogRow {
     pub eval_return: f64,
     /// Steps per wall second so far.
     pub steps_per_s: f64,
+    /// The policy's mean action standard deviation (its exploration).
+    pub action_std: f64,
 }
 
 /// An evaluation's outcome.
@@ -234,17 +241,6 @@ pub fn evaluate(
     }
 }
 
-/// One rollout's data, time-major per environment: index `t * envs + e`.
-struct Rollout {
-    obs: Vec<f32>,
-    masks: Vec<f32>,
-    actions: Vec<f32>,
-    logp: Vec<f64>,
-    adv: Vec<f64>,
-    returns: Vec<f64>,
-    start_states: [Vec<f32>; 4],
-}
-
 /// Trains a policy with `cfg`; `on_progress(steps, row)` is called after every update (`row` when an
 /// evaluation ran).
 pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>)) -> PpoOutcome {
@@ -313,6 +309,8 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
             adv: Vec::new(),
             returns: Vec::new(),
             start_states,
+            envs,
+            t_len,
         };
         let mut rewards = vec![vec![0.0; t_len]; envs];
         let mut values = vec![vec![0.0; t_len]; envs];
@@ -383,84 +381,16 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
         let t_update = Instant::now();
         // --- the update: minibatches of whole environment sequences
         let per_batch = (cfg.minibatch / t_len).clamp(1, envs);
+        let loss = LossConfig {
+            clip: cfg.clip,
+            vf_coef: cfg.vf_coef,
+            ent_coef: cfg.ent_coef,
+        };
         let mut order: Vec<usize> = (0..envs).collect();
         for _ in 0..cfg.epochs {
             order.shuffle(&mut rng);
             for group in order.chunks(per_batch) {
-                let g = group.len();
-                let pick = |src: &[f32], width: usize| -> Vec<Tensor<2>> {
-                    (0..t_len)
-                        .map(|t| {
-                            let v: Vec<f32> = group
-                                .iter()
-                                .flat_map(|&e| {
-                                    let i = t * envs + e;
-                                    src[i * width..(i + 1) * width].iter().copied()
-                                })
-                                .collect();
-                            tensor2(v, [g, width], &device)
-                        })
-                        .collect()
-                };
-                let xs = pick(&ro.obs, OBS);
-                let masks = pick(&ro.masks, 1);
-                let rows = |src: &[f64]| -> Vec<f32> {
-                    (0..t_len)
-                        .flat_map(|t| group.iter().map(move |&e| (t, e)))
-                        .map(|(t, e)| src[t * envs + e] as f32)
-                        .collect()
-                };
-                let init = |k: usize| {
-                    let v: Vec<f32> = group
-                        .iter()
-                        .flat_map(|&e| ro.start_states[k][e * h..(e + 1) * h].iter().copied())
-                        .collect();
-                    tensor2(v, [g, h], &device)
-                };
-                let init_states = States {
-                    ah: init(0),
-                    ac: init(1),
-                    ch: init(2),
-                    cc: init(3),
-                };
-                let actions: Vec<f32> = (0..t_len)
-                    .flat_map(|t| group.iter().map(move |&e| t * envs + e))
-                    .flat_map(|i| {
-                        ro.actions[i * actions_n..(i + 1) * actions_n]
-                            .iter()
-                            .copied()
-                    })
-                    .collect();
-                let m = t_len * g;
-                let mut adv = rows(&ro.adv);
-                let mean_a = adv.iter().map(|v| f64::from(*v)).sum::<f64>() / m as f64;
-                let sd_a = (adv
-                    .iter()
-                    .map(|v| (f64::from(*v) - mean_a).powi(2))
-                    .sum::<f64>()
-                    / m as f64)
-                    .sqrt();
-                adv.iter_mut()
-                    .for_each(|v| *v = ((f64::from(*v) - mean_a) / (sd_a + 1e-8)) as f32);
-                let out = model.forward(&xs, &masks, init_states);
-                let actions = tensor2(actions, [m, actions_n], &device);
-                let log_std = model.log_std.val().unsqueeze::<2>();
-                let z = (actions - out.mean) / log_std.clone().exp();
-                let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone())
-                    .sum_dim(1)
-                    .sub_scalar(half_ln_2pi * actions_n as f64);
-                let old = tensor2(rows(&ro.logp), [m, 1], &device);
-                let adv = tensor2(adv, [m, 1], &device);
-                let ratio = (logp - old).exp();
-                let surrogate = (ratio.clone() * adv.clone())
-                    .min_pair(ratio.clamp(1.0 - cfg.clip, 1.0 + cfg.clip) * adv);
-                let returns = tensor2(rows(&ro.returns), [m, 1], &device);
-                let value_loss = (returns - out.value).powi_scalar(2).mean();
-                let mut loss = surrogate.mean().neg() + value_loss.mul_scalar(cfg.vf_coef);
-                if cfg.ent_coef > 0.0 {
-                    loss = loss - log_std.sum().mul_scalar(cfg.ent_coef);
-                }
-                let grads = GradientsParams::from_grads(loss.backward(), &model);
+                let grads = ro.grads(&model, group, loss, cfg.threads, &device);
                 model = optim.step(cfg.lr, model, grads);
             }
         }
@@ -481,6 +411,7 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
                 eval_success_pct: ev.success_pct(),
                 eval_return: ev.mean_return,
                 steps_per_s: steps as f64 / started.elapsed().as_secs_f64().max(1e-9),
+                action_std: std.iter().sum::<f64>() / std.len().max(1) as f64,
             };
             window_returns.clear();
             window_successes = 0;

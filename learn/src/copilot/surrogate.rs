@@ -25,6 +25,20 @@ pub struct SurrogateConfig {
     pub blend_ms: [f64; 2],
     /// Additive velocity noise per axis (a.u./s).
     pub noise_sd: f64,
+    /// Per-trial variation (`None`: every trial has the constants above, SPEC 8's user).
+    pub vary: Option<Variation>,
+}
+
+/// A user that differs from trial to trial: each trial draws its heading noise and mean speed uniformly
+/// from these ranges. A copilot trained on it has to judge from the velocities how much to trust them,
+/// as it must with a decoder that is worse than SPEC 8's user.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variation {
+    /// Range of the heading noise (rad).
+    pub heading_sd: [f64; 2],
+    /// Range of the mean speed (a.u./s).
+    pub speed: [f64; 2],
 }
 
 impl Default for SurrogateConfig {
@@ -36,6 +50,7 @@ impl Default for SurrogateConfig {
             hold_ms: [300.0, 600.0],
             blend_ms: [200.0, 300.0],
             noise_sd: 0.03,
+            vary: None,
         }
     }
 }
@@ -44,6 +59,9 @@ impl Default for SurrogateConfig {
 #[derive(Debug, Clone)]
 pub struct SurrogateUser {
     cfg: SurrogateConfig,
+    /// This trial's heading noise and mean speed.
+    heading_sd: f64,
+    speed: f64,
     dt_ms: f64,
     /// Velocity of the heading being left and of the one being taken (a.u./s).
     from: [f64; 2],
@@ -66,6 +84,8 @@ impl SurrogateUser {
     /// A user stepping every `dt_s` seconds.
     pub fn new(cfg: SurrogateConfig, dt_s: f64) -> SurrogateUser {
         SurrogateUser {
+            heading_sd: cfg.heading_sd,
+            speed: cfg.speed,
             cfg,
             dt_ms: dt_s * 1000.0,
             from: [0.0, 0.0],
@@ -76,8 +96,13 @@ impl SurrogateUser {
         }
     }
 
-    /// A new trial: the next tick picks a heading at once (no blend from the last trial's).
-    pub fn reset(&mut self) {
+    /// A new trial: the next tick picks a heading at once (no blend from the last trial's); a varying
+    /// user draws this trial's heading noise and speed (a fixed one leaves `rng` alone).
+    pub fn reset(&mut self, rng: &mut impl Rng) {
+        if let Some(v) = &self.cfg.vary {
+            self.heading_sd = uniform(rng, v.heading_sd);
+            self.speed = uniform(rng, v.speed);
+        }
         self.from = [0.0, 0.0];
         self.to = [0.0, 0.0];
         self.t_ms = 0.0;
@@ -88,9 +113,9 @@ impl SurrogateUser {
     fn heading(&self, rng: &mut impl Rng, cursor: [f64; 2], goal: [f64; 2]) -> [f64; 2] {
         let base = (goal[1] - cursor[1]).atan2(goal[0] - cursor[0]);
         let angle =
-            base + Normal::new(0.0, self.cfg.heading_sd.max(0.0)).map_or(0.0, |n| n.sample(rng));
-        let speed = Normal::new(self.cfg.speed, self.cfg.speed_sd.max(0.0))
-            .map_or(self.cfg.speed, |n| n.sample(rng))
+            base + Normal::new(0.0, self.heading_sd.max(0.0)).map_or(0.0, |n| n.sample(rng));
+        let speed = Normal::new(self.speed, self.cfg.speed_sd.max(0.0))
+            .map_or(self.speed, |n| n.sample(rng))
             .max(0.0);
         [speed * angle.cos(), speed * angle.sin()]
     }
@@ -151,6 +176,40 @@ mod tests {
         // between two headings pulls it a little lower)
         assert!((0.22..0.32).contains(&along), "along {along}");
         assert!(across.abs() < 0.02, "across {across}");
+    }
+
+    #[test]
+    fn a_varying_user_draws_its_speed_each_trial_and_a_fixed_one_leaves_the_rng_alone() {
+        let cfg = SurrogateConfig {
+            speed_sd: 0.0,
+            noise_sd: 0.0,
+            vary: Some(Variation {
+                heading_sd: [0.0, 0.0],
+                speed: [0.1, 0.3],
+            }),
+            ..SurrogateConfig::default()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let mut u = SurrogateUser::new(cfg, 0.05);
+        let speeds: Vec<f64> = (0..50)
+            .map(|_| {
+                u.reset(&mut rng);
+                u.step(&mut rng, [0.0, 0.0], [0.0, 0.8])[1]
+            })
+            .collect();
+        assert!(speeds.iter().all(|s| (0.1..0.3).contains(s)), "{speeds:?}");
+        let (lo, hi) = speeds
+            .iter()
+            .fold((1.0f64, 0.0f64), |(a, b), s| (a.min(*s), b.max(*s)));
+        assert!(lo < 0.13 && hi > 0.27, "{lo} {hi}");
+        // SPEC 8's fixed user: a reset draws nothing
+        let mut fixed = SurrogateUser::new(SurrogateConfig::default(), 0.05);
+        let (mut a, b) = (
+            rand_chacha::ChaCha8Rng::seed_from_u64(9),
+            rand_chacha::ChaCha8Rng::seed_from_u64(9),
+        );
+        fixed.reset(&mut a);
+        assert_eq!(a, b);
     }
 
     #[test]
