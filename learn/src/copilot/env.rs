@@ -23,7 +23,10 @@ use super::surrogate::{SurrogateConfig, SurrogateUser};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
-    /// The center-out block (radius, target size, hold, timeout, trials per block).
+    /// The center-out block (radius, target size, hold, timeout, trials per block). A partial
+    /// `[env.task]` table changes only the keys it names; the others keep this environment's defaults
+    /// (the 2 s hold, 0.2 a.u. targets), not the referee's session defaults.
+    #[serde(deserialize_with = "task_over_training_defaults")]
     pub task: CenterOutConfig,
     /// The surrogate user.
     pub user: SurrogateConfig,
@@ -61,6 +64,32 @@ impl Default for EnvConfig {
             success_bonus: 0.0,
         }
     }
+}
+
+/// `[env.task]` over [`EnvConfig::default`]'s task.
+fn task_over_training_defaults<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<CenterOutConfig, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Partial {
+        radial_trials: Option<usize>,
+        radius: Option<f64>,
+        diameter: Option<f64>,
+        hold_s: Option<f64>,
+        timeout_s: Option<f64>,
+        bound: Option<f64>,
+    }
+    let p = Partial::deserialize(d)?;
+    let base = EnvConfig::default().task;
+    Ok(CenterOutConfig {
+        radial_trials: p.radial_trials.unwrap_or(base.radial_trials),
+        radius: p.radius.unwrap_or(base.radius),
+        diameter: p.diameter.unwrap_or(base.diameter),
+        hold_s: p.hold_s.unwrap_or(base.hold_s),
+        timeout_s: p.timeout_s.unwrap_or(base.timeout_s),
+        bound: p.bound.unwrap_or(base.bound),
+    })
 }
 
 /// What one step left.
@@ -283,6 +312,21 @@ mod tests {
         let (helped, _, _) = run(&mut env, Some(&mut bayes));
         assert!(alone <= 4, "alone {alone}/16");
         assert!(helped >= alone + 4, "bayes {helped}/16 vs alone {alone}/16");
+    }
+
+    #[test]
+    fn a_partial_task_table_keeps_the_training_defaults() {
+        let c: EnvConfig = toml::from_str("[task]\nradius = 0.7\ntimeout_s = 24.0\n").unwrap();
+        assert_eq!(c.task.radius, 0.7);
+        assert_eq!(c.task.timeout_s, 24.0);
+        assert_eq!(c.task.hold_s, 2.0);
+        assert_eq!(c.task.diameter, 0.2);
+        assert_eq!(c.task.radial_trials, 64);
+        assert!(toml::from_str::<EnvConfig>("[task]\nhold = 1.0\n").is_err());
+        assert_eq!(
+            toml::from_str::<EnvConfig>("").unwrap(),
+            EnvConfig::default()
+        );
     }
 
     #[test]
