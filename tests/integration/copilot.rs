@@ -49,6 +49,15 @@ fn eval_copilot_prints_one_metrics_block_per_copilot_and_both_copilots_beat_none
         hits(1),
         hits(0)
     );
+    // the shipped policy helps the surrogate user as much as it did when it was shipped (2.8x)
+    assert!(
+        hits(2) > 2.0 * hits(0),
+        "ppo {} vs none {}",
+        hits(2),
+        hits(0)
+    );
+    assert_eq!(v["assist"]["charge"]["softmax_temperature"], 0.2);
+    assert_eq!(v["assist"]["blend"]["form"], "alpha");
 }
 
 #[test]

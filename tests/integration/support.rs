@@ -12,7 +12,14 @@ pub fn aibmi() -> Command {
 
 /// The repository root.
 pub fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    // where cargo runs the tests, not where they were compiled: a target directory shared between clones
+    // may hold a test binary built from another clone's path
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf(),
+            PathBuf::from,
+        )
+        .join("..")
 }
 
 /// The shared EEG data folder (beside the repository).

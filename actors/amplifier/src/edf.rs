@@ -190,8 +190,13 @@ mod tests {
 
     #[test]
     fn reads_the_shared_eegmmidb_run() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/data/eegmmidb-s001/S001R04.edf");
+        // the directory cargo runs the test in, not the one it was compiled in: a target directory
+        // shared between clones may hold a binary built from another clone's path
+        let dir = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
+            || env!("CARGO_MANIFEST_DIR").into(),
+            std::path::PathBuf::from,
+        );
+        let path = dir.join("../../../shared/data/eegmmidb-s001/S001R04.edf");
         if !path.exists() {
             panic!("shared data missing at {}", path.display());
         }

@@ -112,10 +112,10 @@ pub struct EvalCopilotOptions {
     /// Hold that acquires a target (s; SPEC 6: 0.5; the copilot's training environment: 2).
     #[arg(long, default_value_t = 0.5)]
     pub hold_s: f64,
-    /// Trial timeout (s; SPEC 6: 24; the training environment: 10).
+    /// Trial timeout (s; SPEC 6 and the training environment: 24; the authors': 10).
     #[arg(long, default_value_t = 24.0)]
     pub timeout_s: f64,
-    /// Radius of the radial targets (a.u.; SPEC 6: 0.7; the training environment: 0.8).
+    /// Radius of the radial targets (a.u.; SPEC 6 and the training environment: 0.7; the authors': 0.8).
     #[arg(long, default_value_t = 0.7)]
     pub radius: f64,
     /// Seed.

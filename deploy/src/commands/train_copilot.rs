@@ -44,11 +44,15 @@ struct Summary {
     final_trials: usize,
     final_successes: usize,
     final_mean_return: f64,
+    /// The same trials with the authors' 10 s trial limit.
+    final_10s_successes: usize,
 }
 
 /// Trials of the final check: 20 environments of 3 radial trials and the 2 centre trials between them.
 const FINAL_ENVS: usize = 20;
 const FINAL_RADIAL: usize = 3;
+/// The authors' trial limit (s), for the second final check.
+const AUTHORS_TIMEOUT_S: f64 = 10.0;
 
 /// Runs the command.
 pub fn run(args: &TrainCopilotArgs) -> Result<()> {
@@ -91,6 +95,15 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
         FINAL_RADIAL,
         cfg.seed ^ 0xF1A1,
     );
+    let mut authors = cfg.env.clone();
+    authors.task.timeout_s = AUTHORS_TIMEOUT_S;
+    let final_10s = evaluate(
+        &outcome.best,
+        &authors,
+        FINAL_ENVS,
+        FINAL_RADIAL,
+        cfg.seed ^ 0xF1A1,
+    );
     let onnx = args.out.join("ppo.onnx");
     std::fs::write(&onnx, ActorWeights::of(&outcome.best).to_onnx())
         .with_context(|| format!("writing {}", onnx.display()))?;
@@ -114,6 +127,7 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
         final_trials: final_eval.trials,
         final_successes: final_eval.successes,
         final_mean_return: final_eval.mean_return,
+        final_10s_successes: final_10s.successes,
     };
     let json = args.out.join("training.json");
     std::fs::write(&json, serde_json::to_string_pretty(&summary)? + "\n")
@@ -130,8 +144,18 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
         summary.best_step
     );
     println!(
-        "the kept policy on {} surrogate center-out-and-back trials (2 s hold): {}/{} acquired, mean return {:.3}",
-        final_eval.trials, final_eval.successes, final_eval.trials, final_eval.mean_return
+        "the kept policy on {} surrogate center-out-and-back trials ({} s hold, radius {}, {} s limit): {}/{} acquired, mean return {:.3}",
+        final_eval.trials,
+        summary.config.env.task.hold_s,
+        summary.config.env.task.radius,
+        summary.config.env.task.timeout_s,
+        final_eval.successes,
+        final_eval.trials,
+        final_eval.mean_return
+    );
+    println!(
+        "the same trials limited to the authors' {AUTHORS_TIMEOUT_S} s: {}/{} acquired",
+        final_10s.successes, final_10s.trials
     );
     println!(
         "written: {}, {}, {}",

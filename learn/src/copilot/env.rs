@@ -44,16 +44,19 @@ pub struct EnvConfig {
 }
 
 impl Default for EnvConfig {
-    /// SPEC 8's training environment: radius 0.8, 0.2 a.u. targets, the hold raised to 2 s, the authors'
-    /// 10 s trial limit.
+    /// SPEC 8's training environment on SPEC 6's center-out as the referee runs it in a session: radius
+    /// 0.7 (SPEC 8 allows 0.7-0.8), 0.2 a.u. (2.3 cm) targets, SPEC 6's 24 s trial limit, and the hold
+    /// raised to 2 s. The authors' environment had radius 0.8 and a 10 s limit (`[env.task] radius =
+    /// 0.8, timeout_s = 10.0`): a policy trained here then meets trials up to 24 s long in sessions, which
+    /// one trained on 10 s trials never saw.
     fn default() -> Self {
         EnvConfig {
             task: CenterOutConfig {
                 radial_trials: 64,
-                radius: 0.8,
+                radius: 0.7,
                 diameter: 0.2,
                 hold_s: 2.0,
-                timeout_s: 10.0,
+                timeout_s: 24.0,
                 bound: 1.0,
             },
             user: SurrogateConfig::default(),
@@ -319,6 +322,8 @@ mod tests {
         let c: EnvConfig = toml::from_str("[task]\nradius = 0.7\ntimeout_s = 24.0\n").unwrap();
         assert_eq!(c.task.radius, 0.7);
         assert_eq!(c.task.timeout_s, 24.0);
+        let c: EnvConfig = toml::from_str("[task]\nradius = 0.8\ntimeout_s = 10.0\n").unwrap();
+        assert_eq!((c.task.radius, c.task.timeout_s), (0.8, 10.0));
         assert_eq!(c.task.hold_s, 2.0);
         assert_eq!(c.task.diameter, 0.2);
         assert_eq!(c.task.radial_trials, 64);
