@@ -471,10 +471,19 @@ pub async fn copilot_blocks(
         )
         .await?;
     }
+    // each evaluation run records into names of its own: recordings are never overwritten, and a
+    // second run on the same decoder must not fail on the first run's files
+    let run = (1..)
+        .find(|k| {
+            !out.join("day1")
+                .join(format!("d1-eval{k}-copilot1.mcap"))
+                .exists()
+        })
+        .expect("a free run number");
     let mut metrics = Vec::new();
     for (i, (label, config)) in copilots.iter().enumerate() {
         let spec = BlockSpec {
-            name: format!("d1-copilot{}", i + 1),
+            name: format!("d1-eval{run}-copilot{}", i + 1),
             day: 1,
             // the same block number for every copilot: the same targets and participant noise
             block: 20,
