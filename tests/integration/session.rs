@@ -149,6 +149,43 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
             "{who}: null {mean} / {p95}"
         );
     }
+    // the copilots through the whole pipeline (EEG -> DSP -> decoder -> copilot actor -> referee), on
+    // this session's adapted decoder, twice: a second run records beside the first
+    for run in [1, 2] {
+        let out = run_ok(aibmi().args([
+            "eval",
+            "copilot",
+            "--user",
+            "sim-eeg",
+            "--seed",
+            "3",
+            "--out",
+            a.to_str().unwrap(),
+            "--copilot",
+            "none",
+            "--copilot",
+            "bayes",
+            "--trials",
+            "8",
+            "--json",
+        ]));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+        assert_eq!(v["user"], "sim-eeg");
+        let results = v["results"].as_array().unwrap();
+        let names: Vec<&str> = results
+            .iter()
+            .map(|r| r["copilot"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["none", "bayes"]);
+        for r in results {
+            assert_eq!(r["trials"], 8);
+            assert!(r["hit_rate_per_min"].is_number(), "{r}");
+        }
+        for c in [1, 2] {
+            let rec = a.join("day1").join(format!("d1-eval{run}-copilot{c}.mcap"));
+            assert!(rec.exists(), "{}", rec.display());
+        }
+    }
     // the same seed again: byte-identical metrics
     short_session(&b, None);
     let (ja, jb) = (

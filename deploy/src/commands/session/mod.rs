@@ -155,7 +155,7 @@ impl<'a> Runner<'a> {
             self.simulated_closed_loop_s += result.simulated_s;
             self.closed_loop_wall_s += result.wall_s;
         }
-        self.bar.suspend(|| println!(
+        self.bar.suspend(|| eprintln!(
             "{:<26} {:>5} {:>4} trials  success {:>5.1} %  median time {}  ({:.0} s simulated in {:.1} s)",
             spec.name,
             arm,
@@ -189,7 +189,7 @@ impl<'a> Runner<'a> {
             .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
             .with_context(|| format!("training on {block}"))?;
         let chosen = &summary.folds[summary.chosen_fold - 1];
-        self.bar.suspend(|| println!(
+        self.bar.suspend(|| eprintln!(
             "trained on {block}: {} windows, chosen fold {} validation accuracy {:.1} % ({:.0} s)",
             summary.windows,
             summary.chosen_fold,
@@ -451,7 +451,7 @@ pub async fn copilot_blocks(
     let adapted = r.decoder_dir("d1-b03-center_out-day1");
     if adapted.join("decoder.toml").is_file() {
         r.bar
-            .suspend(|| println!("reusing the decoder in {}", adapted.display()));
+            .suspend(|| eprintln!("reusing the decoder in {}", adapted.display()));
         r.bar.inc(5);
     } else {
         let trained = r.day1_decoder().await?;
