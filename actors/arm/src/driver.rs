@@ -157,13 +157,10 @@ impl<B: ArmBackend> ArmDriver<B> {
                     }
                     return self.tick(now_s, dt);
                 }
-                // the driver's own flight goes through the same envelope as anyone's command
+                // the driver's own flight goes through the same limits as anyone's command
                 let speed = (d / dt).min(self.envelope.config().max_speed);
-                let mut flight = self.envelope.clone();
-                flight
-                    .command(now_s, [dx / d * speed, dy / d * speed])
-                    .map_err(|_| ArmError::NotFinite("flight"))?;
-                flight.velocity(now_s, xy, dt)
+                self.envelope
+                    .limit([dx / d * speed, dy / d * speed], xy, dt)
             }
             _ => self.envelope.velocity(now_s, xy, dt),
         };

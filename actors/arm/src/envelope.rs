@@ -90,15 +90,28 @@ impl Envelope {
 
     /// The velocity to apply from `now_s` for `dt` seconds with the end effector at `position`.
     pub fn velocity(&self, now_s: f64, position: Vec2, dt: f64) -> Limited {
+        let (commanded, stale) = match self.last {
+            Some((t, v)) if now_s - t <= self.cfg.deadman_s => (v, false),
+            Some(_) => ([0.0, 0.0], true),
+            None => ([0.0, 0.0], false),
+        };
+        let mut limited = self.limit(commanded, position, dt);
+        if stale {
+            limited.limits.insert(0, Limit::Deadman);
+        }
+        limited
+    }
+
+    /// `commanded` (m/s, finite) held to the speed limit and the workspace from `position` for `dt`
+    /// seconds: the part of the envelope that needs no command history (the driver's own flights use it).
+    pub fn limit(&self, commanded: Vec2, position: Vec2, dt: f64) -> Limited {
         let mut limits = Vec::new();
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 1e-3 };
-        let commanded = match self.last {
-            Some((t, v)) if now_s - t <= self.cfg.deadman_s => v,
-            Some(_) => {
-                limits.push(Limit::Deadman);
-                [0.0, 0.0]
-            }
-            None => [0.0, 0.0],
+        let commanded = if commanded[0].is_finite() && commanded[1].is_finite() {
+            commanded
+        } else {
+            limits.push(Limit::NotFinite);
+            [0.0, 0.0]
         };
         let ws = &self.cfg.workspace;
         let max = self.cfg.max_speed.max(0.0);

@@ -42,7 +42,8 @@ pub struct LossConfig {
     pub ent_coef: f64,
 }
 
-fn tensor2(v: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
+/// A [rows, cols] float tensor from row-major values.
+pub(super) fn tensor2(v: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(v, shape), device)
 }
 

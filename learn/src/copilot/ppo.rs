@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::env::{CursorEnv, EnvConfig};
 use super::gae::gae;
-use super::minibatch::{LossConfig, Rollout};
+use super::minibatch::{LossConfig, Rollout, tensor2};
 use super::net::{ActorCritic, OBS, States};
 
 /// PPO's constants (SPEC 8; where the paper and the authors' code differ, the field says which).
@@ -151,10 +151,6 @@ pub struct PpoOutcome {
     pub update_s: f64,
     /// Evaluations (s).
     pub eval_s: f64,
-}
-
-fn tensor2(v: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
-    Tensor::from_data(TensorData::new(v, shape), device)
 }
 
 fn floats<const D: usize>(t: Tensor<D>) -> Vec<f32> {
