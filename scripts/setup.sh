@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what AI-BMI needs on this machine beyond the Rust toolchain: the Python packages the test
-# fixtures and reference checks use (numpy, scipy, pyedflib, MNE, pylsl with its liblsl), and the
-# network-namespace tools the LSL test uses. Safe to run again: it only installs what is missing.
+# fixtures and reference checks use (numpy, scipy, pyedflib, MNE, pylsl with its liblsl), the
+# network-namespace tools the LSL test uses, and OpenCV with clang (the camera and vision
+# detector). Safe to run again: it only installs what is missing.
 set -euo pipefail
 
 log() { printf '[setup] %s\n' "$*" >&2; }
@@ -10,6 +11,10 @@ need_apt=()
 command -v unshare >/dev/null 2>&1 || need_apt+=(util-linux)
 command -v ip >/dev/null 2>&1 || need_apt+=(iproute2)
 command -v python3 >/dev/null 2>&1 || need_apt+=(python3 python3-pip)
+# OpenCV (the camera and the vision detector) and the clang the opencv crate generates its bindings with.
+[ -e /usr/include/opencv4/opencv2/core.hpp ] || need_apt+=(libopencv-dev)
+command -v clang >/dev/null 2>&1 || need_apt+=(clang)
+ls /usr/lib/llvm-*/lib/libclang.so* >/dev/null 2>&1 || need_apt+=(libclang-dev)
 if [ ${#need_apt[@]} -gt 0 ]; then
     log "installing system packages: ${need_apt[*]}"
     SUDO=""

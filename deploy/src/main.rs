@@ -74,6 +74,11 @@ enum Command {
         #[command(subcommand)]
         command: ExportCommand,
     },
+    /// The camera and the vision detector.
+    Vision {
+        #[command(subcommand)]
+        command: VisionCommand,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -199,6 +204,37 @@ enum ExportCommand {
 }
 
 #[derive(Subcommand, Debug)]
+enum VisionCommand {
+    /// The cubes and crosses in an image, in table coordinates (calibrated from its four markers).
+    Detect {
+        /// The image (PNG, JPEG; 1280 x 800 BGR as the camera gives).
+        #[arg(long)]
+        image: PathBuf,
+        /// The calibration file (four marked table points, TOML).
+        #[arg(long)]
+        calib: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// A rendered view of the simulated table, its calibration file, and the truth as JSON.
+    Render {
+        /// The image to write (PNG).
+        #[arg(long)]
+        out: PathBuf,
+        /// The calibration file to write.
+        #[arg(long)]
+        calib_out: PathBuf,
+        /// Seed (lighting, noise, the camera's mounting, a random layout).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// A random layout (the sequence task's) instead of the paired one.
+        #[arg(long)]
+        random: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
 enum BenchCommand {
     /// The DSP chain on 64 channels at 1 kHz, one core, beside scipy on the same data.
     Dsp {
@@ -226,6 +262,15 @@ enum BenchCommand {
         /// Ticks to time.
         #[arg(long, default_value_t = 20000)]
         ticks: usize,
+    },
+    /// The vision detector on random rendered scenes: objects found, position error, time per frame.
+    Vision {
+        /// Scenes.
+        #[arg(long, default_value_t = 200)]
+        scenes: usize,
+        /// Seed of the first scene.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// Closed-loop center-out blocks in lock-step, in simulated seconds per wall second.
     Loop {
@@ -365,6 +410,21 @@ async fn main() -> std::process::ExitCode {
         Command::Bench {
             command: BenchCommand::Dsp { seconds, no_scipy },
         } => commands::bench::dsp(seconds, !no_scipy),
+        Command::Bench {
+            command: BenchCommand::Vision { scenes, seed },
+        } => commands::vision::bench(scenes, seed),
+        Command::Vision {
+            command: VisionCommand::Detect { image, calib, json },
+        } => commands::vision::detect(&image, &calib, json),
+        Command::Vision {
+            command:
+                VisionCommand::Render {
+                    out,
+                    calib_out,
+                    seed,
+                    random,
+                },
+        } => commands::vision::render(&out, &calib_out, seed, random),
         Command::Bench {
             command: BenchCommand::Decoder { decoder, ticks },
         } => commands::bench_decoder::decoder(decoder.as_deref(), ticks),

@@ -17,7 +17,8 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActorEntry {
-    /// `amplifier`, `dsp`, `recorder`, `decoder`, `clda`, `referee` or `viz`.
+    /// `amplifier`, `dsp`, `recorder`, `decoder`, `clda`, `referee`, `viz`, `copilot`, `arm` or
+    /// `vision`.
     pub kind: String,
     /// Host that runs it in a multi-host deployment (default: the only host).
     #[serde(default)]
@@ -77,6 +78,10 @@ pub enum ActorConfig {
     Viz(aibmi_viz::VizConfig),
     /// The cursor copilot.
     Copilot(aibmi_copilot::CopilotConfig),
+    /// The robot arm driver.
+    Arm(aibmi_arm::ArmConfig),
+    /// The camera and vision detector.
+    Vision(aibmi_vision::VisionConfig),
 }
 
 impl ActorConfig {
@@ -98,11 +103,19 @@ impl ActorConfig {
             ActorConfig::Clda(_) => vec![keys::DECODER_OUTPUT, keys::TASK_STATE],
             ActorConfig::Referee(r) => match (&r.task, r.velocity_from) {
                 (aibmi_referee::TaskConfig::OpenLoop(_), _) => vec![keys::EEG_RAW, keys::EEG_END],
+                (t, _) if t.is_robot() => vec![
+                    keys::DECODER_OUTPUT,
+                    keys::ARM_STATUS,
+                    keys::VISION_DETECTIONS,
+                ],
                 (_, aibmi_referee::VelocityFrom::Decoder) => vec![keys::DECODER_OUTPUT],
                 (_, aibmi_referee::VelocityFrom::Copilot) => vec![keys::COPILOT_OUTPUT],
             },
             // the task state is optional (it marks trial starts): without it the LSTM never resets
             ActorConfig::Copilot(_) => vec![keys::DECODER_OUTPUT],
+            ActorConfig::Arm(_) => vec![keys::ARM_COMMAND],
+            // the table's truth only in simulation; a real camera needs none
+            ActorConfig::Vision(_) => vec![keys::ARM_STATUS],
         }
     }
 
@@ -120,9 +133,14 @@ impl ActorConfig {
             ActorConfig::Recorder(_) => vec![],
             ActorConfig::Decoder(_) => vec![keys::DECODER_OUTPUT],
             ActorConfig::Clda(_) => vec![keys::CLDA_PARAMS],
+            ActorConfig::Referee(r) if r.task.is_robot() => {
+                vec![keys::ARM_COMMAND, keys::TASK_STATE]
+            }
             ActorConfig::Referee(_) => vec![keys::TASK_STATE],
             ActorConfig::Viz(_) => vec![],
             ActorConfig::Copilot(_) => vec![keys::COPILOT_OUTPUT],
+            ActorConfig::Arm(_) => vec![keys::ARM_STATUS, keys::SIM_WORLD],
+            ActorConfig::Vision(_) => vec![keys::VISION_DETECTIONS, keys::VISION_FRAME],
         }
     }
 }
@@ -179,8 +197,18 @@ impl Manifest {
                     entry.config.clone(),
                     Some(aibmi_copilot::CopilotConfig::default()),
                 )?),
+                "arm" => ActorConfig::Arm(typed(
+                    name,
+                    entry.config.clone(),
+                    Some(aibmi_arm::ArmConfig::default()),
+                )?),
+                "vision" => ActorConfig::Vision(typed(
+                    name,
+                    entry.config.clone(),
+                    Some(aibmi_vision::VisionConfig::default()),
+                )?),
                 other => bail!(
-                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee, viz, copilot)"
+                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee, viz, copilot, arm, vision)"
                 ),
             };
             if let Some(host) = &entry.host

@@ -174,6 +174,11 @@ pub fn decode_any(bytes: &[u8]) -> Result<Envelope<AnyMessage>, DecodeError> {
         Kind::DecoderParams => AnyMessage::DecoderParams(decode_body(bytes)?),
         Kind::TaskState => AnyMessage::TaskState(decode_body(bytes)?),
         Kind::CopilotOutput => AnyMessage::CopilotOutput(decode_body(bytes)?),
+        Kind::ArmCommand => AnyMessage::ArmCommand(decode_body(bytes)?),
+        Kind::ArmStatus => AnyMessage::ArmStatus(decode_body(bytes)?),
+        Kind::SimWorld => AnyMessage::SimWorld(decode_body(bytes)?),
+        Kind::Detections => AnyMessage::Detections(decode_body(bytes)?),
+        Kind::CameraFrame => AnyMessage::CameraFrame(decode_body(bytes)?),
     };
     Ok(Envelope { header, body })
 }

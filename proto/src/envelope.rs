@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the wire schema. Bump it whenever a message's fields or the header layout change; receivers
 /// reject any other version with [`crate::DecodeError::WrongVersion`].
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// Magic bytes that start every encoded message, so that stray bytes are told apart from a message of a
 /// different version.
@@ -46,11 +46,21 @@ pub enum Kind {
     TaskState = 13,
     /// [`crate::CopilotOutput`]: the copilot's charges and the blended velocity for one tick.
     CopilotOutput = 14,
+    /// [`crate::ArmCommand`]: the robot referee's command to the arm driver.
+    ArmCommand = 15,
+    /// [`crate::ArmStatus`]: the arm after a tick.
+    ArmStatus = 16,
+    /// [`crate::SimWorld`]: the simulated table's truth (for the rendered camera).
+    SimWorld = 17,
+    /// [`crate::Detections`]: what vision tracks.
+    Detections = 18,
+    /// [`crate::CameraFrame`]: a JPEG frame for the viewer.
+    CameraFrame = 19,
 }
 
 impl Kind {
     /// Every kind, in tag order.
-    pub const ALL: [Kind; 14] = [
+    pub const ALL: [Kind; 19] = [
         Kind::StreamInfo,
         Kind::RawChunk,
         Kind::DspInfo,
@@ -65,6 +75,11 @@ impl Kind {
         Kind::DecoderParams,
         Kind::TaskState,
         Kind::CopilotOutput,
+        Kind::ArmCommand,
+        Kind::ArmStatus,
+        Kind::SimWorld,
+        Kind::Detections,
+        Kind::CameraFrame,
     ];
 
     /// The kind with this tag, if any.
@@ -89,6 +104,11 @@ impl Kind {
             Kind::DecoderParams => "aibmi.DecoderParams",
             Kind::TaskState => "aibmi.TaskState",
             Kind::CopilotOutput => "aibmi.CopilotOutput",
+            Kind::ArmCommand => "aibmi.ArmCommand",
+            Kind::ArmStatus => "aibmi.ArmStatus",
+            Kind::SimWorld => "aibmi.SimWorld",
+            Kind::Detections => "aibmi.Detections",
+            Kind::CameraFrame => "aibmi.CameraFrame",
         }
     }
 }

@@ -23,7 +23,7 @@ impl Qos {
         block: true,
         express: true,
     };
-    /// Previews (none yet): newest wins, drop under congestion.
+    /// Previews (camera frames for the viewer): newest wins, drop under congestion.
     pub const BEST_EFFORT: Qos = Qos {
         block: false,
         express: false,
@@ -160,8 +160,44 @@ pub const COPILOT_OUTPUT: Topic = Topic {
     per_actor: false,
 };
 
+/// The robot referee's command to the arm driver, one per tick.
+pub const ARM_COMMAND: Topic = Topic {
+    suffix: "arm/command",
+    kind: Kind::ArmCommand,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+/// The arm after each tick.
+pub const ARM_STATUS: Topic = Topic {
+    suffix: "arm/status",
+    kind: Kind::ArmStatus,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+/// The simulated table's truth after each tick (simulation only).
+pub const SIM_WORLD: Topic = Topic {
+    suffix: "sim/world",
+    kind: Kind::SimWorld,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+/// What vision tracks, one per tick.
+pub const VISION_DETECTIONS: Topic = Topic {
+    suffix: "vision/detections",
+    kind: Kind::Detections,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
+/// Camera frames for the viewer: newest wins.
+pub const VISION_FRAME: Topic = Topic {
+    suffix: "vision/frame",
+    kind: Kind::CameraFrame,
+    qos: Qos::BEST_EFFORT,
+    per_actor: false,
+};
+
 /// Every data topic above (liveliness keys are not topics).
-pub const ALL_TOPICS: [Topic; 16] = [
+pub const ALL_TOPICS: [Topic; 21] = [
     EEG_RAW,
     EEG_INFO,
     EEG_END,
@@ -178,6 +214,11 @@ pub const ALL_TOPICS: [Topic; 16] = [
     CLDA_PARAMS,
     TASK_STATE,
     COPILOT_OUTPUT,
+    ARM_COMMAND,
+    ARM_STATUS,
+    SIM_WORLD,
+    VISION_DETECTIONS,
+    VISION_FRAME,
 ];
 
 /// The topic with this key suffix, if any (`status/rejections/dsp` -> the rejections topic).

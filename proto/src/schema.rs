@@ -17,6 +17,7 @@ pub fn describe(kind: Kind) -> String {
         .trace_simple_type::<ChannelKind>()
         .and_then(|_| tracer.trace_simple_type::<GapReason>())
         .and_then(|_| tracer.trace_simple_type::<ActorEventKind>())
+        .and_then(|_| tracer.trace_simple_type::<ArmAction>())
         .map(|_| ());
     let traced = enums.and_then(|()| match kind {
         Kind::StreamInfo => tracer.trace_simple_type::<StreamInfo>().map(|_| ()),
@@ -33,6 +34,11 @@ pub fn describe(kind: Kind) -> String {
         Kind::DecoderParams => tracer.trace_simple_type::<DecoderParams>().map(|_| ()),
         Kind::TaskState => tracer.trace_simple_type::<TaskState>().map(|_| ()),
         Kind::CopilotOutput => tracer.trace_simple_type::<CopilotOutput>().map(|_| ()),
+        Kind::ArmCommand => tracer.trace_simple_type::<ArmCommand>().map(|_| ()),
+        Kind::ArmStatus => tracer.trace_simple_type::<ArmStatus>().map(|_| ()),
+        Kind::SimWorld => tracer.trace_simple_type::<SimWorld>().map(|_| ()),
+        Kind::Detections => tracer.trace_simple_type::<Detections>().map(|_| ()),
+        Kind::CameraFrame => tracer.trace_simple_type::<CameraFrame>().map(|_| ()),
     });
     let registry = traced
         .and_then(|()| tracer.registry())

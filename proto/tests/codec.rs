@@ -135,7 +135,7 @@ fn golden_bytes_of_a_raw_chunk_do_not_drift() {
     let bytes = encode(&h, &body).unwrap();
     let expected: Vec<u8> = [
         b"AIBM".as_slice(),
-        &[2, 0],                  // version 2
+        &[3, 0],                  // version 3
         &[2],                     // kind RawChunk
         &1000u64.to_le_bytes(),   // sample index
         &0x0102u64.to_le_bytes(), // wall time
@@ -469,9 +469,98 @@ fn golden_bytes_of_every_kind_do_not_drift() {
             )
             .unwrap(),
         ),
+        (
+            Kind::ArmCommand,
+            encode(
+                &h(Kind::ArmCommand),
+                &ArmCommand {
+                    end_sample: 50,
+                    velocity: [0.5, 0.0],
+                    action: ArmAction::Pick([0.5, 0.25]),
+                    eligible: vec![[0.5, 0.25]],
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::ArmStatus,
+            encode(
+                &h(Kind::ArmStatus),
+                &ArmStatus {
+                    end_sample: 50,
+                    position: [0.5, 0.0, 0.25],
+                    velocity: [0.0, 0.5],
+                    gripper_closed: true,
+                    holding: true,
+                    busy: false,
+                    limits: 4,
+                    refused: Some("x".into()),
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::SimWorld,
+            encode(
+                &h(Kind::SimWorld),
+                &SimWorld {
+                    end_sample: 50,
+                    objects: vec![WorldObject {
+                        class: 1,
+                        colour: 5,
+                        position: [0.5, 0.25],
+                        lift: 0.0,
+                    }],
+                    ee: [0.5, 0.0, 0.25],
+                    gripper_closed: false,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::Detections,
+            encode(
+                &h(Kind::Detections),
+                &Detections {
+                    end_sample: 50,
+                    fresh: true,
+                    detector: "c".into(),
+                    objects: vec![TrackedObject {
+                        class: 0,
+                        colour: 2,
+                        position: [0.5, 0.25],
+                        seen: true,
+                        held: false,
+                        origin: None,
+                        on: Some(0),
+                    }],
+                    boxes: vec![DetectionBox {
+                        class: 0,
+                        colour: 2,
+                        centre: [1.0, 2.0],
+                        size: [3.0, 4.0],
+                    }],
+                    detect_ms: 1.5,
+                },
+            )
+            .unwrap(),
+        ),
+        (
+            Kind::CameraFrame,
+            encode(
+                &h(Kind::CameraFrame),
+                &CameraFrame {
+                    end_sample: 50,
+                    width: 1280,
+                    height: 800,
+                    jpeg: vec![0xff, 0xd8, 0xff, 0xd9],
+                },
+            )
+            .unwrap(),
+        ),
     ];
     let hex = |b: &[u8]| b.iter().map(|x| format!("{x:02x}")).collect::<String>();
-    let golden: [(Kind, &str); 14] = GOLDEN;
+    let golden: [(Kind, &str); 19] = GOLDEN;
     for ((kind, bytes), (gkind, ghex)) in encoded.iter().zip(golden) {
         assert_eq!(*kind, gkind);
         assert_eq!(
@@ -483,7 +572,7 @@ fn golden_bytes_of_every_kind_do_not_drift() {
     }
 }
 
-const GOLDEN: [(Kind, &str); 14] = [
+const GOLDEN: [(Kind, &str); 19] = [
     (Kind::StreamInfo, "01730000000000408f400102433300027556"),
     (Kind::RawChunk, "0701010000003f"),
     (
@@ -513,4 +602,21 @@ const GOLDEN: [(Kind, &str); 14] = [
         Kind::CopilotOutput,
         "32000000000000e03f0000000000000000000000000000d03f0000000000000000000000000000f03f0000000000000000000000000000e03f000000000000000001666666666666e63f000000000000000001000000000000f03f0109",
     ),
+    (
+        Kind::ArmCommand,
+        "32000000000000e03f000000000000000001000000000000e03f000000000000d03f01000000000000e03f000000000000d03f",
+    ),
+    (
+        Kind::ArmStatus,
+        "32000000000000e03f0000000000000000000000000000d03f0000000000000000000000000000e03f01010004010178",
+    ),
+    (
+        Kind::SimWorld,
+        "32010105000000000000e03f000000000000d03f0000000000000000000000000000e03f0000000000000000000000000000d03f00",
+    ),
+    (
+        Kind::Detections,
+        "32010163010002000000000000e03f000000000000d03f01000001000100020000803f0000004000004040000080400000c03f",
+    ),
+    (Kind::CameraFrame, "32fb0005fb200304ffd8ffd9"),
 ];

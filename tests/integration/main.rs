@@ -12,6 +12,8 @@ mod export;
 mod fault_injection;
 mod kf_reference;
 mod lsl;
+mod robot;
+mod robot_actors;
 mod session;
 mod support;
 mod train_recording;

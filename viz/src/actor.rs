@@ -10,6 +10,8 @@ use aibmi_runtime::{
 };
 
 use crate::eeg::EegPicker;
+use crate::robot::RobotView;
+use crate::robot_feed::RobotFeed;
 use crate::screen::ScreenTracker;
 use crate::{RerunTarget, VizConfig, VizLogger};
 
@@ -25,6 +27,9 @@ pub struct VizNode {
     last_sample: u64,
     ends: EndWatch,
     part: u32,
+    robot: RobotFeed,
+    view: RobotView,
+    workspace: Vec<[f64; 2]>,
 }
 
 impl VizNode {
@@ -49,6 +54,9 @@ impl VizNode {
                 last_sample: 0,
                 ends: EndWatch::new(config.end_topics.clone(), END_GRACE),
                 part,
+                robot: RobotFeed::default(),
+                view: RobotView::new(),
+                workspace: aibmi_arm::Polygon::spec().vertices().to_vec(),
                 config: config.clone(),
             }) as Box<dyn Node>)
         })
@@ -65,6 +73,9 @@ impl Node for VizNode {
             keys::DECODER_OUTPUT,
             keys::CLDA_PARAMS,
             keys::TASK_STATE,
+            keys::SIM_WORLD,
+            keys::VISION_DETECTIONS,
+            keys::VISION_FRAME,
         ])
     }
 
@@ -97,6 +108,22 @@ impl Node for VizNode {
                 }
             }
             AnyMessage::DecoderOutput(o) => self.logger.decoder(o),
+            AnyMessage::SimWorld(w) => {
+                let scene = self.robot.scene_of_world(w, &self.workspace);
+                self.logger.robot(w.end_sample, &mut self.view, &scene);
+            }
+            AnyMessage::Detections(d) => {
+                if let Some(boxes) = self.robot.detections(d) {
+                    self.logger.detections(d.end_sample, &boxes);
+                }
+            }
+            AnyMessage::CameraFrame(f) => {
+                let rescaled = self.robot.frame(f);
+                self.logger.camera(f.end_sample, f.jpeg.clone());
+                if let Some(boxes) = rescaled {
+                    self.logger.detections(f.end_sample, &boxes);
+                }
+            }
             AnyMessage::DecoderParams(p) => self.logger.params(self.last_sample, p),
             AnyMessage::EndOfStream(_) if self.ends.seen(input.topic.suffix) => {
                 return Ok(Flow::Done);

@@ -6,7 +6,12 @@
 //!   applied, trial events) from the referee's [`aibmi_proto::TaskState`].
 //! - [`eeg`]: which raw channels are shown and how they are thinned out.
 //! - [`paths`]: the entity paths, in one place.
-//! - [`logger`]: the only module that speaks rerun's archetypes.
+//! - [`logger`]: the only module that speaks rerun's archetypes for the session (screen, EEG,
+//!   decoder, Kalman filter).
+//! - [`panda`]: the Franka Panda's kinematics (forward, and inverse with the gripper down), pure.
+//! - [`robot`]: the only module that logs the robot scene (arm, gripper, blocks, crosses, workspace,
+//!   the scene camera and its detections).
+//! - [`robot_feed`]: the arm's, the simulated table's and vision's messages as that view's scene.
 //! - [`target`]: where the log goes (spawn, connect, save).
 //! - [`rrd`]: reads a `.rrd` back (what entities it holds), for tests and `aibmi viz inspect`.
 //! - [`actor`]: the runtime shell.
@@ -16,7 +21,10 @@ pub mod actor;
 pub mod config;
 pub mod eeg;
 pub mod logger;
+pub mod panda;
 pub mod paths;
+pub mod robot;
+pub mod robot_feed;
 pub mod rrd;
 pub mod screen;
 pub mod target;

@@ -7,6 +7,7 @@ use rerun::{RecordingStream, TimeColumn};
 
 use crate::eeg::ChannelSeries;
 use crate::paths;
+use crate::robot::{Detection2D, RobotScene, RobotView};
 use crate::screen::ScreenFrame;
 
 /// The timeline every entity is on: the amplifier's sample index.
@@ -204,6 +205,27 @@ impl VizLogger {
             paths::EVENTS,
             &rerun::TextLog::new(format!("CLDA parameters version {}", p.version)),
         );
+        self.check(r);
+    }
+
+    /// The robot scene at `sample` (the arm solved for its end effector, blocks, crosses).
+    pub fn robot(&mut self, sample: u64, view: &mut RobotView, scene: &RobotScene) {
+        self.at(sample);
+        let r = view.log(&self.rec, scene);
+        self.check(r);
+    }
+
+    /// A fresh frame's detection boxes (in the camera panel's pixels).
+    pub fn detections(&mut self, sample: u64, boxes: &[Detection2D]) {
+        self.at(sample);
+        let r = crate::robot::log_detections(&self.rec, boxes);
+        self.check(r);
+    }
+
+    /// A camera frame (JPEG).
+    pub fn camera(&mut self, sample: u64, jpeg: Vec<u8>) {
+        self.at(sample);
+        let r = crate::robot::log_camera_jpeg(&self.rec, jpeg);
         self.check(r);
     }
 

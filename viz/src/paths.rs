@@ -31,6 +31,22 @@ pub const KF_GAIN: &str = "kf/gain";
 pub const KF_GAIN_NORM: &str = "kf/gain_norm";
 /// Trial and block events.
 pub const EVENTS: &str = "events";
+/// The robot scene's root (its view coordinates: right handed, z up; metres in the arm's base frame).
+pub const ROBOT: &str = "robot";
+/// The Panda's kinematic chain (links as a line strip, joints as points).
+pub const ROBOT_ARM: &str = "robot/arm";
+/// The fingertip (TCP), labelled with the gripper's state.
+pub const ROBOT_EE: &str = "robot/ee";
+/// The blocks (cubes).
+pub const ROBOT_BLOCKS: &str = "robot/blocks";
+/// The crosses blocks are placed on (flat crosses on the table).
+pub const ROBOT_CROSSES: &str = "robot/crosses";
+/// The workspace polygon on the table (static; logged again when it changes).
+pub const ROBOT_WORKSPACE: &str = "robot/workspace";
+/// The scene camera's RGB image.
+pub const CAMERA_IMAGE: &str = "robot/camera/image";
+/// The detections in the camera image (pixel boxes).
+pub const CAMERA_DETECTIONS: &str = "robot/camera/detections";
 
 /// The CNN's output classes, in order (SPEC 3: the actions left, right, up, down).
 pub const CLASS_NAMES: [&str; 4] = ["left", "right", "up", "down"];

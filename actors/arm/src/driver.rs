@@ -24,6 +24,8 @@ pub struct ArmState {
     pub gripper: Gripper,
     /// A grasp motion (lower, close or open, rise) is running; it ignores velocity commands.
     pub busy: bool,
+    /// The gripper holds a block (a grasp that closed on one; a grasp over nothing opens again).
+    pub holding: bool,
 }
 
 /// Why an arm command failed.
@@ -51,12 +53,26 @@ pub trait ArmBackend {
     fn grasp(&mut self) -> Result<(), ArmError>;
     /// Start a release motion here: lower, open, rise.
     fn release(&mut self) -> Result<(), ArmError>;
+    /// Put the arm at `home` and the blocks at `blocks` at once, if this backend can (a simulation);
+    /// `Ok(false)`: it cannot, the driver flies home and a person resets the table.
+    fn reset(&mut self, home: [f64; 3], blocks: &[Vec2]) -> Result<bool, ArmError> {
+        let _ = (home, blocks);
+        Ok(false)
+    }
+}
+
+/// What follows a flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Then {
+    Pick,
+    Place,
+    Nothing,
 }
 
 /// A pick or a place the driver is carrying out.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Task {
-    Fly { to: Vec2, pick: bool },
+    Fly { to: Vec2, then: Then },
     Grasping,
 }
 
@@ -103,16 +119,40 @@ impl<B: ArmBackend> ArmDriver<B> {
 
     /// Pick at `at` (fly there, then grasp).
     pub fn pick(&mut self, at: Vec2) -> Result<(), ArmError> {
-        self.start(at, true)
+        self.start(at, Then::Pick)
     }
 
     /// Place at `at` (fly there, then release).
     pub fn place(&mut self, at: Vec2) -> Result<(), ArmError> {
-        self.start(at, false)
+        self.start(at, Then::Place)
     }
 
-    fn start(&mut self, at: Vec2, pick: bool) -> Result<(), ArmError> {
-        let what = if pick { "pick" } else { "place" };
+    /// The reset between trials: the backend puts arm and blocks back at once if it can (simulation);
+    /// otherwise the arm flies home through the envelope and the operator resets the table.
+    pub fn reset(&mut self, home: [f64; 3], blocks: &[Vec2]) -> Result<(), ArmError> {
+        if home
+            .iter()
+            .chain(blocks.iter().flatten())
+            .any(|v| !v.is_finite())
+        {
+            return Err(ArmError::NotFinite("reset"));
+        }
+        if self.busy() {
+            return Err(ArmError::Busy("reset"));
+        }
+        self.envelope.stop();
+        if self.backend.reset(home, blocks)? {
+            return Ok(());
+        }
+        self.start([home[0], home[1]], Then::Nothing)
+    }
+
+    fn start(&mut self, at: Vec2, then: Then) -> Result<(), ArmError> {
+        let what = match then {
+            Then::Pick => "pick",
+            Then::Place => "place",
+            Then::Nothing => "reset",
+        };
         if !(at[0].is_finite() && at[1].is_finite()) {
             return Err(ArmError::NotFinite(what));
         }
@@ -120,7 +160,7 @@ impl<B: ArmBackend> ArmDriver<B> {
             return Err(ArmError::Busy(what));
         }
         let to = self.envelope.config().workspace.clamp(at);
-        self.task = Some(Task::Fly { to, pick });
+        self.task = Some(Task::Fly { to, then });
         Ok(())
     }
 
@@ -144,16 +184,16 @@ impl<B: ArmBackend> ArmDriver<B> {
             self.task = None;
         }
         let limited = match self.task {
-            Some(Task::Fly { to, pick }) => {
+            Some(Task::Fly { to, then }) => {
                 let (dx, dy) = (to[0] - xy[0], to[1] - xy[1]);
                 let d = dx.hypot(dy);
                 if d < 1e-4 {
                     self.task = Some(Task::Grasping);
                     self.envelope.stop();
-                    if pick {
-                        self.backend.grasp()?;
-                    } else {
-                        self.backend.release()?;
+                    match then {
+                        Then::Pick => self.backend.grasp()?,
+                        Then::Place => self.backend.release()?,
+                        Then::Nothing => {}
                     }
                     return self.tick(now_s, dt);
                 }

@@ -3,16 +3,26 @@
 //! envelope let through: a 2-D endpoint velocity inside the workspace polygon ([`workspace`]), at most
 //! 5 cm/s, a height on the z law ([`zlaw`]), and a stop when commands go stale (the deadman).
 //!
-//! Everything here is plain logic with no Zenoh or ractor; the actor shell comes on top.
+//! Everything but [`actor`] is plain logic with no Zenoh or ractor; [`actor`] is the shell: commands in
+//! over Zenoh, the arm's status (and the simulated table's truth) out.
 
+pub mod actor;
+pub mod config;
 pub mod driver;
 pub mod envelope;
+#[cfg(feature = "franka")]
+pub mod franka;
+pub mod layout;
+mod real;
 pub mod sim;
 pub mod workspace;
 pub mod zlaw;
 
+pub use actor::ArmNode;
+pub use config::{ArmConfig, BackendKind};
 pub use driver::{ArmBackend, ArmDriver, ArmState, Gripper};
 pub use envelope::{Envelope, EnvelopeConfig, Limit, Limited};
+pub use layout::Layout;
 pub use workspace::Polygon;
 
 /// A point or a velocity on the table plane (m, m/s; robot base frame).

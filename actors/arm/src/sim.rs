@@ -29,7 +29,7 @@ impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
             loop_hz: 1000.0,
-            grasp_radius: 0.015,
+            grasp_radius: 0.02,
             z_grasp: -0.045,
             z_speed: 0.05,
             gripper_s: 0.5,
@@ -84,6 +84,14 @@ impl SimPanda {
     /// The block in the gripper.
     pub fn held(&self) -> Option<usize> {
         self.held
+    }
+
+    /// How high a held block's bottom is above where it was lifted from (m): 0 when none is held.
+    pub fn lift(&self) -> f64 {
+        match self.held {
+            Some(_) => (self.position[2] - self.cfg.z_grasp).max(0.0),
+            None => 0.0,
+        }
     }
 
     fn substep(&mut self, velocity: Vec2, z_to: f64, h: f64, left: f64) {
@@ -179,6 +187,7 @@ impl ArmBackend for SimPanda {
             position: self.position,
             gripper: self.gripper,
             busy: self.motion.is_some(),
+            holding: self.held.is_some(),
         }
     }
 
@@ -198,6 +207,15 @@ impl ArmBackend for SimPanda {
 
     fn release(&mut self) -> Result<(), ArmError> {
         self.begin(false)
+    }
+
+    fn reset(&mut self, home: [f64; 3], blocks: &[Vec2]) -> Result<bool, ArmError> {
+        self.position = home;
+        self.gripper = Gripper::Open;
+        self.held = None;
+        self.motion = None;
+        self.blocks = blocks.to_vec();
+        Ok(true)
     }
 }
 

@@ -80,11 +80,32 @@ impl Polygon {
         })
     }
 
+    /// The smallest and largest corner coordinates (the bounding box).
+    pub fn bounds(&self) -> (Vec2, Vec2) {
+        let v = &self.vertices;
+        let fold =
+            |f: fn(f64, f64) -> f64, i: usize, init: f64| v.iter().map(|p| p[i]).fold(init, f);
+        (
+            [fold(f64::min, 0, f64::MAX), fold(f64::min, 1, f64::MAX)],
+            [fold(f64::max, 0, f64::MIN), fold(f64::max, 1, f64::MIN)],
+        )
+    }
+
+    /// Distance from `p` to the nearest point of the boundary (m).
+    pub fn edge_distance(&self, p: Vec2) -> f64 {
+        let q = self.nearest_on_boundary(p);
+        (p[0] - q[0]).hypot(p[1] - q[1])
+    }
+
     /// The point of the polygon nearest to `p` (`p` itself when inside).
     pub fn clamp(&self, p: Vec2) -> Vec2 {
         if self.contains(p, 0.0) {
             return p;
         }
+        self.nearest_on_boundary(p)
+    }
+
+    fn nearest_on_boundary(&self, p: Vec2) -> Vec2 {
         let n = self.vertices.len();
         let mut best = self.vertices[0];
         let mut best_d = f64::INFINITY;

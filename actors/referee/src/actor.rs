@@ -3,7 +3,6 @@
 //! tick's screen goes out on `task/state`; finished trials are appended to a JSON-lines file as they end,
 //! so a crash loses none.
 
-use std::io::Write;
 use std::sync::Arc;
 
 use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, EEG_END, EEG_RAW, TASK_STATE};
@@ -14,16 +13,18 @@ use crate::center_out::CenterOut;
 use crate::config::{RefereeConfig, TaskConfig, VelocityFrom};
 use crate::decorrelated::Decorrelated;
 use crate::open_loop::OpenLoop;
+use crate::robot_actor::RobotRefereeNode;
 use crate::task::{Adaptation, Task, Tick};
+use crate::trial_file::TrialFile;
 
-/// Builds the task of `config`.
-pub fn build_task(config: &RefereeConfig) -> Box<dyn Task> {
+/// Builds the cursor task of `config` (the robot tasks run in [`crate::robot_actor`]).
+pub fn build_task(config: &RefereeConfig) -> Result<Box<dyn Task>, String> {
     let adaptation = Adaptation {
         enabled: config.adapt,
         after_s: config.adapt_after_s,
     };
     let tick_samples = (config.tick_s * config.raw_rate_hz).round() as u64;
-    match &config.task {
+    Ok(match &config.task {
         TaskConfig::OpenLoop(c) => Box::new(OpenLoop::new(c, config.raw_rate_hz, config.seed)),
         TaskConfig::Decorrelated(c) => Box::new(Decorrelated::new(
             c,
@@ -39,7 +40,13 @@ pub fn build_task(config: &RefereeConfig) -> Box<dyn Task> {
             tick_samples,
             config.seed,
         )),
-    }
+        TaskConfig::RobotPaired(_) | TaskConfig::RobotSequence(_) => {
+            return Err(format!(
+                "{} is a robot task: RobotRefereeNode runs it",
+                config.task.name()
+            ));
+        }
+    })
 }
 
 /// The referee node.
@@ -48,54 +55,39 @@ pub struct RefereeNode {
     config: RefereeConfig,
     task: Box<dyn Task>,
     open_loop: bool,
-    /// Trial records already written.
-    written: usize,
-    file: Option<std::fs::File>,
+    file: TrialFile,
     last_tick: u64,
 }
 
 impl RefereeNode {
     /// A referee for `config`; the trial file is created (truncated) now.
     pub fn new(name: &str, config: &RefereeConfig) -> Result<RefereeNode, String> {
-        let file = match &config.trials_path {
-            Some(p) => {
-                if let Some(dir) = p.parent() {
-                    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-                }
-                Some(std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?)
-            }
-            None => None,
-        };
+        let file = TrialFile::create(config.trials_path.as_deref())?;
         Ok(RefereeNode {
             name: name.to_string(),
             open_loop: matches!(config.task, TaskConfig::OpenLoop(_)),
-            task: build_task(config),
+            task: build_task(config)?,
             config: config.clone(),
-            written: 0,
             file,
             last_tick: 0,
         })
     }
 
-    /// Factory for the runtime. A restarted referee starts its block over (its trial file too).
+    /// Factory for the runtime: the cursor tasks' referee, or the robot tasks' ([`RobotRefereeNode`]).
+    /// A restarted referee starts its block over (its trial file too).
     pub fn factory(config: RefereeConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
+            if config.task.is_robot() {
+                return Ok(Box::new(RobotRefereeNode::new(&ctx.name, &config)?) as Box<dyn Node>);
+            }
             Ok(Box::new(RefereeNode::new(&ctx.name, &config)?) as Box<dyn Node>)
         })
     }
 
     fn write_new_records(&mut self) -> Result<(), NodeError> {
-        let records = self.task.records();
-        if let Some(f) = self.file.as_mut() {
-            for r in &records[self.written..] {
-                let line = serde_json::to_string(r).map_err(|e| NodeError::Fatal(e.to_string()))?;
-                writeln!(f, "{line}").map_err(|e| NodeError::Fatal(format!("trial file: {e}")))?;
-            }
-            f.flush()
-                .map_err(|e| NodeError::Fatal(format!("trial file: {e}")))?;
-        }
-        self.written = records.len();
-        Ok(())
+        self.file
+            .append(self.task.records())
+            .map_err(NodeError::Fatal)
     }
 
     fn tick(&mut self, tick: Tick, out: &mut Outbox) -> Result<TaskState, NodeError> {

@@ -100,6 +100,10 @@ pub enum TaskConfig {
     Decorrelated(DecorrelatedConfig),
     /// Center-out 8.
     CenterOut(CenterOutConfig),
+    /// Robot arm, paired pick-and-place.
+    RobotPaired(crate::robot::RobotTaskConfig),
+    /// Robot arm, sequence pick-and-place.
+    RobotSequence(crate::robot::RobotTaskConfig),
 }
 
 impl Default for TaskConfig {
@@ -115,7 +119,17 @@ impl TaskConfig {
             TaskConfig::OpenLoop(_) => "open_loop",
             TaskConfig::Decorrelated(_) => "decorrelated",
             TaskConfig::CenterOut(_) => "center_out",
+            TaskConfig::RobotPaired(_) => "robot_paired",
+            TaskConfig::RobotSequence(_) => "robot_sequence",
         }
+    }
+
+    /// A robot arm task.
+    pub fn is_robot(&self) -> bool {
+        matches!(
+            self,
+            TaskConfig::RobotPaired(_) | TaskConfig::RobotSequence(_)
+        )
     }
 }
 

@@ -16,9 +16,12 @@ pub mod difficulty;
 pub mod geometry;
 pub mod metrics;
 pub mod open_loop;
+pub mod robot;
+pub mod robot_actor;
 pub mod schedule;
 pub mod task;
 pub mod trial;
+pub mod trial_file;
 
 pub use config::{
     CenterOutConfig, DecorrelatedConfig, OpenLoopConfig, RefereeConfig, TaskConfig, VelocityFrom,

@@ -15,6 +15,7 @@ pub mod run;
 pub mod session;
 pub mod train;
 pub mod train_copilot;
+pub mod vision;
 pub mod viz;
 
 /// A file of the repository (`rel` from its root): under the current directory when the command runs

@@ -20,6 +20,8 @@ pub(crate) fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64
         ActorConfig::Referee(c) => aibmi_referee::actor::RefereeNode::factory(c.clone()),
         ActorConfig::Viz(c) => aibmi_viz::VizNode::factory(c.clone()),
         ActorConfig::Copilot(c) => aibmi_copilot::actor::CopilotNode::factory(c.clone()),
+        ActorConfig::Arm(c) => aibmi_arm::ArmNode::factory(c.clone()),
+        ActorConfig::Vision(c) => aibmi_vision::VisionNode::factory(c.clone()),
     };
     NodeSpec {
         name: name.to_owned(),

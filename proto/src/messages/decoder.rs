@@ -106,6 +106,10 @@ pub mod task_kind {
     pub const DECORRELATED: u8 = 1;
     /// Center-out 8.
     pub const CENTER_OUT: u8 = 2;
+    /// Robot arm, paired pick-and-place (the cursor is the end effector on the operator's view).
+    pub const ROBOT_PAIRED: u8 = 3;
+    /// Robot arm, sequence pick-and-place.
+    pub const ROBOT_SEQUENCE: u8 = 4;
 }
 
 /// What the task referee shows and expects on one tick (published after the tick's move): what is on
@@ -149,7 +153,7 @@ impl Message for TaskState {
         if self.prompted.is_some_and(|p| p > 3) {
             return Err(format!("prompted action {:?} out of range", self.prompted));
         }
-        if self.task > task_kind::CENTER_OUT {
+        if self.task > task_kind::ROBOT_SEQUENCE {
             return Err(format!("unknown task kind {}", self.task));
         }
         if !(self.target_diameter.is_finite() && self.target_diameter >= 0.0) {

@@ -5,12 +5,17 @@ mod copilot;
 mod decoder;
 mod dsp;
 mod eeg;
+mod robot;
 
 pub use control::{ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport};
 pub use copilot::CopilotOutput;
 pub use decoder::{DecoderOutput, DecoderParams, TaskState, task_kind};
 pub use dsp::{Artefacts, DspInfo, EegWindow, GapReason, StreamGap};
 pub use eeg::{ChannelInfo, ChannelKind, RawChunk, StreamInfo};
+pub use robot::{
+    ArmAction, ArmCommand, ArmStatus, CLASSES, COLOURS, CameraFrame, DetectionBox, Detections,
+    SimWorld, TrackedObject, WorldObject,
+};
 
 use serde::{Deserialize, Serialize};
 
@@ -32,4 +37,9 @@ pub enum AnyMessage {
     DecoderParams(DecoderParams),
     TaskState(TaskState),
     CopilotOutput(CopilotOutput),
+    ArmCommand(ArmCommand),
+    ArmStatus(ArmStatus),
+    SimWorld(SimWorld),
+    Detections(Detections),
+    CameraFrame(CameraFrame),
 }

@@ -136,7 +136,10 @@ impl TaskUser {
             None => [0.0, 0.0],
         };
         let class = match s.task {
-            task_kind::CENTER_OUT => match s.target {
+            // the cursor's tasks and the arm's (its end effector is the cursor of the operator's view)
+            task_kind::CENTER_OUT | task_kind::ROBOT_PAIRED | task_kind::ROBOT_SEQUENCE => match s
+                .target
+            {
                 Some(t) => {
                     let d = ((t[0] - s.cursor[0]).powi(2) + (t[1] - s.cursor[1]).powi(2)).sqrt();
                     if d < self.rest_fraction * s.target_diameter / 2.0 {

@@ -4,14 +4,18 @@
 use std::path::{Path, PathBuf};
 
 use aibmi_amplifier::{AmplifierConfig, SourceConfig, Speed};
+use aibmi_arm::ArmConfig;
 use aibmi_decoder::CldaConfig;
 use aibmi_decoder::actor::DecoderConfig;
 use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_dsp::DspConfig;
 use aibmi_proto::SessionKeys;
 use aibmi_recorder::RecorderConfig;
+use aibmi_referee::robot::RobotTrial;
 use aibmi_referee::{RefereeConfig, TaskConfig, TrialRecord, VelocityFrom};
 use aibmi_runtime::{NodeSpec, RestartPolicy, Session, run_nodes};
+use aibmi_vision::source::CameraConfig;
+use aibmi_vision::{CameraModel, RenderConfig, VisionConfig};
 use aibmi_viz::{RerunTarget, VizConfig};
 use anyhow::{Context, Result, bail};
 
@@ -68,8 +72,10 @@ pub struct BlockSpec {
 /// What a block left.
 #[derive(Debug, Clone)]
 pub struct BlockResult {
-    /// Its trials.
+    /// Its trials (cursor tasks).
     pub records: Vec<TrialRecord>,
+    /// Its trials (robot tasks).
+    pub robot: Vec<RobotTrial>,
     /// Its recording.
     pub recording: PathBuf,
     /// Wall time (s).
@@ -78,7 +84,7 @@ pub struct BlockResult {
     pub simulated_s: f64,
 }
 
-fn read_records(path: &Path) -> Result<Vec<TrialRecord>> {
+fn read_records<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     text.lines()
@@ -120,8 +126,9 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
                 vec!["eeg/end".into(), "dsp/end".into()]
             },
             end_grace_s: 10.0,
-            // recomputed from the raw EEG when needed (aibmi analyze): half the bytes
-            skip_topics: vec!["dsp/window".into()],
+            // recomputed from the raw EEG when needed (aibmi analyze): half the bytes; camera
+            // previews are for the live view only
+            skip_topics: vec!["dsp/window".into(), "vision/frame".into()],
         }),
     ));
     if !open_loop {
@@ -142,6 +149,21 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
                 ActorConfig::Copilot(aibmi_copilot::CopilotConfig {
                     lockstep: true,
                     ..copilot.clone()
+                }),
+            ));
+        }
+        if spec.task.is_robot() {
+            actors.push(("arm".into(), ActorConfig::Arm(ArmConfig::default())));
+            let camera = CameraConfig::Sim {
+                render: RenderConfig::default(),
+                model: CameraModel::nominal(),
+                seed: ctx.seed.wrapping_add(u64::from(spec.block)),
+            };
+            actors.push((
+                "vision".into(),
+                ActorConfig::Vision(VisionConfig {
+                    camera,
+                    ..VisionConfig::default()
                 }),
             ));
         }
@@ -238,13 +260,29 @@ pub async fn run_block(
             _ => None,
         })
         .expect("a recorder");
-    let records = read_records(&trials_path)?;
-    let first = records.first().map_or(0, |r| r.start_sample);
-    let simulated_s = records
-        .last()
-        .map_or(0.0, |r| (r.end_sample - first) as f64 / 1000.0);
+    let (records, robot): (Vec<TrialRecord>, Vec<RobotTrial>) = if spec.task.is_robot() {
+        (Vec::new(), read_records(&trials_path)?)
+    } else {
+        (read_records(&trials_path)?, Vec::new())
+    };
+    let span = |a: Option<(u64, u64)>, b: Option<(u64, u64)>| {
+        a.zip(b)
+            .map_or(0.0, |((s, _), (_, e))| (e - s) as f64 / 1000.0)
+    };
+    let simulated_s = if spec.task.is_robot() {
+        span(
+            robot.first().map(|r| (r.start_sample, r.end_sample)),
+            robot.last().map(|r| (r.start_sample, r.end_sample)),
+        )
+    } else {
+        span(
+            records.first().map(|r| (r.start_sample, r.end_sample)),
+            records.last().map(|r| (r.start_sample, r.end_sample)),
+        )
+    };
     Ok(BlockResult {
         records,
+        robot,
         recording,
         wall_s,
         simulated_s,

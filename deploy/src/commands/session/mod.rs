@@ -8,6 +8,7 @@
 pub mod block;
 pub mod plan;
 pub mod report;
+pub mod robot;
 
 use std::path::{Path, PathBuf};
 
@@ -33,9 +34,38 @@ pub enum SpeedArg {
     Realtime,
 }
 
+/// What the session's day ends with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TaskArg {
+    /// Center-out blocks with CLDA and evaluation blocks (the study's cursor days).
+    CenterOut,
+    /// After the decoder blocks, the robot arm's paired pick-and-place.
+    RobotPaired,
+    /// After the decoder blocks, the robot arm's sequence pick-and-place.
+    RobotSequence,
+}
+
+/// The robot block's copilot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CopilotArg {
+    /// Hover only.
+    None,
+    /// The vision copilot (paired: half the trials, the other half by hover).
+    Vision,
+}
+
 /// `aibmi session` options.
 #[derive(clap::Args, Debug)]
 pub struct SessionArgs {
+    /// The day's task: center-out (cursor days), or a robot task after day 1's decoder blocks.
+    #[arg(long, value_enum, default_value = "center-out")]
+    pub task: TaskArg,
+    /// The robot task's copilot.
+    #[arg(long, value_enum, default_value = "vision")]
+    pub copilot: CopilotArg,
+    /// Robot task: sets of 8 paired trials, or sequence trials.
+    #[arg(long)]
+    pub robot_sets: Option<usize>,
     /// Simulated participant profile (healthy, low-snr).
     #[arg(long, default_value = "healthy")]
     pub profile: String,
@@ -99,6 +129,13 @@ impl SessionArgs {
         if let Some(n) = self.max_epochs {
             plan.max_epochs = n;
         }
+        if let Some(n) = self.robot_sets {
+            plan.robot.sets = n;
+        }
+        plan.robot.copilot = match self.copilot {
+            CopilotArg::None => aibmi_referee::robot::Assist::None,
+            CopilotArg::Vision => aibmi_referee::robot::Assist::Vision,
+        };
         Ok(plan)
     }
 }
@@ -362,6 +399,39 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         rerun: rerun.clone(),
     };
     let mut r = Runner::new(&session, ctx, plan.clone(), bar);
+    let robot_kind = match args.task {
+        TaskArg::CenterOut => None,
+        TaskArg::RobotPaired => Some(robot::RobotTaskKind::Paired),
+        TaskArg::RobotSequence => Some(robot::RobotTaskKind::Sequence),
+    };
+    if let Some(kind) = robot_kind {
+        r.bar.set_length(5 + plan.adaptation_blocks as u64 + evals);
+        let (robot_blocks, _) = robot::robot_day(&mut r, kind, plan.robot.clone()).await?;
+        r.bar.finish_and_clear();
+        let metrics = robot::RobotSessionMetrics {
+            schema: 1,
+            profile: args.profile.clone(),
+            seed: args.seed,
+            blocks: r.blocks.clone(),
+            training: r.training.clone(),
+            robot_blocks: robot_blocks.clone(),
+        };
+        let path = args.out.join("metrics.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&metrics)? + "\n")
+            .with_context(|| format!("writing {}", path.display()))?;
+        report::print_blocks(&r.blocks);
+        robot::print_robot(&robot_blocks);
+        println!(
+            "\nsession finished in {:.0} s; metrics: {}",
+            started.elapsed().as_secs_f64(),
+            path.display()
+        );
+        session
+            .close()
+            .await
+            .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
+        return Ok(());
+    }
     let closed_loop = r.day1_decoder().await?;
     let day1 = r
         .center_out_day(1, 3, plan.adaptation_blocks, true, "day1", closed_loop)

@@ -3,6 +3,7 @@
 use aibmi_decoder::CldaConfig;
 use aibmi_referee::config::{CenterOutConfig, DecorrelatedConfig, OpenLoopConfig};
 use aibmi_referee::difficulty::DifficultyRule;
+use aibmi_referee::robot::RobotTaskConfig;
 use serde::{Deserialize, Serialize};
 
 /// The blocks of a session and their lengths.
@@ -27,6 +28,8 @@ pub struct SessionPlan {
     pub clda: CldaConfig,
     /// Cap on training epochs per fold (SPEC: 500).
     pub max_epochs: usize,
+    /// The robot block of `--task robot-paired|robot-sequence`.
+    pub robot: RobotTaskConfig,
 }
 
 impl Default for SessionPlan {
@@ -41,6 +44,7 @@ impl Default for SessionPlan {
             difficulty: DifficultyRule::default(),
             clda: CldaConfig::default(),
             max_epochs: 500,
+            robot: RobotTaskConfig::default(),
         }
     }
 }

@@ -1,0 +1,225 @@
+//! The arm actor shell: one [`ArmCommand`] in, one tick of the driver, one [`ArmStatus`] out (and, for
+//! the simulated Panda, the table's truth on `sim/world` first, for the rendered camera). The session
+//! clock is the command's sample index, so the deadman and every motion run on the amplifier's time.
+//! A real arm keeps a wall-clock deadman of its own inside its backend.
+
+use std::sync::Arc;
+
+use aibmi_proto::keys::{ARM_COMMAND, ARM_STATUS, DSP_END, SIM_WORLD};
+use aibmi_proto::{AnyMessage, ArmAction, ArmCommand, ArmStatus, SimWorld, Topic, WorldObject};
+use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+
+use crate::config::{ArmConfig, BackendKind};
+use crate::driver::{ArmBackend, ArmDriver, Gripper};
+use crate::envelope::Limit;
+use crate::layout::Layout;
+use crate::sim::SimPanda;
+
+/// Class and colour indices (aibmi_proto's `CLASSES`, `COLOURS`) of the layout's cubes and crosses.
+const CUBE_COLOURS: [u8; 4] = [0, 1, 2, 3];
+const CROSS_COLOURS: [u8; 4] = [2, 4, 5, 1];
+
+enum Arm {
+    Sim(ArmDriver<SimPanda>),
+    Real(ArmDriver<Box<dyn ArmBackend + Send>>),
+}
+
+/// The arm node.
+pub struct ArmNode {
+    name: String,
+    arm: Arm,
+    crosses: Vec<[f64; 2]>,
+    rate: f64,
+    tick_s: f64,
+}
+
+impl ArmNode {
+    /// An arm node for `config`: the simulated Panda over the paired task's table, or a real arm
+    /// (connected now: a robot that does not answer fails here, clearly).
+    pub fn new(name: &str, config: &ArmConfig) -> Result<ArmNode, String> {
+        let layout = Layout::paired();
+        let arm = match config.backend {
+            BackendKind::Sim => {
+                let sim = SimPanda::new(config.sim.clone(), layout.cubes.clone());
+                Arm::Sim(ArmDriver::new(config.envelope.clone(), sim))
+            }
+            BackendKind::Franka => Arm::Real(ArmDriver::new(
+                config.envelope.clone(),
+                crate::real::connect(config)?,
+            )),
+        };
+        Ok(ArmNode {
+            name: name.to_owned(),
+            arm,
+            crosses: layout.crosses,
+            rate: config.sample_rate_hz,
+            tick_s: config.tick_s,
+        })
+    }
+
+    /// Factory for the runtime. A restarted simulated arm starts over at home on the paired layout
+    /// (the referee's next reset puts its table back); a real one reconnects where it stands.
+    pub fn factory(config: ArmConfig) -> NodeFactory {
+        Arc::new(move |ctx: &NodeContext, _| {
+            Ok(Box::new(ArmNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+        })
+    }
+
+    fn world(&self, end_sample: u64) -> Option<SimWorld> {
+        let Arm::Sim(d) = &self.arm else {
+            return None;
+        };
+        Some(world(d.backend(), &self.crosses, end_sample))
+    }
+}
+
+/// The simulated table's truth: `crosses` (in the layout's colour order) and the simulated arm's
+/// cubes, gripper and end effector.
+pub fn world(sim: &SimPanda, crosses: &[[f64; 2]], end_sample: u64) -> SimWorld {
+    {
+        let state = sim.state();
+        let crosses = crosses
+            .iter()
+            .zip(CROSS_COLOURS)
+            .map(|(&p, c)| WorldObject {
+                class: 1,
+                colour: c,
+                position: p,
+                lift: 0.0,
+            });
+        let cubes = sim
+            .blocks()
+            .iter()
+            .zip(CUBE_COLOURS)
+            .enumerate()
+            .map(|(i, (&p, c))| WorldObject {
+                class: 0,
+                colour: c,
+                position: p,
+                lift: if sim.held() == Some(i) {
+                    sim.lift()
+                } else {
+                    0.0
+                },
+            });
+        SimWorld {
+            end_sample,
+            objects: crosses.chain(cubes).collect(),
+            ee: state.position,
+            gripper_closed: state.gripper == Gripper::Closed,
+        }
+    }
+}
+
+/// One command through a driver: the action, the velocity, one tick of `dt` s at `now_s`; the
+/// arm's status after it. (The node's whole job, also used by in-process loops.)
+pub fn apply<B: ArmBackend>(
+    d: &mut ArmDriver<B>,
+    c: &ArmCommand,
+    now_s: f64,
+    dt: f64,
+) -> Result<ArmStatus, String> {
+    let mut refused = None;
+    let mut limits = 0u8;
+    let action = match &c.action {
+        ArmAction::None => Ok(()),
+        ArmAction::Pick(at) => d.pick(*at),
+        ArmAction::Place(at) => d.place(*at),
+        ArmAction::Reset { home, cubes, .. } => d.reset(*home, cubes),
+    };
+    if let Err(e) = action {
+        refused = Some(e.to_string());
+    }
+    if d.command(now_s, c.velocity).is_err() {
+        limits |= bit(Limit::NotFinite);
+    }
+    if c.eligible.iter().flatten().all(|v| v.is_finite()) {
+        d.set_eligible(c.eligible.clone());
+    }
+    let limited = d.tick(now_s, dt).map_err(|e| e.to_string())?;
+    for l in &limited.limits {
+        limits |= bit(*l);
+    }
+    let state = d.backend().state();
+    Ok(ArmStatus {
+        end_sample: c.end_sample,
+        position: state.position,
+        velocity: limited.velocity,
+        gripper_closed: state.gripper == Gripper::Closed,
+        holding: state.holding,
+        busy: d.busy(),
+        limits,
+        refused,
+    })
+}
+
+fn bit(l: Limit) -> u8 {
+    match l {
+        Limit::NotFinite => 1,
+        Limit::Deadman => 2,
+        Limit::Speed => 4,
+        Limit::Workspace => 8,
+    }
+}
+
+impl Node for ArmNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(vec![ARM_COMMAND, DSP_END])
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![ARM_STATUS, SIM_WORLD]
+    }
+
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
+        let c = match &input.message.body {
+            AnyMessage::ArmCommand(c) => c,
+            AnyMessage::EndOfStream(_) => return Ok(Flow::Done),
+            other => return Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
+        };
+        if let ArmAction::Reset { crosses, .. } = &c.action {
+            self.crosses = crosses.clone();
+        }
+        let now_s = c.end_sample as f64 / self.rate;
+        let status = match &mut self.arm {
+            Arm::Sim(d) => apply(d, c, now_s, self.tick_s),
+            Arm::Real(d) => apply(d, c, now_s, self.tick_s),
+        }
+        .map_err(|e| NodeError::Fatal(format!("{}: {e}", self.name)))?;
+        if let Some(r) = &status.refused {
+            tracing::warn!(actor = %self.name, sample = c.end_sample, "arm command refused: {r}");
+        }
+        if let Some(w) = self.world(c.end_sample) {
+            out.publish(&SIM_WORLD, c.end_sample, &w);
+        }
+        out.publish(&ARM_STATUS, c.end_sample, &status);
+        Ok(Flow::Wait)
+    }
+}
+
+impl ArmBackend for Box<dyn ArmBackend + Send> {
+    fn state(&self) -> crate::driver::ArmState {
+        (**self).state()
+    }
+    fn step(
+        &mut self,
+        velocity: crate::Vec2,
+        z: f64,
+        dt: f64,
+    ) -> Result<(), crate::driver::ArmError> {
+        (**self).step(velocity, z, dt)
+    }
+    fn grasp(&mut self) -> Result<(), crate::driver::ArmError> {
+        (**self).grasp()
+    }
+    fn release(&mut self) -> Result<(), crate::driver::ArmError> {
+        (**self).release()
+    }
+    fn reset(
+        &mut self,
+        home: [f64; 3],
+        blocks: &[crate::Vec2],
+    ) -> Result<bool, crate::driver::ArmError> {
+        (**self).reset(home, blocks)
+    }
+}

@@ -1,0 +1,121 @@
+//! The robot referee shell. Each decoder output starts a tick: the task turns its velocity into an
+//! [`aibmi_proto::ArmCommand`]. The arm answers with its status, vision with what it tracks after
+//! that move; with both, the task judges the tick and the screen goes out on `task/state` (which the
+//! lock-stepped decoder and the simulated participant wait for). Finished trials are appended to the
+//! trial file as they end.
+
+use std::sync::Arc;
+
+use aibmi_proto::keys::{
+    ARM_COMMAND, ARM_STATUS, DECODER_OUTPUT, DSP_END, TASK_STATE, VISION_DETECTIONS,
+};
+use aibmi_proto::{AnyMessage, ArmStatus, Topic};
+use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+
+use crate::config::{RefereeConfig, TaskConfig};
+use crate::robot::{RobotKind, RobotTask};
+use crate::trial_file::TrialFile;
+
+/// The robot referee node.
+pub struct RobotRefereeNode {
+    name: String,
+    config: RefereeConfig,
+    task: RobotTask,
+    file: TrialFile,
+    last_tick: u64,
+    arm: Option<ArmStatus>,
+}
+
+impl RobotRefereeNode {
+    /// A robot referee for `config` (a robot task); the trial file is created (truncated) now.
+    pub fn new(name: &str, config: &RefereeConfig) -> Result<RobotRefereeNode, String> {
+        let (kind, task) = match &config.task {
+            TaskConfig::RobotPaired(c) => (RobotKind::Paired, c),
+            TaskConfig::RobotSequence(c) => (RobotKind::Sequence, c),
+            other => return Err(format!("{} is not a robot task", other.name())),
+        };
+        Ok(RobotRefereeNode {
+            name: name.to_owned(),
+            task: RobotTask::new(kind, task, config.tick_s, config.raw_rate_hz, config.seed),
+            file: TrialFile::create(config.trials_path.as_deref())?,
+            config: config.clone(),
+            last_tick: 0,
+            arm: None,
+        })
+    }
+
+    /// Factory for the runtime. A restarted robot referee starts its block over.
+    pub fn factory(config: RefereeConfig) -> NodeFactory {
+        Arc::new(move |ctx: &NodeContext, _| {
+            Ok(Box::new(RobotRefereeNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+        })
+    }
+}
+
+impl Node for RobotRefereeNode {
+    fn inputs(&self) -> Inputs {
+        Inputs::Topics(vec![DECODER_OUTPUT, ARM_STATUS, VISION_DETECTIONS, DSP_END])
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![ARM_COMMAND, TASK_STATE]
+    }
+
+    fn wait_for(&self) -> Vec<String> {
+        self.config.wait_for.clone()
+    }
+
+    fn start(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
+        let tick_samples = (self.config.tick_s * self.config.raw_rate_hz).round() as u64;
+        let at = self.config.warmup_samples.saturating_sub(tick_samples);
+        out.publish(&TASK_STATE, at, &self.task.initial(at));
+        Ok(Flow::Wait)
+    }
+
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
+        match &input.message.body {
+            AnyMessage::DecoderOutput(o) => {
+                if self.task.done() || o.end_sample <= self.last_tick {
+                    return Ok(Flow::Wait);
+                }
+                if !o.velocity.iter().all(|v| v.is_finite()) {
+                    return Err(NodeError::Rejected(format!(
+                        "non-finite velocity at sample {}",
+                        o.end_sample
+                    )));
+                }
+                self.last_tick = o.end_sample;
+                let cmd = self.task.command(o.end_sample, o.velocity);
+                out.publish(&ARM_COMMAND, o.end_sample, &cmd);
+            }
+            AnyMessage::ArmStatus(s) => self.arm = Some(s.clone()),
+            AnyMessage::Detections(d) => {
+                let Some(arm) = self.arm.take().filter(|a| a.end_sample == d.end_sample) else {
+                    return Err(NodeError::Rejected(format!(
+                        "detections at sample {} without the arm's status of that tick",
+                        d.end_sample
+                    )));
+                };
+                let state = self.task.observe(&arm, d);
+                out.publish(&TASK_STATE, state.end_sample, &state);
+                if state.trial_end || state.done {
+                    self.file
+                        .append(self.task.records())
+                        .map_err(NodeError::Fatal)?;
+                }
+                if state.done {
+                    tracing::info!(actor = %self.name, trials = self.task.records().len(), "robot block finished");
+                }
+            }
+            AnyMessage::EndOfStream(_) => return Ok(Flow::Done),
+            other => return Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
+        }
+        Ok(Flow::Wait)
+    }
+
+    fn finish(&mut self, _out: &mut Outbox) -> Result<(), NodeError> {
+        self.file
+            .append(self.task.records())
+            .map_err(NodeError::Fatal)
+    }
+}

@@ -1,0 +1,44 @@
+//! The vision actor's settings (the manifest's `[actors.vision.config]`).
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::detect::ColourShapeConfig;
+use crate::source::CameraConfig;
+use crate::track::TrackConfig;
+
+/// The vision actor's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VisionConfig {
+    /// The camera.
+    pub camera: CameraConfig,
+    /// The calibration file (four marked table points); none: the simulated rig's planned one.
+    pub calibration: Option<PathBuf>,
+    /// The colour-and-shape detector's settings.
+    pub detector: ColourShapeConfig,
+    /// Tracking.
+    pub track: TrackConfig,
+    /// A frame is detected every this many closed-loop ticks (3: 6.7 Hz; the study's detector ran at
+    /// 2.5-3 Hz). Tracking follows the hand every tick.
+    pub frame_every_ticks: u64,
+    /// Every this many detected frames, one goes to the viewer (JPEG, at half size).
+    pub preview_every_frames: u64,
+    /// Samples per closed-loop tick (50 at 1000 Hz).
+    pub tick_samples: u64,
+}
+
+impl Default for VisionConfig {
+    fn default() -> Self {
+        VisionConfig {
+            camera: CameraConfig::default(),
+            calibration: None,
+            detector: ColourShapeConfig::default(),
+            track: TrackConfig::default(),
+            frame_every_ticks: 3,
+            preview_every_frames: 10,
+            tick_samples: 50,
+        }
+    }
+}

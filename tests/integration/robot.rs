@@ -1,0 +1,152 @@
+//! The robot tasks in process, without Zenoh: the referee's rules, the simulated Panda behind its
+//! driver, the rendered camera, the detector and the tracker, stepped together the way the actors
+//! step them in a session, with a scripted participant who steers straight at the shown goal.
+
+use aibmi_arm::actor::{apply, world};
+use aibmi_arm::layout::Layout;
+use aibmi_arm::sim::{SimConfig, SimPanda};
+use aibmi_arm::{ArmDriver, EnvelopeConfig, Polygon};
+use aibmi_proto::{ArmAction, Detections, TaskState};
+use aibmi_referee::robot::{Assist, RobotKind, RobotTask, RobotTaskConfig, RobotTrial};
+use aibmi_vision::actor::{boxes, scene_of, tracked};
+use aibmi_vision::{
+    CalibrationConfig, CameraModel, ColourShapeConfig, ColourShapeDetector, Detector, Hand,
+    RenderConfig, SimCamera, TrackConfig, Tracker,
+};
+use rand::SeedableRng;
+
+/// The participant's velocity (a.u./s): toward the goal at `speed`, still inside half its radius.
+pub fn steer(s: &TaskState, speed: f64) -> [f64; 2] {
+    let Some(t) = s.target else {
+        return [0.0, 0.0];
+    };
+    let d = [t[0] - s.cursor[0], t[1] - s.cursor[1]];
+    let n = d[0].hypot(d[1]);
+    if n < 0.25 * s.target_diameter {
+        return [0.0, 0.0];
+    }
+    [d[0] / n * speed, d[1] / n * speed]
+}
+
+/// Runs a block of `kind` to its end; returns its trials.
+pub fn run_block(kind: RobotKind, cfg: &RobotTaskConfig, seed: u64, speed: f64) -> Vec<RobotTrial> {
+    let mut task = RobotTask::new(kind, cfg, 0.05, 1000.0, seed);
+    let layout = Layout::paired();
+    let mut crosses = layout.crosses.clone();
+    let mut arm = ArmDriver::new(
+        EnvelopeConfig::default(),
+        SimPanda::new(SimConfig::default(), layout.cubes),
+    );
+    let camera = SimCamera::new(CameraModel::nominal(), RenderConfig::default());
+    let calib = CalibrationConfig::for_camera(&CameraModel::nominal());
+    let workspace = Polygon::spec();
+    let mut detector = ColourShapeDetector::new(ColourShapeConfig::default());
+    let mut tracker = Tracker::new(TrackConfig::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut h = None;
+    let mut state = task.initial(950);
+    for k in 1..200_000u64 {
+        let end = 950 + 50 * k;
+        let cmd = task.command(end, steer(&state, speed));
+        if let ArmAction::Reset { crosses: c, .. } = &cmd.action {
+            crosses = c.clone();
+        }
+        let status = apply(&mut arm, &cmd, end as f64 / 1000.0, 0.05).unwrap();
+        let w = world(arm.backend(), &crosses, end);
+        let mut fresh = None;
+        if k % 3 == 0 {
+            let image = camera.frame(&scene_of(&w), &mut rng).unwrap();
+            let hom = *h.get_or_insert_with(|| calib.solve(Some(&image)).unwrap());
+            fresh = Some(detector.detect(&image, &hom, &workspace).unwrap());
+        }
+        tracker.update(
+            Hand {
+                position: [status.position[0], status.position[1]],
+                holding: status.holding,
+            },
+            fresh.as_deref(),
+        );
+        let dets = Detections {
+            end_sample: end,
+            fresh: fresh.is_some(),
+            detector: detector.name().into(),
+            objects: tracked(&tracker),
+            boxes: fresh.as_deref().map(boxes).unwrap_or_default(),
+            detect_ms: 0.0,
+        };
+        state = task.observe(&status, &dets);
+        if std::env::var("ROBOT_DEBUG").is_ok() && k % 20 == 0 && state.trial == 0 && end > 60_000 {
+            eprintln!(
+                "k {k} tgt {:?} cur {:?} hold {} objs {:?}",
+                state.target,
+                state.cursor,
+                status.holding,
+                dets.objects
+                    .iter()
+                    .map(|o| (
+                        o.class,
+                        o.colour,
+                        (o.position[0] * 1000.0).round(),
+                        (o.position[1] * 1000.0).round(),
+                        o.on,
+                        o.held
+                    ))
+                    .collect::<Vec<_>>()
+            );
+        }
+        if task.done() {
+            break;
+        }
+    }
+    assert!(task.done(), "the block did not end");
+    task.records().to_vec()
+}
+
+#[test]
+fn a_steady_participant_completes_paired_trials_with_the_copilot_and_by_hover() {
+    let cfg = RobotTaskConfig::default();
+    let trials = run_block(RobotKind::Paired, &cfg, 3, 0.3);
+    assert_eq!(trials.len(), 8);
+    for t in &trials {
+        println!(
+            "{} {} {:?} success {} {:.1} s {:?}",
+            t.trial, t.copilot, t.prompts, t.success, t.duration_s, t.counts
+        );
+    }
+    let ok = |a: Assist| {
+        trials
+            .iter()
+            .filter(|t| t.copilot == a.name() && t.success)
+            .count()
+    };
+    assert_eq!(ok(Assist::Vision), 4);
+    assert_eq!(ok(Assist::None), 4);
+    for t in &trials {
+        assert_eq!(
+            (t.counts.correct_picks, t.counts.correct_places),
+            (1, 1),
+            "{t:?}"
+        );
+        assert_eq!(t.blocks_correct, 1);
+    }
+}
+
+#[test]
+fn a_steady_participant_places_every_sequence_with_the_copilot() {
+    let cfg = RobotTaskConfig {
+        sets: 2,
+        ..RobotTaskConfig::default()
+    };
+    let trials = run_block(RobotKind::Sequence, &cfg, 5, 0.3);
+    assert_eq!(trials.len(), 2);
+    for t in &trials {
+        println!(
+            "{} {:?} success {} {:.1} s {:?}",
+            t.trial, t.prompts, t.success, t.duration_s, t.counts
+        );
+        assert!(t.success, "{t:?}");
+        assert_eq!(t.blocks_correct, 4);
+        assert_eq!(t.counts.correct_places, 4);
+        assert!(t.time_to_place_s.is_some_and(|s| s <= t.duration_s));
+    }
+}
