@@ -213,6 +213,11 @@ enum VisionCommand {
         /// The calibration file (four marked table points, TOML).
         #[arg(long)]
         calib: PathBuf,
+        /// The detector's settings (TOML, as the vision actor's `detector` table: `kind =
+        /// "colour_shape"`, or `kind = "onnx"` with `path`, `input_size` and `labels`); default the
+        /// colour-and-shape detector.
+        #[arg(long)]
+        detector: Option<PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -414,8 +419,14 @@ async fn main() -> std::process::ExitCode {
             command: BenchCommand::Vision { scenes, seed },
         } => commands::vision::bench(scenes, seed),
         Command::Vision {
-            command: VisionCommand::Detect { image, calib, json },
-        } => commands::vision::detect(&image, &calib, json),
+            command:
+                VisionCommand::Detect {
+                    image,
+                    calib,
+                    detector,
+                    json,
+                },
+        } => commands::vision::detect(&image, &calib, detector.as_deref(), json),
         Command::Vision {
             command:
                 VisionCommand::Render {

@@ -30,6 +30,16 @@ pub fn steer(s: &TaskState, speed: f64) -> [f64; 2] {
 
 /// Runs a block of `kind` to its end; returns its trials.
 pub fn run_block(kind: RobotKind, cfg: &RobotTaskConfig, seed: u64, speed: f64) -> Vec<RobotTrial> {
+    run_block_with(kind, cfg, seed, &mut |s: &TaskState, _| steer(s, speed))
+}
+
+/// Runs a block of `kind` to its end with `pilot` giving each tick's velocity; returns its trials.
+pub fn run_block_with(
+    kind: RobotKind,
+    cfg: &RobotTaskConfig,
+    seed: u64,
+    pilot: &mut dyn FnMut(&TaskState, u64) -> [f64; 2],
+) -> Vec<RobotTrial> {
     let mut task = RobotTask::new(kind, cfg, 0.05, 1000.0, seed);
     let layout = Layout::paired();
     let mut crosses = layout.crosses.clone();
@@ -45,9 +55,9 @@ pub fn run_block(kind: RobotKind, cfg: &RobotTaskConfig, seed: u64, speed: f64) 
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut h = None;
     let mut state = task.initial(950);
-    for k in 1..200_000u64 {
+    for k in 1..60_000u64 {
         let end = 950 + 50 * k;
-        let cmd = task.command(end, steer(&state, speed));
+        let cmd = task.command(end, pilot(&state, k));
         if let ArmAction::Reset { crosses: c, .. } = &cmd.action {
             crosses = c.clone();
         }
@@ -75,25 +85,6 @@ pub fn run_block(kind: RobotKind, cfg: &RobotTaskConfig, seed: u64, speed: f64) 
             detect_ms: 0.0,
         };
         state = task.observe(&status, &dets);
-        if std::env::var("ROBOT_DEBUG").is_ok() && k % 20 == 0 && state.trial == 0 && end > 60_000 {
-            eprintln!(
-                "k {k} tgt {:?} cur {:?} hold {} objs {:?}",
-                state.target,
-                state.cursor,
-                status.holding,
-                dets.objects
-                    .iter()
-                    .map(|o| (
-                        o.class,
-                        o.colour,
-                        (o.position[0] * 1000.0).round(),
-                        (o.position[1] * 1000.0).round(),
-                        o.on,
-                        o.held
-                    ))
-                    .collect::<Vec<_>>()
-            );
-        }
         if task.done() {
             break;
         }
@@ -149,4 +140,43 @@ fn a_steady_participant_places_every_sequence_with_the_copilot() {
         assert_eq!(t.counts.correct_places, 4);
         assert!(t.time_to_place_s.is_some_and(|s| s <= t.duration_s));
     }
+}
+
+#[test]
+fn a_noisy_participant_ends_every_paired_trial() {
+    use rand::Rng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut noise = [0.0f64; 2];
+    let mut pilot = |s: &TaskState, _k: u64| {
+        let v = steer(s, 0.25);
+        // slowly wandering error, as a decoder's
+        for n in &mut noise {
+            *n = 0.9 * *n + rng.gen_range(-0.12..0.12);
+        }
+        [v[0] + noise[0], v[1] + noise[1]]
+    };
+    let cfg = RobotTaskConfig::default();
+    let trials = run_block_with(RobotKind::Paired, &cfg, 4, &mut pilot);
+    assert_eq!(trials.len(), 8);
+    for t in &trials {
+        println!(
+            "{} {} {:?} success {} {:.1} s moving {:.1} {:?} {}",
+            t.trial, t.copilot, t.prompts, t.success, t.duration_s, t.moving_s, t.counts, t.ended
+        );
+        // a cube dropped and grasped again does not restart the place budget: 40 s + 40 s at most
+        assert!(t.moving_s <= 2.0 * cfg.budget_s + 0.1, "{t:?}");
+        assert_eq!(t.ended, if t.success { "placed" } else { "budget" });
+    }
+    let ok = |a: Assist| {
+        trials
+            .iter()
+            .filter(|t| t.copilot == a.name() && t.success)
+            .count()
+    };
+    assert_eq!(
+        ok(Assist::Vision),
+        4,
+        "the copilot forgives a wandering hand"
+    );
+    assert!(ok(Assist::None) < 4, "hovering still is hard with it");
 }

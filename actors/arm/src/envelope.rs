@@ -8,6 +8,9 @@ use crate::Vec2;
 use crate::workspace::Polygon;
 use crate::zlaw::ZLaw;
 
+/// How far outside the polygon a position may test and still count as on its edge (m).
+const EDGE_TOLERANCE_M: f64 = 1e-9;
+
 /// The envelope's limits (SPEC 6 and 9).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -116,7 +119,10 @@ impl Envelope {
         let ws = &self.cfg.workspace;
         let max = self.cfg.max_speed.max(0.0);
         let inside = ws.clamp(position);
-        let mut v = if inside != position {
+        // a point the clamp put on a slanted edge may test outside by rounding (1e-17 m): it is on
+        // the edge, not outside, or the hand would stay pinned there whatever is commanded
+        let outside = (inside[0] - position[0]).hypot(inside[1] - position[1]) > EDGE_TOLERANCE_M;
+        let mut v = if outside {
             // outside (a real arm switched on elsewhere): back to the nearest edge point, whatever
             // was commanded
             limits.push(Limit::Workspace);
@@ -129,15 +135,15 @@ impl Envelope {
         };
         let speed = v[0].hypot(v[1]);
         if speed > max {
-            if inside == position {
+            if !outside {
                 limits.push(Limit::Speed);
             }
             v = [v[0] * max / speed, v[1] * max / speed];
         }
-        if inside == position {
+        if !outside {
             let next = [position[0] + v[0] * dt, position[1] + v[1] * dt];
             let held = ws.clamp(next);
-            if held != next {
+            if (held[0] - next[0]).hypot(held[1] - next[1]) > EDGE_TOLERANCE_M {
                 limits.push(Limit::Workspace);
                 // the projection onto a convex set moves no farther than the step: still under the limit
                 v = [(held[0] - position[0]) / dt, (held[1] - position[1]) / dt];
@@ -161,6 +167,27 @@ mod tests {
 
     fn env() -> Envelope {
         Envelope::new(EnvelopeConfig::default())
+    }
+
+    #[test]
+    fn a_hand_on_a_slanted_edge_moves_off_it_when_told() {
+        let e = env();
+        let ws = &e.config().workspace;
+        // the clamp puts this on the (0.75, 0.15) - (0.6, 0.31) edge, where rounding may test it outside
+        let on_edge = ws.clamp([0.8, 0.3]);
+        let inward = e.limit([-0.05, -0.02], on_edge, 0.05);
+        assert!(
+            inward.velocity[0] < -0.04 && inward.velocity[1] < -0.01,
+            "pinned to the edge: {inward:?}"
+        );
+        assert!(!inward.limits.contains(&Limit::Workspace), "{inward:?}");
+        // outward it slides along the edge, still inside
+        let out = e.limit([0.05, 0.05], on_edge, 0.05);
+        let next = [
+            on_edge[0] + out.velocity[0] * 0.05,
+            on_edge[1] + out.velocity[1] * 0.05,
+        ];
+        assert!(ws.contains(next, 1e-9), "{next:?}");
     }
 
     #[test]

@@ -20,7 +20,7 @@ use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Out
 
 use crate::calib::{CalibrationConfig, Homography};
 use crate::config::VisionConfig;
-use crate::detect::{ColourShapeDetector, Detection, Detector};
+use crate::detect::{Detection, Detector};
 use crate::error::VisionError;
 use crate::palette::{Class, Colour};
 use crate::scene::{ArmPose, Object, Scene};
@@ -57,13 +57,14 @@ impl VisionNode {
                 ));
             }
         };
+        let detector = cfg.detector.build().map_err(err)?;
         Ok(VisionNode {
             name: name.to_owned(),
             cfg: cfg.clone(),
             source,
             calibration,
             homography: None,
-            detector: Box::new(ColourShapeDetector::new(cfg.detector)),
+            detector,
             tracker: Tracker::new(cfg.track),
             workspace: Polygon::spec(),
             truth: None,

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::detect::ColourShapeConfig;
+use crate::detect::{ColourShapeConfig, ColourShapeDetector, Detector};
+use crate::error::VisionError;
+use crate::onnx::{OnnxDetector, OnnxDetectorConfig};
 use crate::source::CameraConfig;
 use crate::track::TrackConfig;
 
@@ -16,8 +18,8 @@ pub struct VisionConfig {
     pub camera: CameraConfig,
     /// The calibration file (four marked table points); none: the simulated rig's planned one.
     pub calibration: Option<PathBuf>,
-    /// The colour-and-shape detector's settings.
-    pub detector: ColourShapeConfig,
+    /// The detector: the OpenCV colour-and-shape one, or a lab's ONNX model.
+    pub detector: DetectorConfig,
     /// Tracking.
     pub track: TrackConfig,
     /// A frame is detected every this many closed-loop ticks (3: 6.7 Hz; the study's detector ran at
@@ -34,11 +36,38 @@ impl Default for VisionConfig {
         VisionConfig {
             camera: CameraConfig::default(),
             calibration: None,
-            detector: ColourShapeConfig::default(),
+            detector: DetectorConfig::default(),
             track: TrackConfig::default(),
             frame_every_ticks: 3,
             preview_every_frames: 10,
             tick_samples: 50,
         }
+    }
+}
+
+/// Which detector, and its settings (`detector = { kind = "colour_shape" }` or `{ kind = "onnx", path
+/// = "M.onnx", input_size = [640, 400], labels = [...] }`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum DetectorConfig {
+    /// The OpenCV colour-and-shape detector.
+    ColourShape(ColourShapeConfig),
+    /// An ONNX model served by tract ([`crate::onnx`]).
+    Onnx(OnnxDetectorConfig),
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig::ColourShape(ColourShapeConfig::default())
+    }
+}
+
+impl DetectorConfig {
+    /// The detector these settings describe (an ONNX model is loaded and checked here).
+    pub fn build(&self) -> Result<Box<dyn Detector>, VisionError> {
+        Ok(match self {
+            DetectorConfig::ColourShape(c) => Box::new(ColourShapeDetector::new(*c)),
+            DetectorConfig::Onnx(c) => Box::new(OnnxDetector::load(c)?),
+        })
     }
 }

@@ -1,6 +1,6 @@
 //! Detection: from one camera frame to the cubes and crosses in table coordinates. [`Detector`] is the
 //! pluggable interface (the OpenCV colour-and-shape detector here, or an ONNX model a lab brings,
-//! [`crate::onnx`]); every detector gets the frame and the calibration and returns table positions.
+//! [`crate::onnx::OnnxDetector`]); every detector gets the frame and the calibration and returns table positions.
 
 use opencv::core::{self, Mat, Point, Scalar, Size, Vector};
 use opencv::imgproc;

@@ -7,6 +7,7 @@
 //! - [`render`]: the simulated camera (OpenCV drawing, perspective, lighting, noise, occlusion).
 //! - [`calib`]: the pixel -> table homography from four marked table points.
 //! - [`detect`]: the [`Detector`] interface and the OpenCV colour-and-shape detector.
+//! - [`onnx`]: a lab's ONNX detector behind the same interface, served by tract.
 //! - [`track`]: identities over frames: held, placed, which cross is occupied.
 //! - [`source`]: frames from the simulated camera or a real one (VideoCapture).
 //! - [`bench`]: the detector scored on random rendered scenes.
@@ -20,6 +21,7 @@ pub mod camera;
 pub mod config;
 pub mod detect;
 pub mod error;
+pub mod onnx;
 pub mod palette;
 pub mod render;
 pub mod scene;
@@ -29,9 +31,10 @@ pub mod track;
 pub use actor::VisionNode;
 pub use calib::{CalibrationConfig, Homography};
 pub use camera::CameraModel;
-pub use config::VisionConfig;
+pub use config::{DetectorConfig, VisionConfig};
 pub use detect::{ColourShapeConfig, ColourShapeDetector, Detection, Detector};
 pub use error::VisionError;
+pub use onnx::{OnnxDetector, OnnxDetectorConfig};
 pub use palette::{Class, Colour};
 pub use render::{RenderConfig, Rendered, SimCamera};
 pub use scene::{ArmPose, Object, Scene};

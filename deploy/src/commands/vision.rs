@@ -7,8 +7,8 @@ use std::path::Path;
 use aibmi_arm::Polygon;
 use aibmi_vision::bench::{BenchConfig, run};
 use aibmi_vision::{
-    CalibrationConfig, CameraModel, ColourShapeConfig, ColourShapeDetector, Detector, RenderConfig,
-    Scene, SimCamera,
+    CalibrationConfig, CameraModel, ColourShapeConfig, ColourShapeDetector, DetectorConfig,
+    RenderConfig, Scene, SimCamera,
 };
 use anyhow::{Context, Result};
 use opencv::core::Vector;
@@ -32,8 +32,8 @@ struct Printed {
     score: f64,
 }
 
-/// `aibmi vision detect --image F --calib C [--json]`.
-pub fn detect(image: &Path, calib: &Path, json: bool) -> Result<()> {
+/// `aibmi vision detect --image F --calib C [--detector D.toml] [--json]`.
+pub fn detect(image: &Path, calib: &Path, detector: Option<&Path>, json: bool) -> Result<()> {
     let img = imgcodecs::imread(image, imgcodecs::IMREAD_COLOR)
         .with_context(|| format!("reading {}", image.display()))?;
     if img.empty() {
@@ -41,7 +41,15 @@ pub fn detect(image: &Path, calib: &Path, json: bool) -> Result<()> {
     }
     let cfg = CalibrationConfig::load(calib)?;
     let h = cfg.solve(Some(&img))?;
-    let mut det = ColourShapeDetector::new(ColourShapeConfig::default());
+    let det_cfg: DetectorConfig = match detector {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str(&text).with_context(|| format!("{}", path.display()))?
+        }
+        None => DetectorConfig::default(),
+    };
+    let mut det = det_cfg.build()?;
     let started = std::time::Instant::now();
     let found = det.detect(&img, &h, &Polygon::spec())?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
@@ -65,6 +73,7 @@ pub fn detect(image: &Path, calib: &Path, json: bool) -> Result<()> {
                 "image": image.display().to_string(),
                 "width": img.cols(),
                 "height": img.rows(),
+                "detector": det.name(),
                 "markers_px": h.marker_pixels,
                 "detect_ms": ms,
                 "detections": printed,

@@ -44,6 +44,11 @@ pub struct RobotTaskConfig {
     pub hover_s: f64,
     /// Vision copilot: how close to an object triggers (m).
     pub copilot_radius_m: f64,
+    /// Vision copilot: a pick or place triggers on *entering* an object's reach, so the object the
+    /// hand is over when an action ends (a cube's origin just after its pick) waits until the hand
+    /// leaves it, or until the hand has stayed over it this long after the cooldown (s): a
+    /// deliberate dwell, as when putting a wrongly picked cube straight back.
+    pub rearm_s: f64,
     /// Rest between trials while the table is reset (s).
     pub rest_s: f64,
     /// Sequence task: random layouts keep objects this far apart (m) and this far inside the edge.
@@ -64,6 +69,7 @@ impl Default for RobotTaskConfig {
             hover_radius_m: 0.06,
             hover_s: 4.0,
             copilot_radius_m: 0.0254,
+            rearm_s: 4.0,
             rest_s: 1.0,
             spacing_m: 0.06,
             margin_m: 0.03,

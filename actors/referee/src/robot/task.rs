@@ -33,6 +33,10 @@ pub const CUBE_COLOURS: [u8; 4] = [0, 1, 2, 3];
 /// See [`CUBE_COLOURS`].
 pub const CROSS_COLOURS: [u8; 4] = [2, 4, 5, 1];
 
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 /// Which robot task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RobotKind {
@@ -100,6 +104,13 @@ pub struct RobotTask {
     pending: Option<Pending>,
     hover: Hover,
     hover_ready: Option<[f64; 2]>,
+    /// Candidates the hand was over when the last action ended: not armed until it leaves them.
+    disarmed: Vec<[f64; 2]>,
+    /// When the hand staying over the disarmed candidates rearms them (s).
+    rearm_at_s: f64,
+    /// The goal (index into the plan's pairs) whose first grasp restarted the budget: grasping
+    /// the same cube again after dropping it does not restart it again.
+    grasped: Option<usize>,
     counts: Counts,
     start_sample: u64,
     last_place_s: Option<f64>,
@@ -141,6 +152,9 @@ impl RobotTask {
             pending: None,
             hover: Hover::new(cfg.hover_radius_m, cfg.hover_s, tick_s),
             hover_ready: None,
+            disarmed: Vec::new(),
+            rearm_at_s: 0.0,
+            grasped: None,
             counts: Counts::default(),
             start_sample: 0,
             last_place_s: None,
@@ -212,8 +226,20 @@ impl RobotTask {
                     return cmd;
                 }
                 let ee = self.ee();
+                let r = self.cfg.copilot_radius_m;
+                // a candidate triggers when the hand enters its reach: not while it is still there
+                // from the last action (a cube just picked is not put back at once) unless it dwells
+                if now + 1e-9 >= self.rearm_at_s {
+                    self.disarmed.clear();
+                }
+                self.disarmed.retain(|d| dist(*d, ee) <= r);
+                let armed: Vec<[f64; 2]> = candidates
+                    .iter()
+                    .copied()
+                    .filter(|c| !self.disarmed.iter().any(|d| dist(*d, *c) < 1e-3))
+                    .collect();
                 let at = match self.plans[self.trial].assist {
-                    Assist::Vision => nearest_within(ee, &candidates, self.cfg.copilot_radius_m),
+                    Assist::Vision => nearest_within(ee, &armed, r),
                     Assist::None => self.hover_ready,
                 };
                 if let Some(at) = at {
@@ -281,6 +307,8 @@ impl RobotTask {
         self.pending = None;
         self.hover.clear();
         self.hover_ready = None;
+        self.disarmed.clear();
+        self.grasped = None;
         self.counts = Counts::default();
         self.start_sample = start_sample;
         self.last_place_s = None;
@@ -301,6 +329,14 @@ impl RobotTask {
             self.judge(&p, now);
             self.pending = None;
             self.cooldown_until_s = now + self.cfg.cooldown_s;
+            // whatever the hand is over now must be left before it triggers
+            let ee = self.ee();
+            self.disarmed = self
+                .candidates()
+                .into_iter()
+                .filter(|c| dist(*c, ee) <= self.cfg.copilot_radius_m)
+                .collect();
+            self.rearm_at_s = self.cooldown_until_s + self.cfg.rearm_s;
         }
     }
 
@@ -312,7 +348,11 @@ impl RobotTask {
                 None => self.counts.error_picks += 1,
                 Some(c) if c == cube => {
                     self.counts.correct_picks += 1;
-                    self.goal_moving_s = 0.0;
+                    // 40 s to grasp, then 40 s to place: the place budget starts once per goal
+                    if self.grasped != Some(self.next) {
+                        self.grasped = Some(self.next);
+                        self.goal_moving_s = 0.0;
+                    }
                 }
                 Some(_) => match self.kind {
                     RobotKind::Paired => self.counts.error_picks += 1,
@@ -341,11 +381,8 @@ impl RobotTask {
         if back && c != cube {
             self.counts.corrections += 1;
         } else {
+            // the budget goes on: a cube put down anywhere but its cross is a grasp to do again
             self.counts.error_places += 1;
-            if c == cube {
-                // the prompted cube is on the table again: a new grasp
-                self.goal_moving_s = 0.0;
-            }
         }
     }
 
