@@ -178,5 +178,31 @@ fn a_noisy_participant_ends_every_paired_trial() {
         4,
         "the copilot forgives a wandering hand"
     );
-    assert!(ok(Assist::None) < 4, "hovering still is hard with it");
+    // hovering still is hard with it: stray picks and drops, and slower trials
+    let errors = |a: Assist| -> u32 {
+        trials
+            .iter()
+            .filter(|t| t.copilot == a.name())
+            .map(|t| t.counts.error_picks + t.counts.error_places)
+            .sum()
+    };
+    let time = |a: Assist| -> f64 {
+        trials
+            .iter()
+            .filter(|t| t.copilot == a.name())
+            .map(|t| t.duration_s)
+            .sum()
+    };
+    assert_eq!(errors(Assist::Vision), 0);
+    assert!(
+        errors(Assist::None) >= 4,
+        "{} hover errors",
+        errors(Assist::None)
+    );
+    assert!(
+        time(Assist::None) > 1.5 * time(Assist::Vision),
+        "hover {:.1} s vs vision {:.1} s",
+        time(Assist::None),
+        time(Assist::Vision)
+    );
 }
