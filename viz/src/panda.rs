@@ -297,20 +297,8 @@ mod tests {
 
     /// Points of SPEC 6's workspace polygon on a grid, at heights -0.045 to 0.081 m (table frame).
     fn workspace_grid() -> Vec<[f64; 3]> {
-        let poly = [
-            [0.3, -0.31],
-            [0.6, -0.31],
-            [0.75, -0.15],
-            [0.75, 0.15],
-            [0.6, 0.31],
-            [0.3, 0.31],
-        ];
-        let inside = |p: [f64; 2]| {
-            (0..poly.len()).all(|i| {
-                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-                (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= -1e-9
-            })
-        };
+        let ws = aibmi_arm::Polygon::spec();
+        let inside = |p: [f64; 2]| ws.contains(p, 1e-9);
         let mut grid = Vec::new();
         for z in [-0.045, 0.0, 0.04, 0.081] {
             for i in 0..=9 {

@@ -274,14 +274,7 @@ mod tests {
             crosses: (0..4)
                 .map(|i| object(&format!("cross {i}"), colours[i], at(i, 0.65), 0.06))
                 .collect(),
-            workspace: vec![
-                [0.3, -0.31],
-                [0.6, -0.31],
-                [0.75, -0.15],
-                [0.75, 0.15],
-                [0.6, 0.31],
-                [0.3, 0.31],
-            ],
+            workspace: aibmi_arm::Polygon::spec().vertices().to_vec(),
         }
     }
 
