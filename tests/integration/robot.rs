@@ -206,3 +206,62 @@ fn a_noisy_participant_ends_every_paired_trial() {
         time(Assist::Vision)
     );
 }
+
+/// A sequence trial whose participant, after the first place and once 9 cm away from it, goes back
+/// over the placed cube and stays on it for `hold_ticks` before going on; its first trial.
+fn revisit_the_placed_cube(hold_ticks: u32) -> RobotTrial {
+    let cfg = RobotTaskConfig {
+        sets: 1,
+        ..RobotTaskConfig::default()
+    };
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let (mut prev, mut changes) = (None::<[f64; 2]>, 0);
+    let (mut placed_at, mut away, mut held) = (None::<[f64; 2]>, false, 0);
+    let mut pilot = |s: &TaskState, _k: u64| {
+        let Some(t) = s.target else {
+            return [0.0, 0.0];
+        };
+        if prev.is_some_and(|p| dist(p, t) > 0.1) {
+            changes += 1;
+            if changes == 2 {
+                // the goal moved from the first cross to the next cube: the cube lies on that cross
+                placed_at = prev;
+            }
+        }
+        prev = Some(t);
+        match placed_at {
+            Some(p) if held < hold_ticks => {
+                away |= dist(s.cursor, p) > 0.25;
+                if !away {
+                    return steer(s, 0.3);
+                }
+                if dist(s.cursor, p) < 0.05 {
+                    held += 1;
+                }
+                steer(
+                    &TaskState {
+                        target: Some(p),
+                        ..s.clone()
+                    },
+                    0.3,
+                )
+            }
+            _ => steer(s, 0.3),
+        }
+    };
+    run_block_with(RobotKind::Sequence, &cfg, 5, &mut pilot).remove(0)
+}
+
+#[test]
+fn the_copilot_does_not_pick_a_placed_cube_the_hand_passes_but_one_it_dwells_on() {
+    let passing = revisit_the_placed_cube(20);
+    println!("passing: {passing:?}");
+    assert_eq!(passing.counts.out_of_order_picks, 0, "{passing:?}");
+    assert!(passing.success, "{passing:?}");
+    let dwelling = revisit_the_placed_cube(200);
+    println!("dwelling: {dwelling:?}");
+    assert!(
+        dwelling.counts.out_of_order_picks >= 1,
+        "a 10 s dwell picks it: {dwelling:?}"
+    );
+}

@@ -28,8 +28,7 @@ pub fn open_source(config: &SourceConfig) -> Result<Box<dyn Source>, String> {
             follow_task,
             block,
         } => {
-            let profile = Profile::named(profile)
-                .ok_or_else(|| format!("unknown profile {profile:?} (healthy, low-snr)"))?;
+            let profile = Profile::resolve(profile)?;
             let source = if *follow_task {
                 SimSource::following_task(profile, *seed, *day, *line_hz, *duration_s)
             } else {

@@ -19,7 +19,7 @@ pub enum Speed {
 pub enum SourceConfig {
     /// The simulated participant of SPEC section 10.
     Sim {
-        /// Profile name: `healthy` or `low-snr` (default healthy).
+        /// Profile: `healthy`, `low-snr` or a profile file `FILE.toml` (default healthy).
         #[serde(default = "default_profile")]
         profile: String,
         /// Seed; the same seed gives the same session (default 1).

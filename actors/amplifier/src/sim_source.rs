@@ -58,7 +58,12 @@ impl SimSource {
             target_samples: ms(profile.fixation_target_ms),
             cursor_samples: ms(profile.fixation_cursor_ms),
         };
-        let user = TaskUser::new(lag, profile.error_rate, fixations);
+        let user = TaskUser::new(
+            lag,
+            profile.error_rate,
+            ms(profile.error_noticed_ms),
+            fixations,
+        );
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A5C ^ u64::from(day) << 32);
         let mut s = SimSource::new(profile, seed, day, line_hz, duration_s);
         s.user = Some((user, rng));

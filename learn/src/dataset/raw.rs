@@ -247,8 +247,7 @@ pub fn from_recording_labelled(path: &Path, by_target: bool) -> anyhow::Result<L
 
 /// `minutes` of the simulated participant doing the open-loop task (20 s trials, 2 s rest).
 pub fn from_sim(profile: &str, seed: u64, day: u32, minutes: f64) -> anyhow::Result<LabelledRaw> {
-    let p = Profile::named(profile)
-        .with_context(|| format!("unknown profile {profile:?} (healthy, low-snr)"))?;
+    let p = Profile::resolve(profile).map_err(anyhow::Error::msg)?;
     let mut src = SimSource::new(p, seed, day, 60.0, minutes * 60.0);
     let info = src.info().clone();
     let mut frames = Vec::new();

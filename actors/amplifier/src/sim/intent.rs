@@ -121,27 +121,42 @@ impl OpenLoopSchedule {
 }
 
 /// The simulated user's policy in a cursor task: the action that moves the cursor toward the goal, chosen
-/// after a reaction delay, sometimes wrong.
+/// after a reaction delay, sometimes wrong; a wrong action goes on until the user notices it.
 #[derive(Debug, Clone)]
 pub struct CursorPolicy {
     delay_samples: u64,
     error_rate: f64,
+    /// How long a wrong action goes on before the user notices and decides again.
+    notice_samples: u64,
     pending: Option<(u64, MotorClass)>,
     /// The best action as last seen: a new decision is made only when it changes.
     last_best: MotorClass,
     current: MotorClass,
+    /// While the current action is a wrong one: when the user notices it.
+    noticed_at: Option<u64>,
 }
 
 impl CursorPolicy {
-    /// A policy reacting after `reaction_ms` at `rate_hz`, wrong with probability `error_rate`.
+    /// A policy reacting after `reaction_ms` at `rate_hz`, wrong with probability `error_rate`; a wrong
+    /// action is never noticed (see [`CursorPolicy::noticing_errors_after`]).
     pub fn new(reaction_ms: f64, rate_hz: f64, error_rate: f64) -> CursorPolicy {
         CursorPolicy {
             delay_samples: (reaction_ms * rate_hz / 1000.0).round() as u64,
             error_rate,
+            notice_samples: u64::MAX,
             pending: None,
             last_best: MotorClass::Rest,
             current: MotorClass::Rest,
+            noticed_at: None,
         }
+    }
+
+    /// The same policy noticing a wrong action `samples` after it began, and deciding again (which may
+    /// be wrong again, at the error rate). Without it a wrong action lasts until the best action
+    /// changes, which for the opposite action (moving away keeps the same best action) is never.
+    pub fn noticing_errors_after(mut self, samples: u64) -> CursorPolicy {
+        self.notice_samples = samples.max(1);
+        self
     }
 
     /// The best action for a cursor at `cursor` and a goal at `goal` (the dominant axis of the difference).
@@ -171,6 +186,11 @@ impl CursorPolicy {
         goal: [f64; 2],
     ) -> MotorClass {
         let best = Self::best_action(cursor, goal);
+        if self.noticed_at.is_some_and(|at| sample >= at) {
+            // the user sees the cursor go the wrong way and decides again
+            self.noticed_at = None;
+            self.last_best = MotorClass::Rest;
+        }
         if best != self.last_best {
             self.last_best = best;
             let mut wanted = best;
@@ -189,6 +209,8 @@ impl CursorPolicy {
         {
             self.current = c;
             self.pending = None;
+            self.noticed_at =
+                (c != self.last_best).then(|| sample.saturating_add(self.notice_samples));
         }
         self.current
     }
@@ -243,6 +265,39 @@ mod tests {
         }
         let rate = wrong as f64 / decisions as f64;
         assert!((rate - 0.2).abs() < 0.03, "error rate {rate}");
+    }
+
+    #[test]
+    fn a_wrong_action_is_noticed_and_corrected() {
+        // the goal is to the right; with every decision wrong the user never goes right, and each
+        // wrong action lasts the notice time
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let mut p = CursorPolicy::new(100.0, 1000.0, 1.0).noticing_errors_after(500);
+        let mut changes = 0;
+        let mut last = MotorClass::Rest;
+        for t in 0..3000 {
+            let a = p.step(&mut rng, t, [0.0, 0.0], [0.5, 0.0]);
+            assert_ne!(a, MotorClass::RightHand);
+            if a != last {
+                changes += 1;
+                last = a;
+            }
+        }
+        // a decision every 100 + 500 samples; a new wrong one is sometimes the same as the last
+        assert!((3..=5).contains(&changes), "{changes} changes");
+        // with no errors it keeps the right action
+        let mut p = CursorPolicy::new(100.0, 1000.0, 0.0).noticing_errors_after(500);
+        let acts: Vec<MotorClass> = (0..3000)
+            .map(|t| p.step(&mut rng, t, [0.0, 0.0], [0.5, 0.0]))
+            .collect();
+        assert!(acts[100..].iter().all(|a| *a == MotorClass::RightHand));
+        // a wrong action the user never notices lasts while the best action stays the same
+        let mut p = CursorPolicy::new(100.0, 1000.0, 1.0);
+        let first = (0..200)
+            .map(|t| p.step(&mut rng, t, [0.0, 0.0], [0.5, 0.0]))
+            .last()
+            .unwrap();
+        assert!((200..3000).all(|t| p.step(&mut rng, t, [0.0, 0.0], [0.5, 0.0]) == first));
     }
 
     #[test]

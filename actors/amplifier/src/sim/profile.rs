@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// How a simulated participant's EEG and behaviour look. Amplitudes are in microvolts at the source or
 /// electrode as named. The defaults of the two named profiles are documented in the README's calibration
-/// section; any field can be overridden in a manifest.
+/// section; a profile file (see [`Profile::resolve`]) overrides any field of one of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Profile {
@@ -55,6 +55,9 @@ pub struct Profile {
     pub fixation_cursor_ms: f64,
     /// Probability that a chosen action is a wrong one.
     pub error_rate: f64,
+    /// How long a wrong action goes on before the user sees the cursor (or arm) go the wrong way and
+    /// decides again, ms.
+    pub error_noticed_ms: f64,
 }
 
 impl Profile {
@@ -83,6 +86,7 @@ impl Profile {
             fixation_target_ms: 600.0,
             fixation_cursor_ms: 200.0,
             error_rate: 0.05,
+            error_noticed_ms: 1000.0,
         }
     }
 
@@ -95,6 +99,7 @@ impl Profile {
             sensor_noise_uv: 2.0,
             reaction_ms: 500.0,
             error_rate: 0.15,
+            error_noticed_ms: 1500.0,
             erd_change_per_day: 0.2,
             ..Profile::healthy()
         }
@@ -107,5 +112,72 @@ impl Profile {
             "low-snr" => Some(Profile::low_snr()),
             _ => None,
         }
+    }
+
+    /// A named profile, or a profile file: TOML with `base = "healthy" | "low-snr"` (default healthy)
+    /// and any of the fields to override, e.g. `base = "low-snr"` and `erd_depth = 0.45`. Unknown keys
+    /// and wrong types are errors that name the file.
+    pub fn resolve(spec: &str) -> Result<Profile, String> {
+        if let Some(p) = Profile::named(spec) {
+            return Ok(p);
+        }
+        if !spec.ends_with(".toml") {
+            return Err(format!(
+                "unknown profile {spec:?} (healthy, low-snr, or a profile file FILE.toml)"
+            ));
+        }
+        let text = std::fs::read_to_string(spec)
+            .map_err(|e| format!("reading profile file {spec}: {e}"))?;
+        Profile::from_overrides(&text).map_err(|e| format!("profile file {spec}: {e}"))
+    }
+
+    /// A profile from the text of a profile file (see [`Profile::resolve`]).
+    pub fn from_overrides(text: &str) -> Result<Profile, String> {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        let base = match table.remove("base") {
+            None => "healthy".to_string(),
+            Some(toml::Value::String(s)) => s,
+            Some(other) => return Err(format!("base must be a profile name, not {other}")),
+        };
+        let base = Profile::named(&base)
+            .ok_or_else(|| format!("unknown base profile {base:?} (healthy, low-snr)"))?;
+        let mut merged = toml::Table::try_from(&base).map_err(|e| e.to_string())?;
+        for (key, value) in table {
+            if !merged.contains_key(&key) {
+                return Err(format!("unknown profile field {key:?}"));
+            }
+            merged.insert(key, value);
+        }
+        merged
+            .try_into()
+            .map_err(|e: toml::de::Error| e.to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_profile_file_overrides_fields_of_its_base() {
+        let p = Profile::from_overrides("base = \"low-snr\"\nerd_depth = 0.45\nname = \"mine\"\n")
+            .unwrap();
+        assert_eq!(p.erd_depth, 0.45);
+        assert_eq!(p.name, "mine");
+        assert_eq!(p.error_rate, Profile::low_snr().error_rate);
+        assert_eq!(Profile::from_overrides("").unwrap(), Profile::healthy());
+        let e = Profile::from_overrides("erd_dept = 0.4").unwrap_err();
+        assert!(e.contains("erd_dept"), "{e}");
+        assert!(Profile::from_overrides("erd_depth = \"deep\"").is_err());
+        assert!(
+            Profile::from_overrides("base = \"tired\"")
+                .unwrap_err()
+                .contains("tired")
+        );
+        assert!(
+            Profile::resolve("nobody")
+                .unwrap_err()
+                .contains("profile file")
+        );
     }
 }

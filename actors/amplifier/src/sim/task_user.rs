@@ -77,14 +77,21 @@ impl Fixations {
 }
 
 impl TaskUser {
-    /// A user reacting `lag_samples` late, choosing a wrong action with probability `error_rate`, looking
-    /// at the target and the cursor in turn as `fixations` says.
-    pub fn new(lag_samples: u64, error_rate: f64, fixations: Fixations) -> TaskUser {
+    /// A user reacting `lag_samples` late, choosing a wrong action with probability `error_rate` and
+    /// noticing it `notice_samples` after it began, looking at the target and the cursor in turn as
+    /// `fixations` says.
+    pub fn new(
+        lag_samples: u64,
+        error_rate: f64,
+        notice_samples: u64,
+        fixations: Fixations,
+    ) -> TaskUser {
         TaskUser {
             lag_samples: lag_samples.max(1),
             states: VecDeque::new(),
             // the lag is the reaction delay: decisions take effect at once on the delayed view
-            policy: CursorPolicy::new(0.0, 1000.0, error_rate),
+            policy: CursorPolicy::new(0.0, 1000.0, error_rate)
+                .noticing_errors_after(notice_samples),
             rest_fraction: 0.5,
             fixations,
         }
@@ -187,7 +194,7 @@ mod tests {
     #[test]
     fn the_user_sees_the_screen_a_lag_late_and_waits_for_it() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut u = TaskUser::new(350, 0.0, Fixations::default());
+        let mut u = TaskUser::new(350, 0.0, 1000, Fixations::default());
         assert_eq!(u.act(&mut rng, 0), Seen::NotYet);
         u.observe(&state(1000, [0.0, 0.0], false));
         // before the first screen's stamp + lag, the first screen is what is seen
@@ -226,7 +233,7 @@ mod tests {
         assert_eq!(fixations.samples_to_switch(0), 600);
         assert_eq!(fixations.samples_to_switch(650), 150);
         assert_eq!(fixations.samples_to_switch(799), 1);
-        let mut u = TaskUser::new(350, 0.0, fixations);
+        let mut u = TaskUser::new(350, 0.0, 1000, fixations);
         u.observe(&state(0, [0.2, 0.1], false));
         u.observe(&state(1000, [0.2, 0.1], false));
         let gaze = |u: &mut TaskUser, rng: &mut rand_chacha::ChaCha8Rng, t| match u.act(rng, t) {
@@ -243,7 +250,7 @@ mod tests {
     #[test]
     fn prompted_tasks_follow_the_prompt() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut u = TaskUser::new(350, 0.5, Fixations::default());
+        let mut u = TaskUser::new(350, 0.5, 1000, Fixations::default());
         let mut s = state(0, [0.0, 0.0], false);
         s.task = task_kind::DECORRELATED;
         s.prompted = Some(2);

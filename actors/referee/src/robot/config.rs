@@ -47,7 +47,8 @@ pub struct RobotTaskConfig {
     /// Vision copilot: a pick or place triggers on *entering* an object's reach, so the object the
     /// hand is over when an action ends (a cube's origin just after its pick) waits until the hand
     /// leaves it, or until the hand has stayed over it this long after the cooldown (s): a
-    /// deliberate dwell, as when putting a wrongly picked cube straight back.
+    /// deliberate dwell, as when putting a wrongly picked cube straight back. A cube lying on a
+    /// cross (placed) is picked after the same dwell, not on a hand passing over it.
     pub rearm_s: f64,
     /// Rest between trials while the table is reset (s).
     pub rest_s: f64,

@@ -64,6 +64,13 @@ impl Seen {
         self.objects.iter().filter(|o| o.class == CUBE && !o.held)
     }
 
+    /// Cubes lying on a cross (placed).
+    pub fn settled_cubes(&self) -> impl Iterator<Item = &TrackedObject> {
+        self.objects
+            .iter()
+            .filter(|o| o.class == CUBE && !o.held && o.on.is_some())
+    }
+
     /// Crosses no cube lies on (where a place may go).
     pub fn free_crosses(&self) -> impl Iterator<Item = &TrackedObject> {
         self.objects

@@ -108,6 +108,9 @@ pub struct RobotTask {
     disarmed: Vec<[f64; 2]>,
     /// When the hand staying over the disarmed candidates rearms them (s).
     rearm_at_s: f64,
+    /// The cube lying on a cross that the hand is within reach of, and since when (s): such a cube
+    /// is placed, so the copilot picks it only after a deliberate dwell of `rearm_s`.
+    settled_dwell: Option<([f64; 2], f64)>,
     /// The goal (index into the plan's pairs) whose first grasp restarted the budget: grasping
     /// the same cube again after dropping it does not restart it again.
     grasped: Option<usize>,
@@ -154,6 +157,7 @@ impl RobotTask {
             hover_ready: None,
             disarmed: Vec::new(),
             rearm_at_s: 0.0,
+            settled_dwell: None,
             grasped: None,
             counts: Counts::default(),
             start_sample: 0,
@@ -233,10 +237,16 @@ impl RobotTask {
                     self.disarmed.clear();
                 }
                 self.disarmed.retain(|d| dist(*d, ee) <= r);
+                let settled = self.settled_ready(ee, now);
                 let armed: Vec<[f64; 2]> = candidates
                     .iter()
                     .copied()
                     .filter(|c| !self.disarmed.iter().any(|d| dist(*d, *c) < 1e-3))
+                    .filter(|c| {
+                        !settled
+                            .iter()
+                            .any(|(p, ready)| !ready && dist(*p, *c) < 1e-3)
+                    })
                     .collect();
                 let at = match self.plans[self.trial].assist {
                     Assist::Vision => nearest_within(ee, &armed, r),
@@ -308,6 +318,7 @@ impl RobotTask {
         self.hover.clear();
         self.hover_ready = None;
         self.disarmed.clear();
+        self.settled_dwell = None;
         self.grasped = None;
         self.counts = Counts::default();
         self.start_sample = start_sample;
@@ -432,6 +443,32 @@ impl RobotTask {
         self.arm
             .as_ref()
             .map_or([HOME[0], HOME[1]], |a| [a.position[0], a.position[1]])
+    }
+
+    /// The cubes lying on a cross (with an empty hand), each with whether the hand has dwelt within
+    /// reach of it for `rearm_s`; follows the dwell.
+    fn settled_ready(&mut self, ee: [f64; 2], now: f64) -> Vec<([f64; 2], bool)> {
+        if self.seen.held().is_some() {
+            self.settled_dwell = None;
+            return Vec::new();
+        }
+        let settled: Vec<[f64; 2]> = self.seen.settled_cubes().map(|o| o.position).collect();
+        let r = self.cfg.copilot_radius_m;
+        let near = nearest_within(ee, &settled, r);
+        self.settled_dwell = match (near, self.settled_dwell) {
+            (Some(p), Some((q, since))) if dist(p, q) < 1e-3 => Some((q, since)),
+            (Some(p), _) => Some((p, now)),
+            (None, _) => None,
+        };
+        settled
+            .into_iter()
+            .map(|p| {
+                let ready = self.settled_dwell.is_some_and(|(q, since)| {
+                    dist(p, q) < 1e-3 && now + 1e-9 >= since + self.cfg.rearm_s
+                });
+                (p, ready)
+            })
+            .collect()
     }
 
     /// Where a pick or place may go now: free cubes with an empty hand; free crosses and the held

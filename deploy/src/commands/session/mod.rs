@@ -66,7 +66,8 @@ pub struct SessionArgs {
     /// Robot task: sets of 8 paired trials, or sequence trials.
     #[arg(long)]
     pub robot_sets: Option<usize>,
-    /// Simulated participant profile (healthy, low-snr).
+    /// Simulated participant profile: healthy, low-snr, or a profile file FILE.toml (`base = "low-snr"`
+    /// and the fields to override)
     #[arg(long, default_value = "healthy")]
     pub profile: String,
     /// Seed: the same seed gives the same metrics, byte for byte.
@@ -365,9 +366,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("plan.toml"), toml::to_string_pretty(&plan)?)
         .context("writing plan.toml")?;
-    if aibmi_amplifier::sim::Profile::named(&args.profile).is_none() {
-        anyhow::bail!("unknown profile {:?} (healthy, low-snr)", args.profile);
-    }
+    aibmi_amplifier::sim::Profile::resolve(&args.profile).map_err(anyhow::Error::msg)?;
     let rerun = (!args.rerun.is_empty())
         .then(|| RerunTarget::from_words(&args.rerun))
         .transpose()?;
@@ -495,9 +494,7 @@ pub async fn copilot_blocks(
     copilots: &[(String, aibmi_copilot::CopilotConfig)],
     task: &CenterOutConfig,
 ) -> Result<Vec<BlockMetrics>> {
-    if aibmi_amplifier::sim::Profile::named(profile).is_none() {
-        anyhow::bail!("unknown profile {profile:?} (healthy, low-snr)");
-    }
+    aibmi_amplifier::sim::Profile::resolve(profile).map_err(anyhow::Error::msg)?;
     let plan = SessionPlan::default();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let session = open_session(&ZenohConfig::default())
