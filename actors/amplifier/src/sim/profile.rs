@@ -90,15 +90,17 @@ impl Profile {
         }
     }
 
-    /// A low-SNR participant (like the study's paralysed participant): weaker, less stable modulation.
+    /// A low-SNR participant (like the study's paralysed participant): noisier, slower, more often
+    /// wrong and less stable from day to day. Its ERD depth is calibrated so that day 1 lands near the
+    /// study's figures for that participant (README, calibration); at 0.3 the CNN was at chance.
     pub fn low_snr() -> Profile {
         Profile {
             name: "low-snr".into(),
-            erd_depth: 0.3,
-            background_uv: 20.0,
+            erd_depth: 0.65,
+            background_uv: 16.0,
             sensor_noise_uv: 2.0,
             reaction_ms: 500.0,
-            error_rate: 0.15,
+            error_rate: 0.10,
             error_noticed_ms: 1500.0,
             erd_change_per_day: 0.2,
             ..Profile::healthy()

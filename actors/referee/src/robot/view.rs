@@ -21,8 +21,13 @@ pub enum Rotation {
 pub struct ViewConfig {
     /// The table point at the screen's centre (m).
     pub centre: [f64; 2],
-    /// Metres of table per screen unit (a.u.); also the velocity gain (a.u./s -> m/s).
+    /// Metres of table per screen unit (a.u.).
     pub m_per_au: f64,
+    /// The velocity gain: metres per second of arm per a.u./s of decoded velocity. The driver caps
+    /// the arm at 5 cm/s whatever this is, so a high gain turns the decoded velocity into a
+    /// direction only, and the ticks where noise dominates move the arm as fast as those where
+    /// intent does.
+    pub gain_m_per_au: f64,
     /// The view's rotation.
     pub rotation: Rotation,
 }
@@ -32,6 +37,7 @@ impl Default for ViewConfig {
         ViewConfig {
             centre: [0.525, 0.0],
             m_per_au: 0.35,
+            gain_m_per_au: 0.35,
             rotation: Rotation::Up,
         }
     }
@@ -47,10 +53,10 @@ impl ViewConfig {
         self.rotate(d)
     }
 
-    /// A screen velocity (a.u./s) as a table velocity (m/s).
+    /// A decoded screen velocity (a.u./s) as a table velocity (m/s).
     pub fn velocity(&self, v: [f64; 2]) -> [f64; 2] {
         let d = self.unrotate(v);
-        [d[0] * self.m_per_au, d[1] * self.m_per_au]
+        [d[0] * self.gain_m_per_au, d[1] * self.gain_m_per_au]
     }
 
     /// Table direction -> screen direction.

@@ -66,6 +66,10 @@ pub struct SessionArgs {
     /// Robot task: sets of 8 paired trials, or sequence trials.
     #[arg(long)]
     pub robot_sets: Option<usize>,
+    /// Robot task: skip day 1's decoder blocks and steer the arm with this decoder directory (a
+    /// previous session's `decoders/d1-b05-center_out-day1`, or any `aibmi train eegnet` output).
+    #[arg(long)]
+    pub decoder: Option<PathBuf>,
     /// Simulated participant profile: healthy, low-snr, or a profile file FILE.toml (`base = "low-snr"`
     /// and the fields to override)
     #[arg(long, default_value = "healthy")]
@@ -361,6 +365,9 @@ impl<'a> Runner<'a> {
 
 /// Runs the session of `args`.
 pub async fn run(args: &SessionArgs) -> Result<()> {
+    if matches!(args.task, TaskArg::CenterOut) && args.decoder.is_some() {
+        anyhow::bail!("--decoder is for the robot tasks (--task robot-paired | robot-sequence)");
+    }
     let plan = args.plan()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -404,8 +411,12 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         TaskArg::RobotSequence => Some(robot::RobotTaskKind::Sequence),
     };
     if let Some(kind) = robot_kind {
-        r.bar.set_length(5 + plan.adaptation_blocks as u64 + evals);
-        let (robot_blocks, _) = robot::robot_day(&mut r, kind, plan.robot.clone()).await?;
+        r.bar.set_length(match args.decoder {
+            Some(_) => 1,
+            None => 5 + plan.adaptation_blocks as u64 + evals,
+        });
+        let (robot_blocks, _) =
+            robot::robot_day(&mut r, kind, plan.robot.clone(), args.decoder.clone()).await?;
         r.bar.finish_and_clear();
         let metrics = robot::RobotSessionMetrics {
             schema: 1,

@@ -56,17 +56,30 @@ pub struct RobotSessionMetrics {
     pub robot_blocks: Vec<RobotBlock>,
 }
 
-/// Runs day 1's decoder blocks and then the robot block; returns the metrics.
+/// Runs day 1's decoder blocks (unless `decoder` is given) and then the robot block; returns the
+/// metrics.
 pub(super) async fn robot_day(
     r: &mut Runner<'_>,
     kind: RobotTaskKind,
     task: RobotTaskConfig,
+    decoder: Option<PathBuf>,
 ) -> Result<(Vec<RobotBlock>, PathBuf)> {
-    let trained = r.day1_decoder().await?;
     let blocks = r.plan.adaptation_blocks;
-    let adapted = r
-        .center_out_day(1, 3, blocks, true, "day1", trained)
-        .await?;
+    let adapted = match decoder {
+        Some(dir) => {
+            anyhow::ensure!(
+                dir.join("decoder.toml").is_file(),
+                "{} is not a decoder directory (no decoder.toml)",
+                dir.display()
+            );
+            dir
+        }
+        None => {
+            let trained = r.day1_decoder().await?;
+            r.center_out_day(1, 3, blocks, true, "day1", trained)
+                .await?
+        }
+    };
     let robot_block = 3 + blocks as u32 + r.plan.difficulty.diameters.len() as u32;
     let (task_name, task_config) = match kind {
         RobotTaskKind::Paired => ("robot_paired", TaskConfig::RobotPaired(task.clone())),
