@@ -263,7 +263,19 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
                 .map(|c| Ok((c.label(), actor_config(c, opts.radius, &assist)?)))
                 .collect::<Result<Vec<_>>>()?;
             let out = opts.out.clone().unwrap_or_else(|| {
-                std::env::temp_dir().join(format!("aibmi-eval-{}-s{}", opts.profile, opts.seed))
+                // a profile file's path made one file name
+                let profile: String = opts
+                    .profile
+                    .chars()
+                    .map(|c| {
+                        if c.is_ascii_alphanumeric() || c == '-' {
+                            c
+                        } else {
+                            '_'
+                        }
+                    })
+                    .collect();
+                std::env::temp_dir().join(format!("aibmi-eval-{profile}-s{}", opts.seed))
             });
             if !opts.json {
                 println!(
