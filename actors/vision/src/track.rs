@@ -62,6 +62,10 @@ pub struct Track {
     /// The largest area it was seen with (cm^2).
     pub full_area_cm2: f64,
     jump: Option<([f64; 2], u32)>,
+    /// First seen under the hand (a cube beside the parked arm), perhaps partly hidden: its position
+    /// follows its fullest view until one is seen with the hand away.
+    #[serde(default)]
+    provisional: bool,
 }
 
 /// The arm as tracking needs it.
@@ -167,6 +171,7 @@ impl Tracker {
                     on: None,
                     full_area_cm2: d.area_cm2,
                     jump: None,
+                    provisional: dist(hand.position, d.table) <= self.cfg.occluded_m,
                 });
                 continue;
             };
@@ -174,9 +179,21 @@ impl Tracker {
             if t.held {
                 continue; // it moves with the hand; the camera sees it in the gripper, higher up
             }
-            t.full_area_cm2 = t.full_area_cm2.max(d.area_cm2);
-            if d.area_cm2 < self.cfg.min_area_frac * t.full_area_cm2 {
-                continue; // partly hidden: its centre would be off
+            if t.provisional {
+                let near_hand = dist(hand.position, d.table) <= self.cfg.occluded_m;
+                if !near_hand || d.area_cm2 >= t.full_area_cm2 {
+                    t.position = d.table;
+                }
+                t.full_area_cm2 = t.full_area_cm2.max(d.area_cm2);
+                t.provisional = near_hand;
+                continue;
+            }
+            let far = dist(t.position, d.table) > self.cfg.jump_m;
+            if !far {
+                t.full_area_cm2 = t.full_area_cm2.max(d.area_cm2);
+                if d.area_cm2 < self.cfg.min_area_frac * t.full_area_cm2 {
+                    continue; // partly hidden: its centre would be off
+                }
             }
             let near_hand = dist(hand.position, d.table) <= self.cfg.occluded_m;
             if near_hand
@@ -185,8 +202,12 @@ impl Tracker {
                 // under the hand what shows is off-centre (and a cross never moves with it)
                 continue;
             }
-            if dist(t.position, d.table) <= self.cfg.jump_m || near_hand {
+            if !far {
                 t.position = d.table;
+                t.jump = None;
+            } else if near_hand {
+                t.position = d.table;
+                t.full_area_cm2 = d.area_cm2;
                 t.jump = None;
             } else {
                 let n = match t.jump {
@@ -195,7 +216,9 @@ impl Tracker {
                 };
                 t.jump = Some((d.table, n));
                 if n >= self.cfg.confirm_frames {
+                    // moved (the table was reset, or it was dropped there): its size there is new
                     t.position = d.table;
+                    t.full_area_cm2 = d.area_cm2;
                     t.jump = None;
                 }
             }
@@ -285,6 +308,69 @@ mod tests {
         tr.update(open([0.3, 0.0]), Some(&far));
         assert_eq!(tr.tracks()[0].position, [0.7, 0.25]);
         assert_eq!(tr.tracks()[1].on, None);
+    }
+
+    #[test]
+    fn a_cube_first_seen_under_the_hand_takes_its_fullest_view() {
+        let mut tr = Tracker::new(TrackConfig::default());
+        let hand = Hand {
+            position: [0.3, -0.021],
+            holding: false,
+        };
+        let seen = |at, area_cm2| Detection {
+            area_cm2,
+            ..det(Class::Cube, Colour::Green, at)
+        };
+        // the parked arm hides half of a cube 4.3 cm away: its centre shows 0.6 cm further off
+        tr.update(hand, Some(&[seen([0.349, -0.017], 4.0)]));
+        assert_eq!(tr.tracks()[0].position, [0.349, -0.017]);
+        // the hand moves a little: the whole cube shows, the hand still within 5 cm
+        let moved = Hand {
+            position: [0.31, 0.0],
+            ..hand
+        };
+        tr.update(moved, Some(&[seen([0.343, -0.017], 8.4)]));
+        assert_eq!(tr.tracks()[0].position, [0.343, -0.017]);
+        // a smaller view under the hand again does not move it
+        tr.update(hand, Some(&[seen([0.349, -0.016], 5.0)]));
+        assert_eq!(tr.tracks()[0].position, [0.343, -0.017]);
+        // seen with the hand away, it is tracked as any other
+        let away = Hand {
+            position: [0.5, 0.1],
+            ..hand
+        };
+        tr.update(away, Some(&[seen([0.344, -0.017], 8.4)]));
+        tr.update(hand, Some(&[seen([0.347, -0.017], 8.4)]));
+        assert_eq!(
+            tr.tracks()[0].position,
+            [0.344, -0.017],
+            "frozen under the hand"
+        );
+    }
+
+    #[test]
+    fn a_cube_seen_once_bigger_than_it_is_still_follows_a_reset_table() {
+        // a cube on a cross of its own colour shows as one bigger blob; then the table is reset
+        let mut tr = Tracker::new(TrackConfig::default());
+        let away = Hand {
+            position: [0.3, -0.021],
+            holding: false,
+        };
+        let seen = |at, area_cm2| Detection {
+            area_cm2,
+            ..det(Class::Cube, Colour::Blue, at)
+        };
+        tr.update(away, Some(&[seen([0.6, 0.0], 9.6)]));
+        tr.update(away, Some(&[seen([0.45, 0.05], 21.0)]));
+        tr.update(away, Some(&[seen([0.45, 0.05], 21.0)]));
+        assert_eq!(tr.tracks()[0].position, [0.45, 0.05]);
+        // the reset table: the cube elsewhere, its usual size
+        tr.update(away, Some(&[seen([0.49, 0.123], 9.6)]));
+        tr.update(away, Some(&[seen([0.49, 0.123], 9.6)]));
+        assert_eq!(tr.tracks()[0].position, [0.49, 0.123]);
+        // and a partial view where it lies still does not move it
+        tr.update(away, Some(&[seen([0.495, 0.125], 4.0)]));
+        assert_eq!(tr.tracks()[0].position, [0.49, 0.123]);
     }
 
     #[test]
