@@ -272,6 +272,22 @@ mod tests {
         }
     }
 
+    /// An open hand at `p`.
+    fn open_at(p: [f64; 2]) -> Hand {
+        Hand {
+            position: p,
+            holding: false,
+        }
+    }
+
+    /// A cube of `colour` detected at `at` with `area_cm2`.
+    fn cube_seen(colour: Colour, at: [f64; 2], area_cm2: f64) -> Detection {
+        Detection {
+            area_cm2,
+            ..det(Class::Cube, colour, at)
+        }
+    }
+
     #[test]
     fn a_cube_is_held_carried_dropped_and_found_on_a_cross() {
         let mut tr = Tracker::new(TrackConfig::default());
@@ -313,32 +329,20 @@ mod tests {
     #[test]
     fn a_cube_first_seen_under_the_hand_takes_its_fullest_view() {
         let mut tr = Tracker::new(TrackConfig::default());
-        let hand = Hand {
-            position: [0.3, -0.021],
-            holding: false,
-        };
-        let seen = |at, area_cm2| Detection {
-            area_cm2,
-            ..det(Class::Cube, Colour::Green, at)
-        };
+        let hand = open_at([0.3, -0.021]);
+        let seen = |at, area_cm2| cube_seen(Colour::Green, at, area_cm2);
         // the parked arm hides half of a cube 4.3 cm away: its centre shows 0.6 cm further off
         tr.update(hand, Some(&[seen([0.349, -0.017], 4.0)]));
         assert_eq!(tr.tracks()[0].position, [0.349, -0.017]);
         // the hand moves a little: the whole cube shows, the hand still within 5 cm
-        let moved = Hand {
-            position: [0.31, 0.0],
-            ..hand
-        };
+        let moved = open_at([0.31, 0.0]);
         tr.update(moved, Some(&[seen([0.343, -0.017], 8.4)]));
         assert_eq!(tr.tracks()[0].position, [0.343, -0.017]);
         // a smaller view under the hand again does not move it
         tr.update(hand, Some(&[seen([0.349, -0.016], 5.0)]));
         assert_eq!(tr.tracks()[0].position, [0.343, -0.017]);
         // seen with the hand away, it is tracked as any other
-        let away = Hand {
-            position: [0.5, 0.1],
-            ..hand
-        };
+        let away = open_at([0.5, 0.1]);
         tr.update(away, Some(&[seen([0.344, -0.017], 8.4)]));
         tr.update(hand, Some(&[seen([0.347, -0.017], 8.4)]));
         assert_eq!(
@@ -352,14 +356,8 @@ mod tests {
     fn a_cube_seen_once_bigger_than_it_is_still_follows_a_reset_table() {
         // a cube on a cross of its own colour shows as one bigger blob; then the table is reset
         let mut tr = Tracker::new(TrackConfig::default());
-        let away = Hand {
-            position: [0.3, -0.021],
-            holding: false,
-        };
-        let seen = |at, area_cm2| Detection {
-            area_cm2,
-            ..det(Class::Cube, Colour::Blue, at)
-        };
+        let away = open_at([0.3, -0.021]);
+        let seen = |at, area_cm2| cube_seen(Colour::Blue, at, area_cm2);
         tr.update(away, Some(&[seen([0.6, 0.0], 9.6)]));
         tr.update(away, Some(&[seen([0.45, 0.05], 21.0)]));
         tr.update(away, Some(&[seen([0.45, 0.05], 21.0)]));

@@ -237,16 +237,12 @@ impl RobotTask {
                     self.disarmed.clear();
                 }
                 self.disarmed.retain(|d| dist(*d, ee) <= r);
-                let settled = self.settled_ready(ee, now);
+                let mut held_back = self.settled_not_ready(ee, now);
+                held_back.extend_from_slice(&self.disarmed);
                 let armed: Vec<[f64; 2]> = candidates
                     .iter()
                     .copied()
-                    .filter(|c| !self.disarmed.iter().any(|d| dist(*d, *c) < 1e-3))
-                    .filter(|c| {
-                        !settled
-                            .iter()
-                            .any(|(p, ready)| !ready && dist(*p, *c) < 1e-3)
-                    })
+                    .filter(|c| !held_back.iter().any(|d| dist(*d, *c) < 1e-3))
                     .collect();
                 let at = match self.plans[self.trial].assist {
                     Assist::Vision => nearest_within(ee, &armed, r),
@@ -445,9 +441,9 @@ impl RobotTask {
             .map_or([HOME[0], HOME[1]], |a| [a.position[0], a.position[1]])
     }
 
-    /// The cubes lying on a cross (with an empty hand), each with whether the hand has dwelt within
-    /// reach of it for `rearm_s`; follows the dwell.
-    fn settled_ready(&mut self, ee: [f64; 2], now: f64) -> Vec<([f64; 2], bool)> {
+    /// The cubes lying on a cross (with an empty hand) that the hand has not yet dwelt within reach
+    /// of for `rearm_s`; follows the dwell.
+    fn settled_not_ready(&mut self, ee: [f64; 2], now: f64) -> Vec<[f64; 2]> {
         if self.seen.held().is_some() {
             self.settled_dwell = None;
             return Vec::new();
@@ -460,15 +456,12 @@ impl RobotTask {
             (Some(p), _) => Some((p, now)),
             (None, _) => None,
         };
-        settled
-            .into_iter()
-            .map(|p| {
-                let ready = self.settled_dwell.is_some_and(|(q, since)| {
-                    dist(p, q) < 1e-3 && now + 1e-9 >= since + self.cfg.rearm_s
-                });
-                (p, ready)
+        let ready = |p: [f64; 2]| {
+            self.settled_dwell.is_some_and(|(q, since)| {
+                dist(p, q) < 1e-3 && now + 1e-9 >= since + self.cfg.rearm_s
             })
-            .collect()
+        };
+        settled.into_iter().filter(|&p| !ready(p)).collect()
     }
 
     /// Where a pick or place may go now: free cubes with an empty hand; free crosses and the held
