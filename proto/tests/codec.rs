@@ -93,7 +93,7 @@ proptest! {
         });
         roundtrip(header(s, 2), TaskState {
             end_sample: s, task: (v % 3) as u8, trial: (v % 1000) as u32, cursor: [x / 10.0, -x / 10.0],
-            target: flags.0.then_some([0.7, 0.0]), target_diameter: 0.6, prompted: flags.1.then_some((v % 4) as u8),
+            target: flags.0.then_some([0.7, 0.0]), target_diameter: 0.6, avoid: vec![[x, 0.1]; (v % 3) as usize], prompted: flags.1.then_some((v % 4) as u8),
             rest: flags.1, adapt: flags.0, trial_end: flags.1, sync: flags.0, done: flags.1,
         });
     }
@@ -135,7 +135,7 @@ fn golden_bytes_of_a_raw_chunk_do_not_drift() {
     let bytes = encode(&h, &body).unwrap();
     let expected: Vec<u8> = [
         b"AIBM".as_slice(),
-        &[3, 0],                  // version 3
+        &[4, 0],                  // version 4
         &[2],                     // kind RawChunk
         &1000u64.to_le_bytes(),   // sample index
         &0x0102u64.to_le_bytes(), // wall time
@@ -441,6 +441,7 @@ fn golden_bytes_of_every_kind_do_not_drift() {
                     cursor: [0.5, -0.5],
                     target: Some([0.7, 0.0]),
                     target_diameter: 0.6,
+                    avoid: vec![[0.25, -0.25]],
                     prompted: None,
                     rest: false,
                     adapt: true,
@@ -596,7 +597,7 @@ const GOLDEN: [(Kind, &str); 19] = [
     ),
     (
         Kind::TaskState,
-        "320203000000000000e03f000000000000e0bf01666666666666e63f0000000000000000333333333333e33f000001000000",
+        "320203000000000000e03f000000000000e0bf01666666666666e63f0000000000000000333333333333e33f01000000000000d03f000000000000d0bf000001000000",
     ),
     (
         Kind::CopilotOutput,

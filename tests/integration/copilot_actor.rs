@@ -96,6 +96,7 @@ impl Node for Script {
             cursor: self.cursor,
             target: Some([0.7, 0.0]),
             target_diameter: 0.2,
+            avoid: Vec::new(),
             prompted: None,
             rest: false,
             adapt: false,

@@ -125,6 +125,7 @@ impl Node for ScriptedTask {
                     cursor: if trial_end { [0.0, 0.0] } else { c },
                     target: Some([0.5, 0.35]),
                     target_diameter: 0.6,
+                    avoid: Vec::new(),
                     prompted: None,
                     rest: false,
                     adapt: !trial_end && self.k % TRIAL >= 20,

@@ -265,3 +265,83 @@ fn the_copilot_does_not_pick_a_placed_cube_the_hand_passes_but_one_it_dwells_on(
         "a 10 s dwell picks it: {dwelling:?}"
     );
 }
+
+/// [`steer`], keeping `clearance` copilot radii from the screen's places to avoid, as the simulated
+/// participant does.
+fn steer_clear(s: &TaskState, speed: f64, clearance: f64) -> [f64; 2] {
+    let Some(t) = s.target else {
+        return [0.0, 0.0];
+    };
+    let r = s.target_diameter / 2.0;
+    let aim = aibmi_amplifier::sim::steer::aim(s.cursor, t, &s.avoid, clearance * r);
+    if aim == t {
+        return steer(s, speed);
+    }
+    let d = [aim[0] - s.cursor[0], aim[1] - s.cursor[1]];
+    let n = d[0].hypot(d[1]).max(1e-9);
+    [d[0] / n * speed, d[1] / n * speed]
+}
+
+/// Out-of-order picks, error places and corrections of a sequence block whose participant wanders
+/// as a decoder does and keeps `clearance` radii from what the screen says to avoid.
+fn sequence_slips(clearance: f64) -> (u32, u32, Vec<RobotTrial>) {
+    use rand::Rng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut noise = [0.0f64; 2];
+    let mut shown = 0u32;
+    let mut pilot = |s: &TaskState, _k: u64| {
+        shown += s.avoid.len() as u32;
+        let v = steer_clear(s, 0.2, clearance);
+        for n in &mut noise {
+            *n = 0.9 * *n + rng.gen_range(-0.08..0.08);
+        }
+        [v[0] + noise[0], v[1] + noise[1]]
+    };
+    let cfg = RobotTaskConfig {
+        sets: 4,
+        ..RobotTaskConfig::default()
+    };
+    let trials = run_block_with(RobotKind::Sequence, &cfg, 5, &mut pilot);
+    let slips = trials
+        .iter()
+        .map(|t| t.counts.out_of_order_picks + t.counts.error_places + t.counts.corrections)
+        .sum();
+    (slips, shown, trials)
+}
+
+#[test]
+fn a_participant_steering_clear_of_what_the_screen_shows_slips_less() {
+    let (straight, shown, straight_trials) = sequence_slips(0.0);
+    for t in &straight_trials {
+        println!(
+            "straight {} {:.1} s {:?} {}",
+            t.blocks_correct, t.moving_s, t.counts, t.ended
+        );
+    }
+    assert!(shown > 0, "the screen shows the places to avoid");
+    let (clear, _, trials) = sequence_slips(2.0);
+    for t in &trials {
+        println!(
+            "clear {} {:.1} s {:?} {}",
+            t.blocks_correct, t.moving_s, t.counts, t.ended
+        );
+    }
+    println!("slips: straight {straight}, steering clear {clear}");
+    // every cube placed is seen on its cross at the end (a corner of a cube under the gripper once
+    // moved a hidden cross's track: 3 of 8 trials ended with 3 blocks correct of 4 placed)
+    for t in trials.iter().chain(&straight_trials) {
+        assert_eq!(
+            t.blocks_correct,
+            t.counts.correct_places.min(t.blocks),
+            "{t:?}"
+        );
+    }
+    assert!(
+        straight >= 3,
+        "the straight way passes other objects: {straight}"
+    );
+    assert!(
+        2 * clear <= straight,
+        "steering clear halves the slips: {clear} vs {straight}"
+    );
+}

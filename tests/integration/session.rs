@@ -318,3 +318,22 @@ fn a_decoder_is_refused_for_a_cursor_day() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--decoder is for the robot tasks"), "{err}");
 }
+
+#[test]
+fn a_used_output_directory_is_refused_and_left_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let day = dir.path().join("day1");
+    std::fs::create_dir(&day).unwrap();
+    let trials = day.join("d1-b10-robot_sequence.trials.jsonl");
+    std::fs::write(&trials, "{\"trial\":0}\n").unwrap();
+    let out = aibmi()
+        .args(["session", "--task", "robot-sequence", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("already holds a session (day1)"), "{err}");
+    assert_eq!(std::fs::read_to_string(&trials).unwrap(), "{\"trial\":0}\n");
+    assert!(!dir.path().join("plan.toml").exists());
+}

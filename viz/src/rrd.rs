@@ -100,6 +100,7 @@ mod tests {
                 cursor: [0.01 * (i % 10) as f64, 0.0],
                 target: Some([0.7, 0.0]),
                 target_diameter: 0.6,
+                avoid: Vec::new(),
                 prompted: None,
                 rest: false,
                 adapt: false,

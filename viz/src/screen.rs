@@ -150,6 +150,7 @@ mod tests {
             cursor,
             target,
             target_diameter: 0.6,
+            avoid: Vec::new(),
             prompted: None,
             rest: false,
             adapt: false,

@@ -63,7 +63,8 @@ impl SimSource {
             profile.error_rate,
             ms(profile.error_noticed_ms),
             fixations,
-        );
+        )
+        .steering_clear(profile.steer_clearance);
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A5C ^ u64::from(day) << 32);
         let mut s = SimSource::new(profile, seed, day, line_hz, duration_s);
         s.user = Some((user, rng));

@@ -93,6 +93,7 @@ pub fn task_state(
         cursor: screen.cursor,
         target: screen.target,
         target_diameter: screen.diameter,
+        avoid: Vec::new(),
         prompted: screen.prompted,
         rest: screen.rest,
         adapt: flags.adapt,

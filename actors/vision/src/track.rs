@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::detect::Detection;
 use crate::palette::{Class, Colour};
-use crate::scene::dist;
+use crate::scene::{CROSS_BAR, CROSS_SIZE, CUBE_SIZE, dist};
 
 /// Tracking settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -27,6 +27,12 @@ pub struct TrackConfig {
     pub min_area_frac: f64,
     /// A detection this close (m) to the hand does not move its track: the hand hides part of it.
     pub occluded_m: f64,
+    /// A cube's area seen whole from above (cm2; SPEC 6's 2.9 cm cube). A jump must show at least
+    /// `min_area_frac` of it: a corner of a cube peeking from under the gripper is not a cube elsewhere.
+    pub cube_area_cm2: f64,
+    /// A cross's area seen whole (cm2; SPEC 6's 5.4 cm cross, 1.4 cm bars): as `cube_area_cm2`, so
+    /// a fragment of a cube under the gripper is not taken for a cross (whose own is hidden).
+    pub cross_area_cm2: f64,
 }
 
 impl Default for TrackConfig {
@@ -38,6 +44,8 @@ impl Default for TrackConfig {
             confirm_frames: 2,
             min_area_frac: 0.7,
             occluded_m: 0.05,
+            cube_area_cm2: CUBE_SIZE * CUBE_SIZE * 1e4,
+            cross_area_cm2: (2.0 * CROSS_SIZE - CROSS_BAR) * CROSS_BAR * 1e4,
         }
     }
 }
@@ -189,6 +197,13 @@ impl Tracker {
                 continue;
             }
             let far = dist(t.position, d.table) > self.cfg.jump_m;
+            let whole = match t.class {
+                Class::Cube => self.cfg.cube_area_cm2,
+                Class::Cross => self.cfg.cross_area_cm2,
+            };
+            if far && d.area_cm2 < self.cfg.min_area_frac * whole {
+                continue; // a fragment: no reason to think the object moved
+            }
             if !far {
                 t.full_area_cm2 = t.full_area_cm2.max(d.area_cm2);
                 if d.area_cm2 < self.cfg.min_area_frac * t.full_area_cm2 {
@@ -267,7 +282,10 @@ mod tests {
             table: at,
             pixel: [0.0; 2],
             size_px: [10.0; 2],
-            area_cm2: 8.0,
+            area_cm2: match class {
+                Class::Cube => 8.0,
+                Class::Cross => 13.0,
+            },
             score: 1.0,
         }
     }
@@ -369,6 +387,28 @@ mod tests {
         // and a partial view where it lies still does not move it
         tr.update(away, Some(&[seen([0.495, 0.125], 4.0)]));
         assert_eq!(tr.tracks()[0].position, [0.49, 0.123]);
+    }
+
+    #[test]
+    fn a_fragment_of_its_colour_elsewhere_does_not_move_a_hidden_cross() {
+        // a blue cross under a green cube, and the blue cube under the gripper 5.2 cm from the hand:
+        // the corner that shows reads as a small blue cross (as in an 8-trial sequence run)
+        let mut tr = Tracker::new(TrackConfig::default());
+        let away = open_at([0.3, -0.021]);
+        let cross = |at, area_cm2| Detection {
+            area_cm2,
+            ..det(Class::Cross, Colour::Blue, at)
+        };
+        tr.update(away, Some(&[cross([0.542, 0.154], 13.2)]));
+        let gripper = open_at([0.65, -0.15]);
+        for _ in 0..5 {
+            tr.update(gripper, Some(&[cross([0.699, -0.132], 3.2)]));
+        }
+        assert_eq!(tr.tracks()[0].position, [0.542, 0.154]);
+        // the table reset: the whole cross elsewhere moves it
+        tr.update(away, Some(&[cross([0.68, 0.06], 12.9)]));
+        tr.update(away, Some(&[cross([0.68, 0.06], 12.9)]));
+        assert_eq!(tr.tracks()[0].position, [0.68, 0.06]);
     }
 
     #[test]

@@ -340,6 +340,7 @@ mod tests {
             cursor: [0.0, 0.0],
             target: None,
             target_diameter: 0.0,
+            avoid: Vec::new(),
             prompted,
             rest,
             adapt: false,

@@ -112,6 +112,9 @@ pub mod task_kind {
     pub const ROBOT_SEQUENCE: u8 = 4;
 }
 
+/// At most this many places to avoid in a [`TaskState`] (a table holds 8 objects).
+const MAX_AVOID: usize = 64;
+
 /// What the task referee shows and expects on one tick (published after the tick's move): what is on
 /// the screen (which the simulated participant watches, with its reaction delay, and a person's display
 /// draws) and the flags the CLDA trainer and the lock-stepped decoder act on.
@@ -129,6 +132,11 @@ pub struct TaskState {
     pub target: Option<[f64; 2]>,
     /// The target's diameter (a.u.; 0 when none is shown).
     pub target_diameter: f64,
+    /// Other places on the screen where an assistant acts when the cursor comes within
+    /// `target_diameter / 2` of them (a.u.): with the robot's vision copilot, the cubes or crosses it
+    /// would pick or place at that are not the goal. A participant who knows the rule steers around
+    /// them. Empty in the cursor tasks and without a copilot.
+    pub avoid: Vec<[f64; 2]>,
     /// The prompted action (CNN output index) of an open-loop or decorrelated trial.
     pub prompted: Option<u8>,
     /// Between trials (the open-loop red box): nothing to do.
@@ -149,6 +157,15 @@ impl Message for TaskState {
         let all = self.cursor.iter().chain(self.target.iter().flatten());
         if all.clone().any(|v| !v.is_finite()) {
             return Err("non-finite cursor or target".into());
+        }
+        if self.avoid.len() > MAX_AVOID {
+            return Err(format!(
+                "{} places to avoid (at most {MAX_AVOID})",
+                self.avoid.len()
+            ));
+        }
+        if self.avoid.iter().flatten().any(|v| !v.is_finite()) {
+            return Err("non-finite place to avoid".into());
         }
         if self.prompted.is_some_and(|p| p > 3) {
             return Err(format!("prompted action {:?} out of range", self.prompted));

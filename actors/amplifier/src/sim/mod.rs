@@ -4,6 +4,7 @@ pub mod intent;
 pub mod noise;
 pub mod participant;
 pub mod profile;
+pub mod steer;
 pub mod task_user;
 
 pub use intent::{CursorPolicy, Intent, MotorClass, OpenLoopSchedule};

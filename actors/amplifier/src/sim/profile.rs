@@ -58,6 +58,9 @@ pub struct Profile {
     /// How long a wrong action goes on before the user sees the cursor (or arm) go the wrong way and
     /// decides again, ms.
     pub error_noticed_ms: f64,
+    /// How far the user keeps the hand from the cubes and crosses the robot's vision copilot would act
+    /// on (other than the goal), in multiples of the copilot's reach; 0 heads straight at the goal.
+    pub steer_clearance: f64,
 }
 
 impl Profile {
@@ -87,6 +90,7 @@ impl Profile {
             fixation_cursor_ms: 200.0,
             error_rate: 0.05,
             error_noticed_ms: 1000.0,
+            steer_clearance: 2.0,
         }
     }
 

@@ -11,6 +11,7 @@ use aibmi_proto::{TaskState, task_kind};
 use rand::Rng;
 
 use super::intent::{CursorPolicy, Intent, MotorClass};
+use super::steer;
 
 /// The motor class of each action in the CNN's output order (left, right, up, down).
 pub const ACTION_CLASSES: [MotorClass; 4] = [
@@ -41,6 +42,8 @@ pub struct TaskUser {
     rest_fraction: f64,
     /// Where the eyes rest in a closed-loop task.
     fixations: Fixations,
+    /// How far the hand keeps from the places to avoid, in multiples of the target's radius.
+    clearance: f64,
 }
 
 /// The eyes' rhythm in a closed-loop task: they dwell on the target and glance at the cursor, in turn.
@@ -94,7 +97,15 @@ impl TaskUser {
                 .noticing_errors_after(notice_samples),
             rest_fraction: 0.5,
             fixations,
+            clearance: 0.0,
         }
+    }
+
+    /// The same user keeping `clearance` target radii from the screen's places to avoid
+    /// ([`TaskState::avoid`]) on its way to the target (see [`super::steer::aim`]).
+    pub fn steering_clear(mut self, clearance: f64) -> TaskUser {
+        self.clearance = clearance;
+        self
     }
 
     /// Where the eyes rest.
@@ -152,7 +163,9 @@ impl TaskUser {
                     if d < self.rest_fraction * s.target_diameter / 2.0 {
                         MotorClass::Rest
                     } else {
-                        self.policy.step(rng, sample, s.cursor, t)
+                        let clearance = self.clearance * s.target_diameter / 2.0;
+                        let aim = steer::aim(s.cursor, t, &s.avoid, clearance);
+                        self.policy.step(rng, sample, s.cursor, aim)
                     }
                 }
                 None => MotorClass::Rest,
@@ -182,6 +195,7 @@ mod tests {
             cursor,
             target: Some([0.7, 0.0]),
             target_diameter: 0.6,
+            avoid: Vec::new(),
             prompted: None,
             rest: false,
             adapt: false,
@@ -265,5 +279,27 @@ mod tests {
                 other => panic!("{other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn a_user_steering_clear_goes_around_a_cube_in_the_way() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut s = state(0, [0.25, 0.0], false);
+        s.task = task_kind::ROBOT_SEQUENCE;
+        s.target_diameter = 0.15;
+        s.avoid = vec![[0.35, 0.0]];
+        let class = |u: TaskUser, rng: &mut rand_chacha::ChaCha8Rng| {
+            let mut u = u;
+            u.observe(&s);
+            match u.act(rng, 0) {
+                Seen::Act(i) => i.class,
+                other => panic!("{other:?}"),
+            }
+        };
+        let straight = TaskUser::new(350, 0.0, 1000, Fixations::default());
+        assert_eq!(class(straight.clone(), &mut rng), MotorClass::RightHand);
+        // the cube 0.1 ahead, inside 2 radii of the way: up and past it first
+        let clear = straight.steering_clear(2.0);
+        assert_eq!(class(clear, &mut rng), MotorClass::BothHands);
     }
 }

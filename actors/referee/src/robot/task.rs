@@ -477,6 +477,24 @@ impl RobotTask {
         }
     }
 
+    /// Where the vision copilot would act if the hand came within its reach, other than the goal
+    /// (table, m): the candidates, less the placed cubes (picked only after a dwell). Nothing by hover.
+    fn to_avoid(&self) -> Vec<[f64; 2]> {
+        if self.phase != Phase::Running || self.plans[self.trial].assist != Assist::Vision {
+            return Vec::new();
+        }
+        let goal = self.goal();
+        let settled: Vec<[f64; 2]> = match self.seen.held() {
+            None => self.seen.settled_cubes().map(|o| o.position).collect(),
+            Some(_) => Vec::new(),
+        };
+        let same = |a: [f64; 2], b: [f64; 2]| dist(a, b) < 1e-3;
+        self.candidates()
+            .into_iter()
+            .filter(|&c| !goal.is_some_and(|g| same(g, c)) && !settled.iter().any(|&s| same(s, c)))
+            .collect()
+    }
+
     /// The participant's goal (table, m): the prompted cube, then its cross; the origin of a cube
     /// picked by mistake.
     fn goal(&self) -> Option<[f64; 2]> {
@@ -515,6 +533,11 @@ impl RobotTask {
             cursor: view.screen(ee),
             target: self.goal().map(|g| view.screen(g)),
             target_diameter: 2.0 * self.cfg.copilot_radius_m / view.m_per_au,
+            avoid: self
+                .to_avoid()
+                .into_iter()
+                .map(|p| view.screen(p))
+                .collect(),
             prompted: None,
             rest: self.phase != Phase::Running,
             adapt: false,

@@ -363,12 +363,35 @@ impl<'a> Runner<'a> {
     }
 }
 
+/// Refuses an output directory that holds an earlier session's results or recordings (`metrics.json`,
+/// a `dayN/` directory with files in it), before anything is written: a new session would
+/// truncate the earlier trial files and fail on its recordings half-way.
+fn refuse_used_out(out: &std::path::Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(out) else {
+        return Ok(()); // not there yet
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let used = name == "metrics.json"
+            || (name.starts_with("day")
+                && std::fs::read_dir(entry.path()).is_ok_and(|mut d| d.next().is_some()));
+        if used {
+            anyhow::bail!(
+                "{} already holds a session ({name}); give a new --out (nothing of it is overwritten)",
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Runs the session of `args`.
 pub async fn run(args: &SessionArgs) -> Result<()> {
     if matches!(args.task, TaskArg::CenterOut) && args.decoder.is_some() {
         anyhow::bail!("--decoder is for the robot tasks (--task robot-paired | robot-sequence)");
     }
     let plan = args.plan()?;
+    refuse_used_out(&args.out)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("plan.toml"), toml::to_string_pretty(&plan)?)
