@@ -60,9 +60,10 @@ pub struct RefereeNode {
 }
 
 impl RefereeNode {
-    /// A referee for `config`; the trial file is created (truncated) now.
-    pub fn new(name: &str, config: &RefereeConfig) -> Result<RefereeNode, String> {
-        let file = TrialFile::create(config.trials_path.as_deref())?;
+    /// A referee for `config` in life `part` (0 first, +1 per restart); its trial file is created now
+    /// ([`TrialFile::create`]).
+    pub fn new(name: &str, config: &RefereeConfig, part: u32) -> Result<RefereeNode, String> {
+        let file = TrialFile::create(config.trials_path.as_deref(), part)?;
         Ok(RefereeNode {
             name: name.to_string(),
             open_loop: matches!(config.task, TaskConfig::OpenLoop(_)),
@@ -74,13 +75,15 @@ impl RefereeNode {
     }
 
     /// Factory for the runtime: the cursor tasks' referee, or the robot tasks' ([`RobotRefereeNode`]).
-    /// A restarted referee starts its block over (its trial file too).
+    /// A restarted referee starts its block over, in a trial file of its own (`NAME.partN.jsonl`, N
+    /// its restart epoch).
     pub fn factory(config: RefereeConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
             if config.task.is_robot() {
-                return Ok(Box::new(RobotRefereeNode::new(&ctx.name, &config)?) as Box<dyn Node>);
+                let node = RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?;
+                return Ok(Box::new(node) as Box<dyn Node>);
             }
-            Ok(Box::new(RefereeNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+            Ok(Box::new(RefereeNode::new(&ctx.name, &config, ctx.epoch)?) as Box<dyn Node>)
         })
     }
 

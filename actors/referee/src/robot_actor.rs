@@ -27,8 +27,9 @@ pub struct RobotRefereeNode {
 }
 
 impl RobotRefereeNode {
-    /// A robot referee for `config` (a robot task); the trial file is created (truncated) now.
-    pub fn new(name: &str, config: &RefereeConfig) -> Result<RobotRefereeNode, String> {
+    /// A robot referee for `config` (a robot task) in life `part`; its trial file is created now
+    /// ([`TrialFile::create`]).
+    pub fn new(name: &str, config: &RefereeConfig, part: u32) -> Result<RobotRefereeNode, String> {
         let (kind, task) = match &config.task {
             TaskConfig::RobotPaired(c) => (RobotKind::Paired, c),
             TaskConfig::RobotSequence(c) => (RobotKind::Sequence, c),
@@ -37,17 +38,19 @@ impl RobotRefereeNode {
         Ok(RobotRefereeNode {
             name: name.to_owned(),
             task: RobotTask::new(kind, task, config.tick_s, config.raw_rate_hz, config.seed),
-            file: TrialFile::create(config.trials_path.as_deref())?,
+            file: TrialFile::create(config.trials_path.as_deref(), part)?,
             config: config.clone(),
             last_tick: 0,
             arm: None,
         })
     }
 
-    /// Factory for the runtime. A restarted robot referee starts its block over.
+    /// Factory for the runtime. A restarted robot referee starts its block over, in a trial file of
+    /// its own.
     pub fn factory(config: RefereeConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
-            Ok(Box::new(RobotRefereeNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+            let node = RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?;
+            Ok(Box::new(node) as Box<dyn Node>)
         })
     }
 }

@@ -4,6 +4,7 @@
 use std::io::Write;
 use std::path::Path;
 
+use aibmi_runtime::part_path;
 use serde::Serialize;
 
 /// An open trial file (or none: records are kept in memory only).
@@ -14,14 +15,16 @@ pub struct TrialFile {
 }
 
 impl TrialFile {
-    /// Creates (truncates) the file at `path`, with its directory.
-    pub fn create(path: Option<&Path>) -> Result<TrialFile, String> {
-        let file = match path {
+    /// Creates the file of life `part` (0 first, +1 per restart) at `path` (part 0) or beside it
+    /// (`NAME.partN.jsonl`, [`part_path`]), with its directory. A restarted referee starts its block
+    /// over in a file of its own: the trials an earlier life finished stay where they were written.
+    pub fn create(path: Option<&Path>, part: u32) -> Result<TrialFile, String> {
+        let file = match path.map(|p| part_path(p, part)) {
             Some(p) => {
                 if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
                     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
                 }
-                Some(std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?)
+                Some(std::fs::File::create(&p).map_err(|e| format!("{}: {e}", p.display()))?)
             }
             None => None,
         };
@@ -39,5 +42,24 @@ impl TrialFile {
         }
         self.written = records.len();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_restarted_referee_leaves_the_trials_of_its_last_life_in_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("day1").join("b.trials.jsonl");
+        let mut first = TrialFile::create(Some(&path), 0).unwrap();
+        first.append(&[1, 2]).unwrap();
+        first.append(&[1, 2, 3]).unwrap();
+        let mut second = TrialFile::create(Some(&path), 1).unwrap();
+        second.append(&[7]).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "1\n2\n3\n");
+        let part = dir.path().join("day1").join("b.trials.part1.jsonl");
+        assert_eq!(std::fs::read_to_string(part).unwrap(), "7\n");
     }
 }

@@ -29,7 +29,7 @@ pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
 pub use node::{
     Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Received,
 };
-pub use part_file::{next_part, part_path};
+pub use part_file::{newest_part, next_part, part_path};
 pub use session::{ZenohConfig, open_session};
 pub use supervisor::{RestartPolicy, RunReport, run_nodes};
 

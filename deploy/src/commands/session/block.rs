@@ -253,6 +253,8 @@ pub async fn run_block(
             _ => None,
         })
         .expect("the referee writes its trials");
+    // a restarted referee ran the block over in a file of its own: the newest holds the whole block
+    let trials_path = aibmi_runtime::newest_part(&trials_path);
     let recording = actors
         .iter()
         .find_map(|(_, c)| match c {
