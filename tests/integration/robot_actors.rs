@@ -3,6 +3,7 @@
 //! decoder's place who steers at the shown goal and answers each screen with the next tick. A paired
 //! set of 8 runs to its end; the view's file holds the arm, blocks, crosses, camera and detections.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -21,8 +22,12 @@ use aibmi_viz::{RerunTarget, VizConfig, VizNode};
 
 use super::robot::steer;
 
-/// The decoder's stand-in: one output per screen, toward the goal.
-struct Pilot;
+/// The decoder's stand-in, lock-stepped as the decoder is: one output toward the goal for the first
+/// screen, then one for each screen that answers its last output (others are ignored).
+#[derive(Default)]
+struct Pilot {
+    last: Option<u64>,
+}
 
 impl Node for Pilot {
     fn inputs(&self) -> Inputs {
@@ -35,7 +40,11 @@ impl Node for Pilot {
         let AnyMessage::TaskState(s) = &input.message.body else {
             return Ok(Flow::Wait);
         };
+        if self.last.is_some_and(|l| l != s.end_sample) {
+            return Ok(Flow::Wait); // not the answer it waits for
+        }
         let next = s.end_sample + 50;
+        self.last = Some(next);
         if s.done {
             let end = EndOfStream {
                 end_sample: next,
@@ -60,32 +69,28 @@ impl Node for Pilot {
     }
 }
 
-#[test]
-fn a_paired_set_runs_over_zenoh_and_the_view_holds_the_robot_scene() {
-    let dir = tempfile::tempdir().unwrap();
-    let trials_path = dir.path().join("robot.trials.jsonl");
-    let rrd = dir.path().join("robot.rrd");
+/// Runs a paired set of 8 over Zenoh, the referee writing its trials to `trials_path`, with the view
+/// saving `rrd` if given and the referee panicking once at `fault_at` if given.
+fn run_paired_set(trials_path: &Path, rrd: Option<&Path>, fault_at: Option<u64>) {
+    let mut wait_for = vec!["pilot".into(), "arm".into(), "vision".into()];
+    wait_for.extend(rrd.map(|_| "viz".to_string()));
     let referee = RefereeConfig {
         task: TaskConfig::RobotPaired(RobotTaskConfig::default()),
         seed: 3,
-        trials_path: Some(trials_path.clone()),
-        wait_for: vec!["pilot".into(), "arm".into(), "vision".into(), "viz".into()],
+        trials_path: Some(trials_path.to_owned()),
+        wait_for,
         ..RefereeConfig::default()
     };
-    let viz = VizConfig {
-        end_topics: vec!["dsp/end".into()],
-        ..VizConfig::new(RerunTarget::Save { path: rrd.clone() })
-    };
-    let specs = vec![
+    let mut specs = vec![
         NodeSpec {
             name: "pilot".into(),
-            factory: Arc::new(|_, _| Ok(Box::new(Pilot) as Box<dyn Node>)),
+            factory: Arc::new(|_, _| Ok(Box::new(Pilot::default()) as Box<dyn Node>)),
             fault_at_sample: None,
         },
         NodeSpec {
             name: "referee".into(),
             factory: RefereeNode::factory(referee),
-            fault_at_sample: None,
+            fault_at_sample: fault_at,
         },
         NodeSpec {
             name: "arm".into(),
@@ -97,35 +102,61 @@ fn a_paired_set_runs_over_zenoh_and_the_view_holds_the_robot_scene() {
             factory: VisionNode::factory(VisionConfig::default()),
             fault_at_sample: None,
         },
-        NodeSpec {
+    ];
+    if let Some(rrd) = rrd {
+        let viz = VizConfig {
+            end_topics: vec!["dsp/end".into()],
+            ..VizConfig::new(RerunTarget::Save {
+                path: rrd.to_owned(),
+            })
+        };
+        specs.push(NodeSpec {
             name: "viz".into(),
             factory: VizNode::factory(viz),
             fault_at_sample: None,
-        },
-    ];
+        });
+    }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .unwrap();
-    let keys = SessionKeys::new("robot-actors").unwrap();
+    // a session of its own per run: tests run side by side in one process
+    let name = if fault_at.is_some() {
+        "robot-actors-restart"
+    } else {
+        "robot-actors"
+    };
+    let keys = SessionKeys::new(name).unwrap();
     let report = rt
         .block_on(async {
             let session = open_session(&ZenohConfig::default()).await.unwrap();
             let run = tokio::spawn(async move {
                 run_nodes(&session, &keys, specs, RestartPolicy::default()).await
             });
-            tokio::time::timeout(Duration::from_secs(600), run).await
+            tokio::time::timeout(Duration::from_secs(180), run).await
         })
         .expect("timed out")
         .unwrap()
         .unwrap();
     assert!(report.gave_up.is_none(), "{report:?}");
-    let trials: Vec<RobotTrial> = std::fs::read_to_string(&trials_path)
+}
+
+fn read_trials(path: &Path) -> Vec<RobotTrial> {
+    std::fs::read_to_string(path)
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+        .collect()
+}
+
+#[test]
+fn a_paired_set_runs_over_zenoh_and_the_view_holds_the_robot_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let trials_path = dir.path().join("robot.trials.jsonl");
+    let rrd = dir.path().join("robot.rrd");
+    run_paired_set(&trials_path, Some(&rrd), None);
+    let trials = read_trials(&trials_path);
     assert_eq!(trials.len(), 8);
     let vision_ok = trials
         .iter()
@@ -155,4 +186,26 @@ fn a_paired_set_runs_over_zenoh_and_the_view_holds_the_robot_scene() {
         "{} rows for {ticks} ticks",
         summary.rows("robot/arm")
     );
+}
+
+#[test]
+fn a_restarted_robot_referee_runs_its_block_over_and_keeps_what_it_had_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let trials_path = dir.path().join("robot.trials.jsonl");
+    run_paired_set(&trials_path, None, Some(60_000));
+    // the first life's trials stay where they were written; the second ran all 8 again
+    let first = read_trials(&trials_path);
+    assert!(!first.is_empty(), "a trial ended before the fault");
+    assert!(first.iter().all(|t| t.end_sample < 60_000), "{first:?}");
+    let newest = aibmi_runtime::newest_part(&trials_path);
+    assert_eq!(newest, dir.path().join("robot.trials.part1.jsonl"));
+    let second = read_trials(&newest);
+    assert_eq!(second.len(), 8);
+    let (end, start) = (first.last().unwrap().end_sample, second[0].start_sample);
+    assert!(start > end, "the block began again at {start}, after {end}");
+    let vision_ok = second
+        .iter()
+        .filter(|t| t.copilot == "vision" && t.success)
+        .count();
+    assert_eq!(vision_ok, 4, "{second:#?}");
 }

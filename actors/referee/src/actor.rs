@@ -57,6 +57,8 @@ pub struct RefereeNode {
     open_loop: bool,
     file: TrialFile,
     last_tick: u64,
+    /// A restarted referee's first screen answers this tick (see [`RefereeNode::resuming_at`]).
+    resume_at: Option<u64>,
 }
 
 impl RefereeNode {
@@ -71,7 +73,16 @@ impl RefereeNode {
             config: config.clone(),
             file,
             last_tick: 0,
+            resume_at: None,
         })
+    }
+
+    /// A restarted referee whose last life began a message stamped `last` and may have died on it
+    /// (a decoder's output the lock-stepped decoder now waits on the answer to): its first screen,
+    /// the block begun over, is stamped `last` so the loop goes on, and later ticks follow it.
+    pub fn resuming_at(mut self, last: Option<u64>) -> RefereeNode {
+        self.resume_at = last;
+        self
     }
 
     /// Factory for the runtime: the cursor tasks' referee, or the robot tasks' ([`RobotRefereeNode`]).
@@ -80,10 +91,13 @@ impl RefereeNode {
     pub fn factory(config: RefereeConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
             if config.task.is_robot() {
-                let node = RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?;
+                let node = RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?
+                    .resuming_at(ctx.last_sample);
                 return Ok(Box::new(node) as Box<dyn Node>);
             }
-            Ok(Box::new(RefereeNode::new(&ctx.name, &config, ctx.epoch)?) as Box<dyn Node>)
+            let node =
+                RefereeNode::new(&ctx.name, &config, ctx.epoch)?.resuming_at(ctx.last_sample);
+            Ok(Box::new(node) as Box<dyn Node>)
         })
     }
 
@@ -155,8 +169,12 @@ impl Node for RefereeNode {
     }
 
     fn start(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
-        // the screen before the first tick, stamped one tick before it (never the stamp of an answer)
-        let at = if self.open_loop {
+        // the screen before the first tick, stamped one tick before it (never the stamp of an answer);
+        // after a restart, the answer to the tick the last life may have died on
+        let at = if let Some(last) = self.resume_at {
+            self.last_tick = last;
+            last
+        } else if self.open_loop {
             0
         } else {
             self.config

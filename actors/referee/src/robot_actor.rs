@@ -24,6 +24,8 @@ pub struct RobotRefereeNode {
     file: TrialFile,
     last_tick: u64,
     arm: Option<ArmStatus>,
+    /// A restarted referee's first screen answers this tick.
+    resume_at: Option<u64>,
 }
 
 impl RobotRefereeNode {
@@ -42,14 +44,23 @@ impl RobotRefereeNode {
             config: config.clone(),
             last_tick: 0,
             arm: None,
+            resume_at: None,
         })
+    }
+
+    /// As [`crate::actor::RefereeNode::resuming_at`]: a restarted robot referee's first screen
+    /// answers the tick its last life may have died on.
+    pub fn resuming_at(mut self, last: Option<u64>) -> RobotRefereeNode {
+        self.resume_at = last;
+        self
     }
 
     /// Factory for the runtime. A restarted robot referee starts its block over, in a trial file of
     /// its own.
     pub fn factory(config: RefereeConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
-            let node = RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?;
+            let node =
+                RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?.resuming_at(ctx.last_sample);
             Ok(Box::new(node) as Box<dyn Node>)
         })
     }
@@ -70,7 +81,13 @@ impl Node for RobotRefereeNode {
 
     fn start(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
         let tick_samples = (self.config.tick_s * self.config.raw_rate_hz).round() as u64;
-        let at = self.config.warmup_samples.saturating_sub(tick_samples);
+        let at = match self.resume_at {
+            Some(last) => {
+                self.last_tick = last;
+                last
+            }
+            None => self.config.warmup_samples.saturating_sub(tick_samples),
+        };
         out.publish(&TASK_STATE, at, &self.task.initial(at));
         Ok(Flow::Wait)
     }

@@ -109,6 +109,10 @@ pub struct NodeContext {
     pub session: String,
     /// 0 on first start, +1 per restart.
     pub epoch: u32,
+    /// After a restart: the sample index of the last message the previous life began to handle
+    /// (the one it failed on, lost, if it failed in `on_message`). A node that peers wait on can answer
+    /// it, so that a lock-step goes on (the referee does). `None` on first start.
+    pub last_sample: Option<u64>,
 }
 
 /// An actor's algorithm behind the runtime. Implementations are plain synchronous code.

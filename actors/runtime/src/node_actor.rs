@@ -38,6 +38,8 @@ pub(crate) struct ChildShared {
     pub checkpoint: Option<Checkpoint>,
     pub fault_at: Option<u64>,
     pub inbox: Option<Inbox>,
+    /// The sample index of the last input message a life began to handle.
+    pub last_sample: Option<u64>,
 }
 
 pub(crate) struct NodeArgs {
@@ -192,10 +194,22 @@ impl NodeState {
         }
     }
 
+    /// Notes that an input message of `sample` is about to be handled (for the next life, should this
+    /// one fail on it), then injects an armed fault as [`NodeState::check_fault`] does.
+    fn begin(&mut self, sample: u64) {
+        let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
+        shared.last_sample = Some(sample);
+        self.fault_if_due(shared, sample);
+    }
+
     /// Panics (on purpose) when an armed fault's sample index has been reached. A fault fires once: the
     /// next life of the actor does not inherit it.
     fn check_fault(&mut self, sample: u64) {
-        let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
+        let shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
+        self.fault_if_due(shared, sample);
+    }
+
+    fn fault_if_due(&self, mut shared: std::sync::MutexGuard<'_, ChildShared>, sample: u64) {
         if let Some(at) = shared.fault_at
             && sample >= at
         {
@@ -298,15 +312,15 @@ impl Actor for NodeActor {
             epoch,
             shared,
         } = args;
-        let checkpoint = shared
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .checkpoint
-            .clone();
+        let (checkpoint, last_sample) = {
+            let shared = shared.lock().unwrap_or_else(|p| p.into_inner());
+            (shared.checkpoint.clone(), shared.last_sample)
+        };
         let context = NodeContext {
             name: spec.name.clone(),
             session: keys.session().to_owned(),
             epoch,
+            last_sample: if epoch > 0 { last_sample } else { None },
         };
         let node =
             (spec.factory)(&context, checkpoint).map_err(|e| format!("{}: {e}", spec.name))?;
@@ -525,7 +539,7 @@ impl NodeActor {
             return Ok(control_flow);
         }
         if !is_control {
-            state.check_fault(message.header.sample_index);
+            state.begin(message.header.sample_index);
         }
         let mut out = Outbox::default();
         let received = Received {

@@ -175,6 +175,7 @@ impl Actor for Supervisor {
                 checkpoint: None,
                 fault_at: spec.fault_at_sample,
                 inbox: None,
+                last_sample: None,
             }));
             let child = Child {
                 spec: spec.clone(),
