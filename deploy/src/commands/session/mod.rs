@@ -83,9 +83,10 @@ pub struct SessionArgs {
     /// Lock-step as fast as possible, or paced in real time.
     #[arg(long, value_enum, default_value = "fast")]
     pub speed: SpeedArg,
-    /// Output directory (recordings, decoders, trial files, metrics.json).
-    #[arg(long, default_value = "out/session")]
-    pub out: PathBuf,
+    /// Output directory (recordings, decoders, trial files, metrics.json); it must not hold an earlier
+    /// session. Default: `out/session`, or the first of `out/session-2`, `-3`, ... that does not.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Session plan (TOML with the keys of `SessionPlan`); SPEC's lengths otherwise.
     #[arg(long)]
     pub plan: Option<PathBuf>,
@@ -385,16 +386,34 @@ fn refuse_used_out(out: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
+/// The default output directory under `root`: `session`, or the first of `session-2`, `session-3`,
+/// ... that holds no earlier session.
+fn free_out_dir(root: &Path) -> PathBuf {
+    (1..)
+        .map(|k| match k {
+            1 => root.join("session"),
+            k => root.join(format!("session-{k}")),
+        })
+        .find(|dir| refuse_used_out(dir).is_ok())
+        .expect("a free output directory")
+}
+
 /// Runs the session of `args`.
 pub async fn run(args: &SessionArgs) -> Result<()> {
     if matches!(args.task, TaskArg::CenterOut) && args.decoder.is_some() {
         anyhow::bail!("--decoder is for the robot tasks (--task robot-paired | robot-sequence)");
     }
     let plan = args.plan()?;
-    refuse_used_out(&args.out)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    std::fs::write(args.out.join("plan.toml"), toml::to_string_pretty(&plan)?)
+    let out = match &args.out {
+        Some(dir) => {
+            refuse_used_out(dir)?;
+            dir.clone()
+        }
+        None => free_out_dir(Path::new("out")),
+    };
+    eprintln!("output: {}", out.display());
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::write(out.join("plan.toml"), toml::to_string_pretty(&plan)?)
         .context("writing plan.toml")?;
     aibmi_amplifier::sim::Profile::resolve(&args.profile).map_err(anyhow::Error::msg)?;
     let rerun = (!args.rerun.is_empty())
@@ -423,7 +442,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
             SpeedArg::Fast => Speed::Fast,
             SpeedArg::Realtime => Speed::Realtime,
         },
-        out: args.out.clone(),
+        out: out.clone(),
         clda: plan.clda.clone(),
         rerun: rerun.clone(),
     };
@@ -449,7 +468,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
             training: r.training.clone(),
             robot_blocks: robot_blocks.clone(),
         };
-        let path = args.out.join("metrics.json");
+        let path = out.join("metrics.json");
         std::fs::write(&path, serde_json::to_string_pretty(&metrics)? + "\n")
             .with_context(|| format!("writing {}", path.display()))?;
         report::print_blocks(&r.blocks);
@@ -489,7 +508,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         training: r.training.clone(),
         day_summary: day_summary.clone(),
     };
-    let path = args.out.join("metrics.json");
+    let path = out.join("metrics.json");
     std::fs::write(&path, serde_json::to_string_pretty(&metrics)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;
     report::print_blocks(&r.blocks);
@@ -605,4 +624,23 @@ pub async fn copilot_blocks(
         .await
         .map_err(|e| anyhow::anyhow!("closing the Zenoh session: {e}"))?;
     Ok(metrics)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_output_directory_is_the_first_free_one() {
+        let root = tempfile::tempdir().unwrap();
+        assert_eq!(free_out_dir(root.path()), root.path().join("session"));
+        // a directory with only a plan (a session that failed before its first block) is reused
+        std::fs::create_dir_all(root.path().join("session")).unwrap();
+        std::fs::write(root.path().join("session/plan.toml"), "").unwrap();
+        assert_eq!(free_out_dir(root.path()), root.path().join("session"));
+        std::fs::write(root.path().join("session/metrics.json"), "{}").unwrap();
+        std::fs::create_dir_all(root.path().join("session-2/day1")).unwrap();
+        std::fs::write(root.path().join("session-2/day1/x.mcap"), "").unwrap();
+        assert_eq!(free_out_dir(root.path()), root.path().join("session-3"));
+    }
 }
