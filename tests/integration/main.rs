@@ -12,6 +12,7 @@ mod export;
 mod fault_injection;
 mod kf_reference;
 mod lsl;
+mod referee_restart;
 mod robot;
 mod robot_actors;
 mod session;

@@ -25,7 +25,7 @@ use super::robot::steer;
 /// The decoder's stand-in, lock-stepped as the decoder is: one output toward the goal for the first
 /// screen, then one for each screen that answers its last output (others are ignored).
 #[derive(Default)]
-struct Pilot {
+pub struct Pilot {
     last: Option<u64>,
 }
 
