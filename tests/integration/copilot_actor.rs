@@ -8,13 +8,10 @@ use std::time::Duration;
 use aibmi_copilot::actor::CopilotNode;
 use aibmi_copilot::{CopilotChoice, CopilotConfig, Observation};
 use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, TASK_STATE};
-use aibmi_proto::{
-    AnyMessage, CopilotOutput, DecoderOutput, EndOfStream, SessionKeys, TaskState, Topic,
-};
-use aibmi_runtime::{
-    Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received, RestartPolicy, ZenohConfig,
-    open_session, run_nodes,
-};
+use aibmi_proto::{AnyMessage, CopilotOutput, DecoderOutput, EndOfStream, TaskState, Topic};
+use aibmi_runtime::{Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received};
+
+use crate::support::run_in_process;
 
 const TICKS: u64 = 60;
 const TRIAL: u64 = 15;
@@ -141,24 +138,7 @@ fn run(config: CopilotConfig, name: &str) -> Vec<(DecoderOutput, CopilotOutput)>
             fault_at_sample: None,
         },
     ];
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    let keys = SessionKeys::new(name).unwrap();
-    let report = rt
-        .block_on(async {
-            let session = open_session(&ZenohConfig::default()).await.unwrap();
-            let run = tokio::spawn(async move {
-                run_nodes(&session, &keys, specs, RestartPolicy::default()).await
-            });
-            tokio::time::timeout(Duration::from_secs(60), run).await
-        })
-        .expect("timed out")
-        .unwrap()
-        .unwrap();
-    assert!(report.gave_up.is_none(), "{report:?}");
+    run_in_process(name, specs, 2, Duration::from_secs(60));
     Arc::try_unwrap(log).unwrap().into_inner().unwrap()
 }
 

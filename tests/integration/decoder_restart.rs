@@ -12,17 +12,13 @@ use aibmi_decoder::params_msg::from_message;
 use aibmi_decoder::trainer_actor::{TrainerConfig, TrainerNode};
 use aibmi_proto::keys::{CLDA_PARAMS, DECODER_OUTPUT, DSP_END, DSP_INFO, DSP_WINDOW, TASK_STATE};
 use aibmi_proto::{
-    AnyMessage, DecoderOutput, DecoderParams, DspInfo, EegWindow, EndOfStream, SessionKeys,
-    TaskState, Topic,
+    AnyMessage, DecoderOutput, DecoderParams, DspInfo, EegWindow, EndOfStream, TaskState, Topic,
 };
-use aibmi_runtime::{
-    Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received, RestartPolicy, ZenohConfig,
-    open_session, run_nodes,
-};
+use aibmi_runtime::{Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received};
 use nalgebra::DVector;
 use rand::{Rng, SeedableRng};
 
-use crate::support::repo;
+use crate::support::{repo, run_in_process};
 
 const TICKS: u64 = 200;
 const TRIAL: u64 = 40;
@@ -204,24 +200,7 @@ fn decoder_and_trainer_resume_with_the_newest_parameters_after_a_restart() {
             fault_at_sample: None,
         },
     ];
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(4)
-        .enable_all()
-        .build()
-        .unwrap();
-    let report = rt
-        .block_on(async {
-            let session = open_session(&ZenohConfig::default()).await.unwrap();
-            let keys = SessionKeys::new("restart").unwrap();
-            let run = tokio::spawn(async move {
-                run_nodes(&session, &keys, specs, RestartPolicy::default()).await
-            });
-            tokio::time::timeout(Duration::from_secs(120), run).await
-        })
-        .expect("session timed out")
-        .unwrap()
-        .unwrap();
-    assert!(report.gave_up.is_none(), "{report:?}");
+    let report = run_in_process("restart", specs, 4, Duration::from_secs(120));
     let restarts: std::collections::BTreeMap<_, _> = report.restarts.iter().cloned().collect();
     assert_eq!(restarts.get("decoder"), Some(&1), "{report:?}");
     assert_eq!(restarts.get("clda"), Some(&1), "{report:?}");

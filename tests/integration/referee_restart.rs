@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
-use aibmi_proto::SessionKeys;
 use aibmi_referee::actor::RefereeNode;
 use aibmi_referee::{CenterOutConfig, RefereeConfig, TaskConfig};
-use aibmi_runtime::{Node, NodeSpec, RestartPolicy, ZenohConfig, open_session, run_nodes};
+use aibmi_runtime::{Node, NodeSpec};
 
 use super::robot_actors::Pilot;
+use crate::support::run_in_process;
 
 fn samples(path: &std::path::Path) -> Vec<(u64, u64)> {
     std::fs::read_to_string(path)
@@ -53,30 +53,13 @@ fn run_block(dir: &Path, fault_at: Option<u64>) -> PathBuf {
             fault_at_sample: fault_at,
         },
     ];
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
     // a session of its own per run: tests run side by side in one process
     let name = if fault_at.is_some() {
         "referee-restart"
     } else {
         "referee-plain"
     };
-    let keys = SessionKeys::new(name).unwrap();
-    let report = rt
-        .block_on(async {
-            let session = open_session(&ZenohConfig::default()).await.unwrap();
-            let run = tokio::spawn(async move {
-                run_nodes(&session, &keys, specs, RestartPolicy::default()).await
-            });
-            tokio::time::timeout(Duration::from_secs(120), run).await
-        })
-        .expect("timed out: the loop stalled")
-        .unwrap()
-        .unwrap();
-    assert!(report.gave_up.is_none(), "{report:?}");
+    run_in_process(name, specs, 2, Duration::from_secs(120));
     trials_path
 }
 

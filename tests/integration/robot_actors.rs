@@ -9,18 +9,16 @@ use std::time::Duration;
 
 use aibmi_arm::{ArmConfig, ArmNode};
 use aibmi_proto::keys::{DECODER_OUTPUT, DSP_END, TASK_STATE};
-use aibmi_proto::{AnyMessage, DecoderOutput, EndOfStream, SessionKeys, Topic};
+use aibmi_proto::{AnyMessage, DecoderOutput, EndOfStream, Topic};
 use aibmi_referee::actor::RefereeNode;
 use aibmi_referee::robot::{RobotTaskConfig, RobotTrial};
 use aibmi_referee::{RefereeConfig, TaskConfig};
-use aibmi_runtime::{
-    Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received, RestartPolicy, ZenohConfig,
-    open_session, run_nodes,
-};
+use aibmi_runtime::{Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received};
 use aibmi_vision::{VisionConfig, VisionNode};
 use aibmi_viz::{RerunTarget, VizConfig, VizNode};
 
 use super::robot::steer;
+use crate::support::run_in_process;
 
 /// The decoder's stand-in, lock-stepped as the decoder is: one output toward the goal for the first
 /// screen, then one for each screen that answers its last output (others are ignored).
@@ -116,30 +114,13 @@ fn run_paired_set(trials_path: &Path, rrd: Option<&Path>, fault_at: Option<u64>)
             fault_at_sample: None,
         });
     }
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
     // a session of its own per run: tests run side by side in one process
     let name = if fault_at.is_some() {
         "robot-actors-restart"
     } else {
         "robot-actors"
     };
-    let keys = SessionKeys::new(name).unwrap();
-    let report = rt
-        .block_on(async {
-            let session = open_session(&ZenohConfig::default()).await.unwrap();
-            let run = tokio::spawn(async move {
-                run_nodes(&session, &keys, specs, RestartPolicy::default()).await
-            });
-            tokio::time::timeout(Duration::from_secs(180), run).await
-        })
-        .expect("timed out")
-        .unwrap()
-        .unwrap();
-    assert!(report.gave_up.is_none(), "{report:?}");
+    run_in_process(name, specs, 2, Duration::from_secs(180));
 }
 
 fn read_trials(path: &Path) -> Vec<RobotTrial> {

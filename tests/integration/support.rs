@@ -101,3 +101,34 @@ pub fn init_logs() {
         .with_test_writer()
         .try_init();
 }
+
+/// Runs `specs` under a supervisor in this process over a Zenoh session of its own, `name` (tests run
+/// side by side), on a `workers`-thread Tokio runtime; panics if the run takes longer than `timeout`
+/// or an actor failed too often. The run's report.
+pub fn run_in_process(
+    name: &str,
+    specs: Vec<aibmi_runtime::NodeSpec>,
+    workers: usize,
+    timeout: std::time::Duration,
+) -> aibmi_runtime::RunReport {
+    use aibmi_runtime::{RestartPolicy, ZenohConfig, open_session, run_nodes};
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(workers)
+        .enable_all()
+        .build()
+        .unwrap();
+    let keys = aibmi_proto::SessionKeys::new(name).unwrap();
+    let report = rt
+        .block_on(async {
+            let session = open_session(&ZenohConfig::default()).await.unwrap();
+            let run = tokio::spawn(async move {
+                run_nodes(&session, &keys, specs, RestartPolicy::default()).await
+            });
+            tokio::time::timeout(timeout, run).await
+        })
+        .unwrap_or_else(|_| panic!("{name}: timed out after {timeout:?}"))
+        .unwrap()
+        .unwrap();
+    assert!(report.gave_up.is_none(), "{report:?}");
+    report
+}
