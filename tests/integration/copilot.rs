@@ -79,3 +79,86 @@ fn eval_copilot_refuses_a_missing_model_clearly() {
             .contains("expected none, ppo, bayes, oracle or a FILE.onnx")
     );
 }
+
+/// The in-process participant a copilot can train with (`aibmi_learn::copilot::eeg_user`) is the
+/// session's pipeline: the same block over Zenoh (amplifier, DSP, decoder, copilot, referee actors) and
+/// in process ends every trial at the same sample.
+#[test]
+fn the_in_process_participant_runs_the_trials_the_session_runs() {
+    use aibmi_learn::copilot::eeg_user::{EegParticipant, LoadedParticipant};
+    use aibmi_learn::copilot::env::{CursorEnv, EnvConfig};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("eval");
+    // the fixture decoder was trained for the healthy participant of seed 3
+    let fixture = crate::support::repo().join("tests/fixtures/decoder");
+    let decoder = out.join("decoders/d1-b03-center_out-day1");
+    std::fs::create_dir_all(&decoder).unwrap();
+    for f in std::fs::read_dir(&fixture).unwrap() {
+        let f = f.unwrap();
+        std::fs::copy(f.path(), decoder.join(f.file_name())).unwrap();
+    }
+    let (trials, diameter, seed) = (3usize, 0.6, 3u64);
+    run_ok(aibmi().args([
+        "eval",
+        "copilot",
+        "--copilot",
+        "none",
+        "--user",
+        "sim-eeg",
+        "--profile",
+        "healthy",
+        "--seed",
+        &seed.to_string(),
+        "--trials",
+        &trials.to_string(),
+        "--target-diameter",
+        &diameter.to_string(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]));
+    let text = std::fs::read_to_string(out.join("day1/d1-eval1-copilot1.trials.jsonl")).unwrap();
+    let session: Vec<(u64, u64, bool)> = text
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            (
+                v["start_sample"].as_u64().unwrap(),
+                v["end_sample"].as_u64().unwrap(),
+                v["success"].as_bool().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        session.len(),
+        2 * trials - 1,
+        "radial trials and the centre trials between"
+    );
+
+    let p = LoadedParticipant::load(&EegParticipant {
+        profile: "healthy".into(),
+        seed,
+        decoder: decoder.clone(),
+    })
+    .unwrap();
+    let mut cfg = EnvConfig::default();
+    cfg.task.radial_trials = trials;
+    cfg.task.diameter = diameter;
+    cfg.task.hold_s = 0.5;
+    // the session's referee seed and evaluation block (day 1, block 20)
+    let referee_seed = seed.wrapping_mul(1_000_003).wrapping_add(100 + 20);
+    let mut env = CursorEnv::with_participant(cfg, referee_seed, &p, 20).unwrap();
+    let mut decoded_speed = 0.0f64;
+    while !env.finished() {
+        let o = env.observation();
+        decoded_speed = decoded_speed.max(o.decoded[0].hypot(o.decoded[1]));
+        env.step(None).unwrap();
+    }
+    let in_process: Vec<(u64, u64, bool)> = env
+        .records()
+        .iter()
+        .map(|r| (r.start_sample, r.end_sample, r.success))
+        .collect();
+    assert_eq!(in_process, session);
+    assert!(decoded_speed > 0.1, "decoded speed {decoded_speed}");
+}

@@ -1,11 +1,16 @@
-//! `aibmi train copilot`: recurrent PPO on the surrogate-user environment (SPEC 8), with a progress bar,
+//! `aibmi train copilot`: recurrent PPO on the surrogate-user environment (SPEC 8; some environments may
+//! run simulated EEG participants with their decoders instead), with a progress bar,
 //! a periodic evaluation, the best model kept and exported to ONNX, a CSV of returns and success, and a
 //! final check on 100 center-out-and-back trials with the 2 s hold.
 
 use std::path::PathBuf;
 
+use aibmi_learn::copilot::eeg_user::{EegParticipant, LoadedParticipant};
 use aibmi_learn::copilot::export::ActorWeights;
-use aibmi_learn::copilot::ppo::{PpoConfig, evaluate, train};
+use aibmi_learn::copilot::pool::TRAINING_BLOCKS;
+use aibmi_learn::copilot::ppo::{
+    ParticipantEval, PpoConfig, evaluate, evaluate_participants, train,
+};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -28,6 +33,30 @@ pub struct TrainCopilotArgs {
     /// LSTM width H.
     #[arg(long)]
     pub hidden: Option<usize>,
+    /// A simulated EEG participant that some training environments run instead of the surrogate:
+    /// `PROFILE:SEED:DECODER_DIR`, the decoder trained for that participant (e.g. `healthy:2:OUT/decoders/d1-b03-center_out-day1`
+    /// after `aibmi eval copilot --user sim-eeg --profile healthy --seed 2 --out OUT`). Repeat for several.
+    #[arg(long = "participant", value_parser = parse_participant)]
+    pub participants: Vec<EegParticipant>,
+    /// Fraction of the training environments that run a participant.
+    #[arg(long)]
+    pub participant_fraction: Option<f64>,
+}
+
+/// `PROFILE:SEED:DECODER_DIR`.
+fn parse_participant(s: &str) -> Result<EegParticipant, String> {
+    let mut parts = s.splitn(3, ':');
+    let (Some(profile), Some(seed), Some(dir)) = (parts.next(), parts.next(), parts.next()) else {
+        return Err(format!("{s:?}: expected PROFILE:SEED:DECODER_DIR"));
+    };
+    let seed = seed
+        .parse()
+        .map_err(|e| format!("{s:?}: seed {seed:?}: {e}"))?;
+    Ok(EegParticipant {
+        profile: profile.to_owned(),
+        seed,
+        decoder: PathBuf::from(dir),
+    })
 }
 
 #[derive(Debug, Serialize)]
@@ -46,7 +75,12 @@ struct Summary {
     final_mean_return: f64,
     /// The same trials with the authors' 10 s trial limit.
     final_10s_successes: usize,
+    /// The final check's trials with the participants, if any: trials and successes.
+    final_participant_trials: Option<(usize, usize)>,
 }
+
+/// Participant environments of the final check (each of [`FINAL_RADIAL`] radial trials), per participant.
+const FINAL_PARTICIPANT_ENVS: usize = 4;
 
 /// Trials of the final check: 20 environments of 3 radial trials and the 2 centre trials between them.
 const FINAL_ENVS: usize = 20;
@@ -64,6 +98,13 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
     if let Some(h) = args.hidden {
         cfg.hidden = h;
     }
+    cfg.participants.extend(args.participants.iter().cloned());
+    if let Some(f) = args.participant_fraction {
+        if !(0.0..=1.0).contains(&f) {
+            anyhow::bail!("--participant-fraction {f} is not in [0, 1]");
+        }
+        cfg.participant_fraction = f;
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let bar = ProgressBar::new(cfg.total_steps as u64);
@@ -76,8 +117,11 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
     let outcome = train(&cfg, |steps, row| {
         bar.set_position(steps as u64);
         if let Some(r) = row {
+            let eeg = r
+                .participant_success_pct
+                .map_or(String::new(), |p| format!(" (participants {p:.0} %)"));
             let msg = format!(
-                "eval {:.0} % (return {:.2}), train {:.0} %",
+                "eval {:.0} %{eeg} (return {:.2}), train {:.0} %",
                 r.eval_success_pct, r.eval_return, r.train_success_pct
             );
             if bar.is_hidden() {
@@ -86,7 +130,7 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
             }
             bar.set_message(msg);
         }
-    });
+    })?;
     bar.finish_and_clear();
     let final_eval = evaluate(
         &outcome.best,
@@ -104,6 +148,28 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
         FINAL_RADIAL,
         cfg.seed ^ 0xF1A1,
     );
+    let final_participants = if cfg.participants.is_empty() {
+        None
+    } else {
+        let loaded = cfg
+            .participants
+            .iter()
+            .map(LoadedParticipant::load)
+            .collect::<Result<Vec<_>>>()?;
+        Some(evaluate_participants(
+            &outcome.best,
+            &cfg.env,
+            &loaded,
+            ParticipantEval {
+                envs: FINAL_PARTICIPANT_ENVS,
+                radial: FINAL_RADIAL,
+                seed: cfg.seed ^ 0xF1A1,
+                // blocks neither training nor the periodic evaluation ran
+                first_block: TRAINING_BLOCKS / 2 + 100,
+                threads: cfg.env_threads,
+            },
+        )?)
+    };
     let onnx = args.out.join("ppo.onnx");
     std::fs::write(&onnx, ActorWeights::of(&outcome.best).to_onnx())
         .with_context(|| format!("writing {}", onnx.display()))?;
@@ -128,6 +194,7 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
         final_successes: final_eval.successes,
         final_mean_return: final_eval.mean_return,
         final_10s_successes: final_10s.successes,
+        final_participant_trials: final_participants.map(|e| (e.trials, e.successes)),
     };
     let json = args.out.join("training.json");
     std::fs::write(&json, serde_json::to_string_pretty(&summary)? + "\n")
@@ -157,6 +224,16 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
         "the same trials limited to the authors' {AUTHORS_TIMEOUT_S} s: {}/{} acquired",
         final_10s.successes, final_10s.trials
     );
+    if let Some(e) = &final_participants {
+        println!(
+            "with the {} simulated EEG participants ({} blocks each, same limits): {}/{} acquired, mean return {:.3}",
+            summary.config.participants.len(),
+            FINAL_PARTICIPANT_ENVS,
+            e.successes,
+            e.trials,
+            e.mean_return
+        );
+    }
     println!(
         "written: {}, {}, {}",
         onnx.display(),

@@ -7,6 +7,10 @@
 //! `(cursor, decoded)` and acts; the blend moves the cursor. The reward is `k (d_{t-1} - d_t)`, d the
 //! distance to the true target, with `k = 1 / radius` by default so a trial's return lies in [-1, 1].
 //! An episode is one trial (radial or centre); the copilot's state resets at each trial start.
+//!
+//! The user is the surrogate, or a simulated EEG participant with its decoder ([`super::eeg_user`]):
+//! then the "decoded" velocity is the decoder's, as in a session block, and the clock is the
+//! participant's sample counter (the first tick ends with its first window).
 
 use aibmi_copilot::candidates::{Vec2, center_out};
 use aibmi_copilot::charge::ChargeConfig;
@@ -17,6 +21,7 @@ use aibmi_referee::{CenterOutConfig, TrialRecord};
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
+use super::eeg_user::{EegUser, EegUserError, LoadedParticipant};
 use super::surrogate::{SurrogateConfig, SurrogateUser};
 
 /// The environment's settings.
@@ -108,12 +113,31 @@ pub struct EnvStep {
     pub finished: bool,
 }
 
-/// One environment: a center-out block with the surrogate user.
+/// Why a step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The copilot's actions did not fit the goals.
+    #[error(transparent)]
+    Copilot(#[from] CopilotError),
+    /// The participant's pipeline failed.
+    #[error(transparent)]
+    User(#[from] EegUserError),
+}
+
+/// Who produces the decoded velocity.
+enum User {
+    /// SPEC 8's surrogate.
+    Surrogate(SurrogateUser),
+    /// A simulated EEG participant and its decoder.
+    Eeg(Box<EegUser>),
+}
+
+/// One environment: a center-out block with the surrogate user or a simulated EEG participant.
 pub struct CursorEnv {
     cfg: EnvConfig,
     goals: Vec<Vec2>,
     task: CenterOut,
-    user: SurrogateUser,
+    user: User,
     rng: rand_pcg::Pcg64Mcg,
     tick_samples: u64,
     sample: u64,
@@ -136,37 +160,85 @@ impl std::fmt::Debug for CursorEnv {
 impl CursorEnv {
     /// A block of `cfg`, reproducible from `seed` (target order and the user's noise).
     pub fn new(cfg: EnvConfig, seed: u64) -> CursorEnv {
+        let user = User::Surrogate(SurrogateUser::new(cfg.user.clone(), cfg.tick_s));
+        let mut env = CursorEnv::with_user(cfg, seed, user, 0);
+        if let User::Surrogate(u) = &mut env.user {
+            u.reset(&mut env.rng);
+        }
+        env.decide().expect("the surrogate always decides");
+        env
+    }
+
+    /// A block of `cfg` with block `block` of participant `p` as the user: the task's targets from
+    /// `seed`, the participant's noise and choices from `block`.
+    pub fn with_participant(
+        cfg: EnvConfig,
+        seed: u64,
+        p: &LoadedParticipant,
+        block: u32,
+    ) -> Result<CursorEnv, EegUserError> {
+        // the longest the block can last, and a margin for the first window
+        let duration_s = 2.0 * cfg.task.radial_trials as f64 * cfg.task.timeout_s + 60.0;
+        let eeg = EegUser::new(p, block, duration_s)?;
+        let tick_samples = (cfg.tick_s * 1000.0).round() as u64;
+        if eeg.tick_samples() != tick_samples {
+            return Err(EegUserError::Pipeline(format!(
+                "the decoder's DSP makes a window every {} samples, the environment ticks every {tick_samples}",
+                eeg.tick_samples()
+            )));
+        }
+        // the referee's first screen, stamped a tick before the first window (as in a session)
+        let warmup = aibmi_referee::RefereeConfig::default().warmup_samples;
+        let first_sample = warmup.saturating_sub(tick_samples);
+        let mut env = CursorEnv::with_user(cfg, seed, User::Eeg(Box::new(eeg)), first_sample);
+        let first = env.task.initial(first_sample);
+        if let User::Eeg(u) = &mut env.user {
+            u.observe(&first);
+        }
+        env.decide()?;
+        Ok(env)
+    }
+
+    fn with_user(cfg: EnvConfig, seed: u64, user: User, first_sample: u64) -> CursorEnv {
         let tick_samples = (cfg.tick_s * 1000.0).round() as u64;
         let adaptation = Adaptation {
             enabled: false,
             after_s: 1.0,
         };
         let task = CenterOut::new(&cfg.task, adaptation, cfg.tick_s, tick_samples, seed);
-        let first = task.initial(0);
+        let first = task.initial(first_sample);
         let k = cfg.reward_per_au.unwrap_or(1.0 / cfg.task.radius.max(1e-9));
-        let mut env = CursorEnv {
+        CursorEnv {
             goals: center_out(cfg.task.radius),
-            user: SurrogateUser::new(cfg.user.clone(), cfg.tick_s),
+            user,
             rng: rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x5EED_C0DE),
             tick_samples,
-            sample: 0,
+            sample: first_sample,
             cursor: first.cursor,
             target: first.target,
             decoded: [0.0, 0.0],
             k,
             task,
             cfg,
-        };
-        env.user.reset(&mut env.rng);
-        env.decide();
-        env
+        }
     }
 
-    fn decide(&mut self) {
-        self.decoded = match self.target {
-            Some(t) => self.user.step(&mut self.rng, self.cursor, t),
-            None => [0.0, 0.0],
+    /// The next tick's decoded velocity (and, with a participant, the tick's end: its window's).
+    fn decide(&mut self) -> Result<(), EegUserError> {
+        let Some(t) = self.target else {
+            self.decoded = [0.0, 0.0];
+            return Ok(());
         };
+        match &mut self.user {
+            User::Surrogate(u) => self.decoded = u.step(&mut self.rng, self.cursor, t),
+            User::Eeg(u) => {
+                let (end, v) = u.decode(self.cursor)?;
+                // the step adds one tick to reach the window's end
+                self.sample = end - self.tick_samples;
+                self.decoded = v;
+            }
+        }
+        Ok(())
     }
 
     /// The candidate goals, in action order.
@@ -199,7 +271,7 @@ impl CursorEnv {
 
     /// One tick with the copilot's `actions` (one per goal), or without a copilot (`None`: the decoded
     /// velocity moves the cursor).
-    pub fn step(&mut self, actions: Option<Vec<f64>>) -> Result<EnvStep, CopilotError> {
+    pub fn step(&mut self, actions: Option<Vec<f64>>) -> Result<EnvStep, EnvError> {
         let Some(target) = self.target else {
             return Ok(EnvStep {
                 reward: 0.0,
@@ -242,10 +314,12 @@ impl CursorEnv {
         let reward = self.k * (d_before - moved) + bonus;
         self.cursor = state.cursor;
         self.target = state.target;
-        if state.trial_end {
-            self.user.reset(&mut self.rng);
+        match &mut self.user {
+            User::Surrogate(u) if state.trial_end => u.reset(&mut self.rng),
+            User::Surrogate(_) => {}
+            User::Eeg(u) => u.observe(&state),
         }
-        self.decide();
+        self.decide()?;
         Ok(EnvStep {
             reward,
             trial_end: state.trial_end,

@@ -3,6 +3,7 @@
 //! zeroed at episode starts inside it), Adam with gradient-norm clipping, a periodic deterministic
 //! evaluation, and the best model kept.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use burn::optim::AdamConfig;
@@ -12,10 +13,12 @@ use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use super::env::{CursorEnv, EnvConfig};
+use super::eeg_user::{EegParticipant, LoadedParticipant};
+use super::env::{CursorEnv, EnvConfig, EnvError};
 use super::gae::gae;
 use super::minibatch::{LossConfig, Rollout, tensor2};
 use super::net::{ActorCritic, OBS, States};
+use super::pool::{EnvPool, Slot, TRAINING_BLOCKS, mixed_slots};
 
 /// PPO's constants (SPEC 8; where the paper and the authors' code differ, the field says which).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,6 +64,16 @@ pub struct PpoConfig {
     pub threads: usize,
     /// Seed.
     pub seed: u64,
+    /// Simulated EEG participants (each with its decoder) that some training environments run instead
+    /// of the surrogate, so that the policy meets a decoder's velocities (none: SPEC 8's surrogate only).
+    pub participants: Vec<EegParticipant>,
+    /// The fraction of the training environments that run a participant (when any is given).
+    pub participant_fraction: f64,
+    /// Periodic evaluation with participants: environments per participant, of `eval_radial` radial
+    /// trials each, counted with the surrogate's.
+    pub participant_eval_envs: usize,
+    /// Threads stepping the environments (when participants make the steps expensive).
+    pub env_threads: usize,
 }
 
 impl Default for PpoConfig {
@@ -87,6 +100,10 @@ impl Default for PpoConfig {
             eval_radial: 3,
             threads: 2,
             seed: 1,
+            participants: Vec::new(),
+            participant_fraction: 0.5,
+            participant_eval_envs: 4,
+            env_threads: 2,
         }
     }
 }
@@ -102,10 +119,12 @@ pub struct LogRow {
     pub train_return: f64,
     /// Their success (%).
     pub train_success_pct: f64,
-    /// The deterministic policy's success on the evaluation trials (%).
+    /// The deterministic policy's success on the evaluation trials (%), the participants' included.
     pub eval_success_pct: f64,
     /// Its mean return there.
     pub eval_return: f64,
+    /// Of which the participants' trials (%), if any.
+    pub participant_success_pct: Option<f64>,
     /// Steps per wall second so far.
     pub steps_per_s: f64,
     /// The policy's mean action standard deviation (its exploration).
@@ -124,6 +143,18 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
+    /// Both evaluations' trials together.
+    pub fn plus(&self, other: &Evaluation) -> Evaluation {
+        let trials = self.trials + other.trials;
+        Evaluation {
+            trials,
+            successes: self.successes + other.successes,
+            mean_return: (self.mean_return * self.trials as f64
+                + other.mean_return * other.trials as f64)
+                / trials.max(1) as f64,
+        }
+    }
+
     /// Success (%).
     pub fn success_pct(&self) -> f64 {
         100.0 * self.successes as f64 / self.trials.max(1) as f64
@@ -187,41 +218,32 @@ fn step_all(
     (obs, mask, out)
 }
 
-/// Runs `model`'s deterministic policy on `envs` environments of `radial` radial trials each (seeds from
-/// `seed`), all stepped together; counts every trial.
-pub fn evaluate(
-    model: &ActorCritic,
-    env_cfg: &EnvConfig,
-    envs: usize,
-    radial: usize,
-    seed: u64,
-) -> Evaluation {
+/// Runs `model`'s deterministic policy on every environment of `pool` to the end of its block, all
+/// stepped together; counts every trial.
+pub fn evaluate_pool(model: &ActorCritic, mut pool: EnvPool) -> Result<Evaluation, EnvError> {
     let device = Device::default();
-    let mut cfg = env_cfg.clone();
-    cfg.task.radial_trials = radial;
-    let mut pool: Vec<CursorEnv> = (0..envs)
-        .map(|e| CursorEnv::new(cfg.clone(), seed.wrapping_add(e as u64 * 7919)))
-        .collect();
+    let envs = pool.envs().len();
     let h = model.hidden();
     let mut states = States::zeros(envs, h, &device);
     let mut start = vec![true; envs];
     let (mut total_return, mut trials, mut successes) = (0.0, 0usize, 0usize);
-    while pool.iter().any(|e| !e.finished()) {
-        let (_, _, out) = step_all(model, &pool, &start, states, &device);
+    while pool.envs().iter().any(|e| !e.finished()) {
+        let (_, _, out) = step_all(model, pool.envs(), &start, states, &device);
         states = out.last;
         let mean = floats(out.mean);
         let a = mean.len() / envs;
-        for (e, env) in pool.iter_mut().enumerate() {
-            if env.finished() {
-                continue;
-            }
-            let actions = mean[e * a..(e + 1) * a]
-                .iter()
-                .map(|v| f64::from(*v))
-                .collect();
-            let s = env
-                .step(Some(actions))
-                .expect("the policy's actions match the goals");
+        let actions: Vec<Vec<f64>> = (0..envs)
+            .map(|e| {
+                mean[e * a..(e + 1) * a]
+                    .iter()
+                    .map(|v| f64::from(*v))
+                    .collect()
+            })
+            .collect();
+        let active: Vec<bool> = pool.envs().iter().map(|e| !e.finished()).collect();
+        for (e, r) in pool.step(&actions, &active).into_iter().enumerate() {
+            let Some(r) = r else { continue };
+            let s = r?;
             total_return += s.reward;
             start[e] = s.trial_end;
             if s.trial_end {
@@ -230,29 +252,94 @@ pub fn evaluate(
             }
         }
     }
-    Evaluation {
+    Ok(Evaluation {
         trials,
         successes,
         mean_return: total_return / trials.max(1) as f64,
-    }
+    })
+}
+
+/// Runs `model`'s deterministic policy on `envs` surrogate environments of `radial` radial trials each
+/// (seeds from `seed`); counts every trial.
+pub fn evaluate(
+    model: &ActorCritic,
+    env_cfg: &EnvConfig,
+    envs: usize,
+    radial: usize,
+    seed: u64,
+) -> Evaluation {
+    let mut cfg = env_cfg.clone();
+    cfg.task.radial_trials = radial;
+    let pool = EnvPool::fixed(cfg, Vec::new(), vec![Slot::Surrogate; envs], seed, 0, 1)
+        .expect("surrogate environments");
+    evaluate_pool(model, pool).expect("the policy's actions match the goals")
+}
+
+/// An evaluation with the simulated EEG participants.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParticipantEval {
+    /// Environments per participant.
+    pub envs: usize,
+    /// Radial trials per environment.
+    pub radial: usize,
+    /// Task seeds from this.
+    pub seed: u64,
+    /// Participant blocks from this (one per environment).
+    pub first_block: u32,
+    /// Threads stepping the environments.
+    pub threads: usize,
+}
+
+/// Like [`evaluate`] with the `participants` as the users, as `plan` says.
+pub fn evaluate_participants(
+    model: &ActorCritic,
+    env_cfg: &EnvConfig,
+    participants: &[Arc<LoadedParticipant>],
+    plan: ParticipantEval,
+) -> Result<Evaluation, EnvError> {
+    let mut cfg = env_cfg.clone();
+    cfg.task.radial_trials = plan.radial;
+    let slots = (0..participants.len())
+        .flat_map(|p| std::iter::repeat_n(Slot::Participant(p), plan.envs))
+        .collect();
+    let pool = EnvPool::fixed(
+        cfg,
+        participants.to_vec(),
+        slots,
+        plan.seed,
+        plan.first_block,
+        plan.threads,
+    )?;
+    evaluate_pool(model, pool)
 }
 
 /// Trains a policy with `cfg`; `on_progress(steps, row)` is called after every update (`row` when an
-/// evaluation ran).
-pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>)) -> PpoOutcome {
+/// evaluation ran). Fails on a participant's decoder that cannot be read or a pipeline that fails.
+pub fn train(
+    cfg: &PpoConfig,
+    mut on_progress: impl FnMut(usize, Option<&LogRow>),
+) -> anyhow::Result<PpoOutcome> {
     let started = Instant::now();
     let inner = Device::default();
     let device = Device::default().autodiff();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed);
     let envs = cfg.envs.max(1);
     let t_len = (cfg.rollout_steps / envs).max(1);
-    let mut next_seed = cfg.seed.wrapping_mul(1_000_003);
-    let new_env = |next_seed: &mut u64| {
-        *next_seed = next_seed.wrapping_add(1);
-        CursorEnv::new(cfg.env.clone(), *next_seed)
-    };
-    let mut pool: Vec<CursorEnv> = (0..envs).map(|_| new_env(&mut next_seed)).collect();
-    let actions_n = pool[0].goals().len();
+    let participants = cfg
+        .participants
+        .iter()
+        .map(LoadedParticipant::load)
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let slots = mixed_slots(envs, participants.len(), cfg.participant_fraction);
+    let mut pool = EnvPool::new(
+        cfg.env.clone(),
+        participants.clone(),
+        slots,
+        cfg.seed.wrapping_mul(1_000_003),
+        TRAINING_BLOCKS,
+        cfg.env_threads,
+    )?;
+    let actions_n = pool.envs()[0].goals().len();
     let h = cfg.hidden.max(1);
     let mut model = ActorCritic::init(&mut rng, actions_n, h, &device);
     let mut optim = AdamConfig::new()
@@ -272,14 +359,31 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
     let half_ln_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
     let (mut rollout_s, mut update_s, mut eval_s) = (0.0, 0.0, 0.0);
     // the same evaluation trials every time, so that evaluations compare
-    let periodic_eval = |m: &ActorCritic| {
-        evaluate(
+    let periodic_eval = |m: &ActorCritic| -> Result<(Evaluation, Option<Evaluation>), EnvError> {
+        let surrogate = evaluate(
             m,
             &cfg.env,
             cfg.eval_envs,
             cfg.eval_radial,
             cfg.seed ^ 0xE7A1,
-        )
+        );
+        if participants.is_empty() || cfg.participant_eval_envs == 0 {
+            return Ok((surrogate, None));
+        }
+        let eeg = evaluate_participants(
+            m,
+            &cfg.env,
+            &participants,
+            ParticipantEval {
+                envs: cfg.participant_eval_envs,
+                radial: cfg.eval_radial,
+                seed: cfg.seed ^ 0xE7A1,
+                // below the training blocks, above a session's
+                first_block: TRAINING_BLOCKS / 2,
+                threads: cfg.env_threads,
+            },
+        )?;
+        Ok((surrogate.plus(&eeg), Some(eeg)))
     };
     while steps < cfg.total_steps {
         let t_rollout = Instant::now();
@@ -312,12 +416,13 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
         let mut values = vec![vec![0.0; t_len]; envs];
         let mut terminal = vec![vec![false; t_len]; envs];
         for t in 0..t_len {
-            let (obs, mask, out) = step_all(&policy, &pool, &start, states, &inner);
+            let (obs, mask, out) = step_all(&policy, pool.envs(), &start, states, &inner);
             ro.obs.extend_from_slice(&obs);
             ro.masks.extend_from_slice(&mask);
             states = out.last;
             let mean = floats(out.mean);
             let value = floats(out.value);
+            let mut step_actions = Vec::with_capacity(envs);
             for e in 0..envs {
                 let mu = &mean[e * actions_n..(e + 1) * actions_n];
                 let mut a = Vec::with_capacity(actions_n);
@@ -331,9 +436,11 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
                 ro.actions.extend(a.iter().map(|v| *v as f32));
                 ro.logp.push(lp);
                 values[e][t] = f64::from(value[e]);
-                let s = pool[e]
-                    .step(Some(a.iter().map(|v| v.clamp(-1.0, 1.0)).collect()))
-                    .expect("the policy's actions match the goals");
+                step_actions.push(a.iter().map(|v| v.clamp(-1.0, 1.0)).collect());
+            }
+            let results = pool.step(&step_actions, &vec![true; envs]);
+            for (e, r) in results.into_iter().enumerate() {
+                let s = r.expect("every environment steps")?;
                 rewards[e][t] = s.reward;
                 terminal[e][t] = s.trial_end;
                 episode_return[e] += s.reward;
@@ -344,8 +451,8 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
                     window_successes += usize::from(s.success);
                     episode_return[e] = 0.0;
                 }
-                if s.finished || pool[e].finished() {
-                    pool[e] = new_env(&mut next_seed);
+                if s.finished || pool.envs()[e].finished() {
+                    pool.renew(e)?;
                     start[e] = true;
                 }
             }
@@ -353,7 +460,7 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
         steps += n;
         // bootstrap values of the states after the rollout (the LSTM states are not advanced)
         let boot = floats(
-            step_all(&policy, &pool, &start, states.clone(), &inner)
+            step_all(&policy, pool.envs(), &start, states.clone(), &inner)
                 .2
                 .value,
         );
@@ -397,7 +504,7 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
         if steps >= next_eval || steps >= cfg.total_steps {
             next_eval += cfg.eval_every;
             let valid = model.valid();
-            let ev = periodic_eval(&valid);
+            let (ev, eeg) = periodic_eval(&valid)?;
             let n_w = window_returns.len().max(1) as f64;
             let r = LogRow {
                 step: steps,
@@ -406,6 +513,7 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
                 train_success_pct: 100.0 * window_successes as f64 / n_w,
                 eval_success_pct: ev.success_pct(),
                 eval_return: ev.mean_return,
+                participant_success_pct: eeg.map(|e| e.success_pct()),
                 steps_per_s: steps as f64 / started.elapsed().as_secs_f64().max(1e-9),
                 action_std: std.iter().sum::<f64>() / std.len().max(1) as f64,
             };
@@ -423,12 +531,15 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
         eval_s += t_eval.elapsed().as_secs_f64();
         on_progress(steps, row);
     }
-    let (best, best_eval, best_step) = best.unwrap_or_else(|| {
-        let valid = model.valid();
-        let ev = periodic_eval(&valid);
-        (valid, ev, steps)
-    });
-    PpoOutcome {
+    let (best, best_eval, best_step) = match best {
+        Some(b) => b,
+        None => {
+            let valid = model.valid();
+            let (ev, _) = periodic_eval(&valid)?;
+            (valid, ev, steps)
+        }
+    };
+    Ok(PpoOutcome {
         best,
         best_eval,
         best_step,
@@ -438,7 +549,7 @@ pub fn train(cfg: &PpoConfig, mut on_progress: impl FnMut(usize, Option<&LogRow>
         rollout_s,
         update_s,
         eval_s,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -460,7 +571,7 @@ mod tests {
             ..PpoConfig::default()
         };
         let mut calls = 0;
-        let out = train(&cfg, |_, _| calls += 1);
+        let out = train(&cfg, |_, _| calls += 1).unwrap();
         assert_eq!(out.steps, 8192);
         assert_eq!(calls, 16);
         assert_eq!(out.log.len(), 2);
