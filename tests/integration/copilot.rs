@@ -49,7 +49,7 @@ fn eval_copilot_prints_one_metrics_block_per_copilot_and_both_copilots_beat_none
         hits(1),
         hits(0)
     );
-    // the shipped policy helps the surrogate user as much as it did when it was shipped (2.8x)
+    // the shipped policy helps the surrogate user as much as it did when it was shipped (2.26x here)
     assert!(
         hits(2) > 2.0 * hits(0),
         "ppo {} vs none {}",
@@ -161,4 +161,23 @@ fn the_in_process_participant_runs_the_trials_the_session_runs() {
         .collect();
     assert_eq!(in_process, session);
     assert!(decoded_speed > 0.1, "decoded speed {decoded_speed}");
+}
+
+/// The configuration the shipped policy was trained with parses, and its participants' decoders load
+/// (`aibmi train copilot --config models/copilot/ppo.toml` reproduces the shipped policy).
+#[test]
+fn the_shipped_training_configuration_names_participants_whose_decoders_load() {
+    use aibmi_learn::copilot::eeg_user::LoadedParticipant;
+    use aibmi_learn::copilot::ppo::PpoConfig;
+    let repo = crate::support::repo();
+    let text = std::fs::read_to_string(repo.join("models/copilot/ppo.toml")).unwrap();
+    let cfg: PpoConfig = toml::from_str(&text).unwrap();
+    assert_eq!(cfg.participants.len(), 2);
+    assert!(cfg.participant_fraction > 0.0 && cfg.participant_fraction < 1.0);
+    for p in &cfg.participants {
+        let mut p = p.clone();
+        p.decoder = repo.join(&p.decoder);
+        let loaded = LoadedParticipant::load(&p).unwrap();
+        assert!(loaded.decoder_path().join("model.onnx").is_file());
+    }
 }

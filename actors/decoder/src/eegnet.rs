@@ -3,6 +3,7 @@
 //! (H = 16, the Kalman filter's observation).
 
 use std::path::Path;
+use std::sync::Arc;
 
 use tract_onnx::prelude::*;
 
@@ -19,6 +20,88 @@ pub struct EegNetOutput {
     pub logits: Vec<f32>,
     /// The H hidden values (the flattened features before the dense layer).
     pub hidden: Vec<f32>,
+}
+
+/// An EEGNet compiled by tract once; [`EegNetPlan::runner`] makes runners with their own state from it
+/// without compiling again (many decoders of one model, as copilot training runs them).
+#[derive(Clone)]
+pub struct EegNetPlan {
+    plan: Arc<TypedRunnableModel>,
+    batch: usize,
+    channels: usize,
+    samples: usize,
+    n_logits: usize,
+    n_hidden: usize,
+}
+
+impl std::fmt::Debug for EegNetPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EegNetPlan")
+            .field("batch", &self.batch)
+            .field("channels", &self.channels)
+            .field("samples", &self.samples)
+            .finish()
+    }
+}
+
+impl EegNetPlan {
+    /// Compiles the ONNX file in `bytes` for `batch` windows of `channels` x `samples`.
+    pub fn from_bytes(
+        bytes: &[u8],
+        batch: usize,
+        channels: usize,
+        samples: usize,
+    ) -> Result<EegNetPlan, DecoderError> {
+        let mut reader = bytes;
+        let model = tract_onnx::onnx()
+            .model_for_read(&mut reader)
+            .map_err(model_err)?
+            .with_input_fact(0, f32::fact([batch, 1, channels, samples]).into())
+            .map_err(model_err)?
+            .into_optimized()
+            .map_err(model_err)?;
+        if model.outputs.len() != 2 {
+            return Err(DecoderError::Model(format!(
+                "expected 2 outputs (logits, hidden), the model has {}",
+                model.outputs.len()
+            )));
+        }
+        let width = |i: usize| -> Result<usize, DecoderError> {
+            let fact = model.outlet_fact(model.outputs[i]).map_err(model_err)?;
+            let shape = fact
+                .shape
+                .as_concrete()
+                .ok_or_else(|| DecoderError::Model("output shape is not concrete".into()))?;
+            match shape {
+                [b, n] if *b == batch => Ok(*n),
+                other => Err(DecoderError::Model(format!(
+                    "output {i} has shape {other:?}, expected [{batch}, n]"
+                ))),
+            }
+        };
+        let (n_logits, n_hidden) = (width(0)?, width(1)?);
+        let plan = model.into_runnable().map_err(model_err)?;
+        Ok(EegNetPlan {
+            plan,
+            batch,
+            channels,
+            samples,
+            n_logits,
+            n_hidden,
+        })
+    }
+
+    /// A runner with its own state.
+    pub fn runner(&self) -> Result<EegNetRunner, DecoderError> {
+        Ok(EegNetRunner {
+            state: self.plan.spawn().map_err(model_err)?,
+            batch: self.batch,
+            channels: self.channels,
+            samples: self.samples,
+            n_logits: self.n_logits,
+            n_hidden: self.n_hidden,
+        })
+    }
 }
 
 /// An EEGNet compiled by tract for a fixed batch size.
@@ -63,44 +146,7 @@ impl EegNetRunner {
         channels: usize,
         samples: usize,
     ) -> Result<EegNetRunner, DecoderError> {
-        let mut reader = bytes;
-        let model = tract_onnx::onnx()
-            .model_for_read(&mut reader)
-            .map_err(model_err)?
-            .with_input_fact(0, f32::fact([batch, 1, channels, samples]).into())
-            .map_err(model_err)?
-            .into_optimized()
-            .map_err(model_err)?;
-        if model.outputs.len() != 2 {
-            return Err(DecoderError::Model(format!(
-                "expected 2 outputs (logits, hidden), the model has {}",
-                model.outputs.len()
-            )));
-        }
-        let width = |i: usize| -> Result<usize, DecoderError> {
-            let fact = model.outlet_fact(model.outputs[i]).map_err(model_err)?;
-            let shape = fact
-                .shape
-                .as_concrete()
-                .ok_or_else(|| DecoderError::Model("output shape is not concrete".into()))?;
-            match shape {
-                [b, n] if *b == batch => Ok(*n),
-                other => Err(DecoderError::Model(format!(
-                    "output {i} has shape {other:?}, expected [{batch}, n]"
-                ))),
-            }
-        };
-        let (n_logits, n_hidden) = (width(0)?, width(1)?);
-        let plan = model.into_runnable().map_err(model_err)?;
-        let state = plan.spawn().map_err(model_err)?;
-        Ok(EegNetRunner {
-            state,
-            batch,
-            channels,
-            samples,
-            n_logits,
-            n_hidden,
-        })
+        EegNetPlan::from_bytes(bytes, batch, channels, samples)?.runner()
     }
 
     /// Batch size the model was compiled for.

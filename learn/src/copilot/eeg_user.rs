@@ -18,7 +18,7 @@ use aibmi_amplifier::sim_source::SimSource;
 use aibmi_amplifier::{ReadOutcome, Source};
 use aibmi_decoder::KalmanFilter;
 use aibmi_decoder::decoder_dir::DecoderDir;
-use aibmi_decoder::eegnet::EegNetRunner;
+use aibmi_decoder::eegnet::{EegNetPlan, EegNetRunner};
 use aibmi_dsp::{Chain, DspConfig};
 use aibmi_proto::{EegWindow, TaskState};
 use nalgebra::DVector;
@@ -49,7 +49,8 @@ pub struct LoadedParticipant {
     pub spec: EegParticipant,
     profile: Profile,
     decoder: DecoderDir,
-    model: Vec<u8>,
+    /// EEGNet compiled once for every environment.
+    model: EegNetPlan,
     dsp: DspConfig,
 }
 
@@ -59,7 +60,10 @@ impl LoadedParticipant {
         let profile = Profile::resolve(&spec.profile).map_err(anyhow::Error::msg)?;
         let decoder = DecoderDir::load(&spec.decoder)
             .map_err(|e| anyhow::anyhow!("participant {}: {e}", spec.profile))?;
-        let model = std::fs::read(decoder.model_path())
+        let bytes = std::fs::read(decoder.model_path())
+            .map_err(|e| anyhow::anyhow!("{}: {e}", decoder.model_path().display()))?;
+        let m = &decoder.manifest;
+        let model = EegNetPlan::from_bytes(&bytes, 1, m.channels.len(), m.samples)
             .map_err(|e| anyhow::anyhow!("{}: {e}", decoder.model_path().display()))?;
         // the decoder's own DSP settings (what its windows were made with)
         let dsp: DspConfig =
@@ -147,8 +151,7 @@ impl EegUser {
                 m.channels.len()
             )));
         }
-        let runner = EegNetRunner::from_bytes(&p.model, 1, m.channels.len(), m.samples)
-            .map_err(|e| err(e.to_string()))?;
+        let runner = p.model.runner().map_err(|e| err(e.to_string()))?;
         let kf = KalmanFilter::new(&p.decoder.params, &m.kf).map_err(|e| err(e.to_string()))?;
         let stride = (p.dsp.stride_ms * info.rate_hz / 1000.0).round() as u64;
         Ok(EegUser {
