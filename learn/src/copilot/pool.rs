@@ -72,15 +72,7 @@ impl EnvPool {
         first_block: u32,
         threads: usize,
     ) -> Result<EnvPool, EnvError> {
-        let mut pool = EnvPool {
-            cfg,
-            participants,
-            slots,
-            envs: Vec::new(),
-            next_seed: seed,
-            next_block: first_block,
-            threads: threads.max(1),
-        };
+        let mut pool = EnvPool::empty(cfg, participants, slots, seed, first_block, threads);
         for e in 0..pool.slots.len() {
             let env = pool.make(e)?;
             pool.envs.push(env);
@@ -98,31 +90,39 @@ impl EnvPool {
         first_block: u32,
         threads: usize,
     ) -> Result<EnvPool, EnvError> {
-        let envs = slots
-            .iter()
-            .enumerate()
-            .map(|(e, slot)| {
-                let s = seed.wrapping_add(e as u64 * 7919);
-                Ok(match *slot {
-                    Slot::Surrogate => CursorEnv::new(cfg.clone(), s),
-                    Slot::Participant(p) => CursorEnv::with_participant(
-                        cfg.clone(),
-                        s,
-                        &participants[p],
-                        first_block + e as u32,
-                    )?,
-                })
-            })
-            .collect::<Result<Vec<_>, EnvError>>()?;
-        Ok(EnvPool {
+        let mut pool = EnvPool::empty(cfg, participants, slots, seed, first_block, threads);
+        for (e, slot) in pool.slots.iter().enumerate() {
+            let s = seed.wrapping_add(e as u64 * 7919);
+            pool.envs.push(match *slot {
+                Slot::Surrogate => CursorEnv::new(pool.cfg.clone(), s),
+                Slot::Participant(p) => CursorEnv::with_participant(
+                    pool.cfg.clone(),
+                    s,
+                    &pool.participants[p],
+                    first_block + e as u32,
+                )?,
+            });
+        }
+        Ok(pool)
+    }
+
+    fn empty(
+        cfg: EnvConfig,
+        participants: Vec<Arc<LoadedParticipant>>,
+        slots: Vec<Slot>,
+        seed: u64,
+        first_block: u32,
+        threads: usize,
+    ) -> EnvPool {
+        EnvPool {
             cfg,
             participants,
+            envs: Vec::with_capacity(slots.len()),
             slots,
-            envs,
             next_seed: seed,
             next_block: first_block,
             threads: threads.max(1),
-        })
+        }
     }
 
     fn make(&mut self, e: usize) -> Result<CursorEnv, EnvError> {
