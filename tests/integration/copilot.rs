@@ -139,6 +139,7 @@ fn the_in_process_participant_runs_the_trials_the_session_runs() {
         profile: "healthy".into(),
         seed,
         decoder: decoder.clone(),
+        share: 1,
     })
     .unwrap();
     let mut cfg = EnvConfig::default();

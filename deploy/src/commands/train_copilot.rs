@@ -56,6 +56,7 @@ fn parse_participant(s: &str) -> Result<EegParticipant, String> {
         profile: profile.to_owned(),
         seed,
         decoder: PathBuf::from(dir),
+        share: 1,
     })
 }
 

@@ -40,6 +40,14 @@ pub struct EegParticipant {
     /// Its decoder directory (e.g. `OUT/decoders/d1-b03-center_out-day1` of `aibmi eval copilot --user
     /// sim-eeg --out OUT`).
     pub decoder: PathBuf,
+    /// Its turns among the participants' training environments: one with share 2 runs twice as many
+    /// as one with share 1 (default 1).
+    #[serde(default = "one_share")]
+    pub share: u32,
+}
+
+fn one_share() -> u32 {
+    1
 }
 
 /// A participant loaded once and shared by every environment of it.

@@ -43,9 +43,14 @@ impl std::fmt::Debug for EnvPool {
 }
 
 /// The slots of `envs` environments of which a `fraction` (rounded, none without participants) run the
-/// `participants`, in turn; the others the surrogate.
-pub fn mixed_slots(envs: usize, participants: usize, fraction: f64) -> Vec<Slot> {
-    let n = if participants == 0 {
+/// participants, in turn, participant `i` taking `shares[i]` turns in a row; the others the surrogate.
+pub fn mixed_slots(envs: usize, shares: &[u32], fraction: f64) -> Vec<Slot> {
+    let turns: Vec<usize> = shares
+        .iter()
+        .enumerate()
+        .flat_map(|(i, &s)| std::iter::repeat_n(i, s as usize))
+        .collect();
+    let n = if turns.is_empty() {
         0
     } else {
         ((envs as f64 * fraction.clamp(0.0, 1.0)).round() as usize).min(envs)
@@ -53,7 +58,7 @@ pub fn mixed_slots(envs: usize, participants: usize, fraction: f64) -> Vec<Slot>
     (0..envs)
         .map(|e| {
             if e < n {
-                Slot::Participant(e % participants)
+                Slot::Participant(turns[e % turns.len()])
             } else {
                 Slot::Surrogate
             }
@@ -199,7 +204,7 @@ mod tests {
 
     #[test]
     fn a_fraction_of_the_slots_runs_the_participants_in_turn() {
-        let slots = mixed_slots(8, 2, 0.5);
+        let slots = mixed_slots(8, &[1, 1], 0.5);
         assert_eq!(
             slots,
             [
@@ -213,8 +218,33 @@ mod tests {
                 Slot::Surrogate,
             ]
         );
-        assert!(mixed_slots(8, 0, 0.5).iter().all(|s| *s == Slot::Surrogate));
-        assert_eq!(mixed_slots(4, 1, 2.0), vec![Slot::Participant(0); 4]);
+        assert!(
+            mixed_slots(8, &[], 0.5)
+                .iter()
+                .all(|s| *s == Slot::Surrogate)
+        );
+        assert!(
+            mixed_slots(8, &[0], 0.5)
+                .iter()
+                .all(|s| *s == Slot::Surrogate)
+        );
+        assert_eq!(mixed_slots(4, &[1], 2.0), vec![Slot::Participant(0); 4]);
+    }
+
+    #[test]
+    fn a_participant_with_a_larger_share_runs_more_slots() {
+        let slots = mixed_slots(8, &[1, 2], 0.75);
+        let count = |i| slots.iter().filter(|s| **s == Slot::Participant(i)).count();
+        assert_eq!((count(0), count(1)), (2, 4));
+        assert_eq!(
+            slots[..3],
+            [
+                Slot::Participant(0),
+                Slot::Participant(1),
+                Slot::Participant(1)
+            ]
+        );
+        assert_eq!(slots[6..], [Slot::Surrogate, Slot::Surrogate]);
     }
 
     /// The fixture decoder (trained for the healthy participant of seed 3).
@@ -224,6 +254,7 @@ mod tests {
             seed: 3,
             decoder: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("../tests/fixtures/decoder"),
+            share: 1,
         })
         .unwrap()
     }

@@ -330,7 +330,8 @@ pub fn train(
         .iter()
         .map(LoadedParticipant::load)
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let slots = mixed_slots(envs, participants.len(), cfg.participant_fraction);
+    let shares: Vec<u32> = participants.iter().map(|p| p.spec.share).collect();
+    let slots = mixed_slots(envs, &shares, cfg.participant_fraction);
     let mut pool = EnvPool::new(
         cfg.env.clone(),
         participants.clone(),
