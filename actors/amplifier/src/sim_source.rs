@@ -64,7 +64,8 @@ impl SimSource {
             ms(profile.error_noticed_ms),
             fixations,
         )
-        .steering_clear(profile.steer_clearance);
+        .steering_clear(profile.steer_clearance)
+        .resting_inside(profile.rest_fraction);
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A5C ^ u64::from(day) << 32);
         let mut s = SimSource::new(profile, seed, day, line_hz, duration_s);
         s.user = Some((user, rng));

@@ -61,6 +61,11 @@ pub struct Profile {
     /// How far the user keeps the hand from the cubes and crosses the robot's vision copilot would act
     /// on (other than the goal), in multiples of the copilot's reach; 0 heads straight at the goal.
     pub steer_clearance: f64,
+    /// In a cursor task, the user stops imagining movement once the cursor (as seen, a reaction delay
+    /// late) is inside this fraction of the target's radius; 0 never stops and keeps steering at the
+    /// target's centre with the four actions, as the study's 4-class decoder (no rest class) asks of a
+    /// participant.
+    pub rest_fraction: f64,
 }
 
 impl Profile {
@@ -91,6 +96,7 @@ impl Profile {
             error_rate: 0.05,
             error_noticed_ms: 1000.0,
             steer_clearance: 2.0,
+            rest_fraction: 0.5,
         }
     }
 

@@ -108,6 +108,13 @@ impl TaskUser {
         self
     }
 
+    /// The same user resting once the cursor is inside `fraction` of the target's radius (default 0.5;
+    /// 0 never rests).
+    pub fn resting_inside(mut self, fraction: f64) -> TaskUser {
+        self.rest_fraction = fraction.max(0.0);
+        self
+    }
+
     /// Where the eyes rest.
     pub fn fixations(&self) -> Fixations {
         self.fixations
@@ -205,6 +212,19 @@ mod tests {
         }
     }
 
+    /// What `user` imagines at sample 0 with `screen` the only screen seen.
+    fn first_class(
+        mut user: TaskUser,
+        screen: &TaskState,
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) -> MotorClass {
+        user.observe(screen);
+        match user.act(rng, 0) {
+            Seen::Act(i) => i.class,
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn the_user_sees_the_screen_a_lag_late_and_waits_for_it() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
@@ -235,6 +255,25 @@ mod tests {
             "not seen yet"
         );
         assert_eq!(u.act(&mut rng, 1500), Seen::Done);
+    }
+
+    #[test]
+    fn a_user_resting_inside_zero_keeps_steering_at_the_centre() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        // 0.05 past the target's centre, well inside its 0.3 radius
+        let s = state(0, [0.75, 0.0], false);
+        let class = |u: TaskUser, rng: &mut rand_chacha::ChaCha8Rng| first_class(u, &s, rng);
+        let user = TaskUser::new(350, 0.0, 1000, Fixations::default());
+        assert_eq!(class(user.clone(), &mut rng), MotorClass::Rest);
+        assert_eq!(
+            class(user.clone().resting_inside(0.1), &mut rng),
+            MotorClass::LeftHand,
+            "0.05 is outside a tenth of the radius"
+        );
+        assert_eq!(
+            class(user.resting_inside(0.0), &mut rng),
+            MotorClass::LeftHand
+        );
     }
 
     #[test]
@@ -288,14 +327,7 @@ mod tests {
         s.task = task_kind::ROBOT_SEQUENCE;
         s.target_diameter = 0.15;
         s.avoid = vec![[0.35, 0.0]];
-        let class = |u: TaskUser, rng: &mut rand_chacha::ChaCha8Rng| {
-            let mut u = u;
-            u.observe(&s);
-            match u.act(rng, 0) {
-                Seen::Act(i) => i.class,
-                other => panic!("{other:?}"),
-            }
-        };
+        let class = |u: TaskUser, rng: &mut rand_chacha::ChaCha8Rng| first_class(u, &s, rng);
         let straight = TaskUser::new(350, 0.0, 1000, Fixations::default());
         assert_eq!(class(straight.clone(), &mut rng), MotorClass::RightHand);
         // the cube 0.1 ahead, inside 2 radii of the way: up and past it first
