@@ -63,8 +63,7 @@ pub struct Profile {
     pub steer_clearance: f64,
     /// In a cursor task, the user stops imagining movement once the cursor (as seen, a reaction delay
     /// late) is inside this fraction of the target's radius; 0 never stops and keeps steering at the
-    /// target's centre with the four actions, as the study's 4-class decoder (no rest class) asks of a
-    /// participant.
+    /// target's centre with the four actions (the study's decoder has no rest class).
     pub rest_fraction: f64,
 }
 
