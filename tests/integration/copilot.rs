@@ -61,6 +61,78 @@ fn eval_copilot_prints_one_metrics_block_per_copilot_and_both_copilots_beat_none
 }
 
 #[test]
+fn eval_copilot_over_several_seeds_gives_each_seed_and_all_of_them_as_one() {
+    let run = |seeds: &[&str]| -> serde_json::Value {
+        let mut cmd = aibmi();
+        cmd.args([
+            "eval",
+            "copilot",
+            "--copilot",
+            "none",
+            "--copilot",
+            "bayes",
+            "--user",
+            "surrogate",
+            "--trials",
+            "16",
+            "--json",
+        ]);
+        for s in seeds {
+            cmd.args(["--seed", s]);
+        }
+        serde_json::from_slice(&run_ok(&mut cmd).stdout).expect("JSON")
+    };
+    let both = run(&["3", "4"]);
+    let alone = run(&["4"]);
+    assert_eq!(both["seeds"], serde_json::json!([3, 4]));
+    assert!(
+        alone.get("per_seed").is_none(),
+        "one seed has no per_seed list"
+    );
+    let per_seed = both["per_seed"].as_array().expect("per_seed");
+    assert_eq!(per_seed.len(), 2);
+    assert_eq!(per_seed[0]["seed"], 3);
+    // a seed's blocks are what that seed alone gives
+    assert_eq!(per_seed[1]["results"], alone["results"]);
+    for (i, name) in ["none", "bayes"].iter().enumerate() {
+        let all = &both["results"][i];
+        assert_eq!(all["copilot"], *name);
+        assert_eq!(all["trials"], 32);
+        assert_eq!(all["sets"].as_array().unwrap().len(), 4);
+        // two sets per seed: the rate over all is the mean of the two seeds' rates
+        let rate = |v: &serde_json::Value| v["hit_rate_per_min"].as_f64().unwrap();
+        let mean = (rate(&per_seed[0]["results"][i]) + rate(&per_seed[1]["results"][i])) / 2.0;
+        assert!(
+            (rate(all) - mean).abs() < 1e-9,
+            "{name}: {} vs {mean}",
+            rate(all)
+        );
+        let minutes = |v: &serde_json::Value| v["task_minutes"].as_f64().unwrap();
+        let sum = minutes(&per_seed[0]["results"][i]) + minutes(&per_seed[1]["results"][i]);
+        assert!((minutes(all) - sum).abs() < 1e-9);
+    }
+    assert_ne!(
+        per_seed[0]["results"], per_seed[1]["results"],
+        "two seeds, two users"
+    );
+    let out = aibmi()
+        .args([
+            "eval",
+            "copilot",
+            "--copilot",
+            "none",
+            "--seed",
+            "2",
+            "--seed",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("given twice"));
+}
+
+#[test]
 fn eval_copilot_refuses_a_missing_model_clearly() {
     let out = aibmi()
         .args(["eval", "copilot", "--copilot", "/nonexistent/policy.onnx"])

@@ -136,63 +136,59 @@ impl BlockMetrics {
 
     /// The figures of a block's `records` (`raw_rate_hz` converts sample indices to time).
     pub fn from_records(task: &str, records: &[TrialRecord], raw_rate_hz: f64) -> BlockMetrics {
+        BlockMetrics::from_blocks(task, &[records], raw_rate_hz)
+    }
+
+    /// The figures of several blocks of the same task taken as one (for instance one block per
+    /// participant): each block's radial trials form their own sets of 8, the rates are the mean over
+    /// all the sets, the medians and means are over all the trials, the task minutes add up.
+    pub fn from_blocks(task: &str, blocks: &[&[TrialRecord]], raw_rate_hz: f64) -> BlockMetrics {
         let mut m = BlockMetrics::empty(task);
-        if records.is_empty() {
+        let Some(first_record) = blocks.iter().find_map(|b| b.first()) else {
             return m;
-        }
-        let first = records.first().map_or(0, |r| r.start_sample);
-        let last = records.last().map_or(0, |r| r.end_sample);
-        m.task_minutes = seconds(last.saturating_sub(first), raw_rate_hz) / 60.0;
-        m.target_diameter = records[0].diameter;
-        m.target_diameter_cm = (m.target_diameter * CM_PER_AU * 10.0).round() / 10.0;
-        let radial: Vec<(usize, &TrialRecord)> = records
+        };
+        m.task_minutes = blocks
             .iter()
-            .enumerate()
-            .filter(|(_, r)| r.kind == TrialKind::Radial)
+            .map(|b| {
+                let first = b.first().map_or(0, |r| r.start_sample);
+                let last = b.last().map_or(0, |r| r.end_sample);
+                seconds(last.saturating_sub(first), raw_rate_hz) / 60.0
+            })
+            .sum();
+        m.target_diameter = first_record.diameter;
+        m.target_diameter_cm = (m.target_diameter * CM_PER_AU * 10.0).round() / 10.0;
+        let radial: Vec<Vec<&TrialRecord>> = blocks
+            .iter()
+            .map(|b| b.iter().filter(|r| r.kind == TrialKind::Radial).collect())
             .collect();
-        if radial.is_empty() {
-            m.trials = records.len();
+        let all: Vec<&TrialRecord> = blocks.iter().flat_map(|b| b.iter()).collect();
+        if radial.iter().all(Vec::is_empty) {
+            m.trials = all.len();
             m.success_pct =
-                100.0 * records.iter().filter(|r| r.success).count() as f64 / records.len() as f64;
-            let progress: Vec<f64> = records.iter().filter_map(|r| r.progress).collect();
+                100.0 * all.iter().filter(|r| r.success).count() as f64 / all.len() as f64;
+            let progress: Vec<f64> = all.iter().filter_map(|r| r.progress).collect();
             m.decorrelated_progress_pct = mean(&progress).map(|p| 100.0 * p);
             return m;
         }
-        m.trials = radial.len();
-        for set in radial.chunks(SET) {
-            let hits = set.iter().filter(|(_, r)| r.success).count();
-            let (_, first) = set[0];
-            let (_, last) = set[set.len() - 1];
-            let minutes = seconds(last.end_sample - first.start_sample, raw_rate_hz) / 60.0;
-            m.sets.push(SetMetrics {
-                trials: set.len(),
-                success_pct: 100.0 * hits as f64 / set.len() as f64,
-                hit_rate_per_min: if minutes > 0.0 {
-                    hits as f64 / minutes
-                } else {
-                    0.0
-                },
-                median_trial_time_s: median(
-                    set.iter()
-                        .filter(|(_, r)| r.success)
-                        .map(|(_, r)| r.duration_s)
-                        .collect(),
-                ),
-            });
+        for block in &radial {
+            for set in block.chunks(SET) {
+                m.sets.push(set_metrics(set, raw_rate_hz));
+            }
         }
-        let sets: Vec<&SetMetrics> = m.sets.iter().collect();
+        let radial: Vec<&TrialRecord> = radial.into_iter().flatten().collect();
+        m.trials = radial.len();
         m.success_pct =
-            mean(&sets.iter().map(|s| s.success_pct).collect::<Vec<_>>()).unwrap_or(0.0);
-        m.hit_rate_per_min =
-            mean(&sets.iter().map(|s| s.hit_rate_per_min).collect::<Vec<_>>()).unwrap_or(0.0);
-        let acquired: Vec<&TrialRecord> = radial
-            .iter()
-            .map(|(_, r)| *r)
-            .filter(|r| r.success)
-            .collect();
+            mean(&m.sets.iter().map(|s| s.success_pct).collect::<Vec<_>>()).unwrap_or(0.0);
+        m.hit_rate_per_min = mean(
+            &m.sets
+                .iter()
+                .map(|s| s.hit_rate_per_min)
+                .collect::<Vec<_>>(),
+        )
+        .unwrap_or(0.0);
+        let acquired: Vec<&TrialRecord> = radial.iter().copied().filter(|r| r.success).collect();
         m.median_trial_time_s = median(acquired.iter().map(|r| r.duration_s).collect());
-        m.median_first_touch_s =
-            median(radial.iter().filter_map(|(_, r)| r.first_touch_s).collect());
+        m.median_first_touch_s = median(radial.iter().filter_map(|r| r.first_touch_s).collect());
         m.median_dial_in_s = median(acquired.iter().filter_map(|r| r.dial_in_s()).collect());
         m.path_efficiency_pct = mean(
             &acquired
@@ -206,8 +202,33 @@ impl BlockMetrics {
                 .filter_map(|r| fitts_itr_bps(r))
                 .collect::<Vec<_>>(),
         );
-        m.distance_curve = distance_curve(radial.iter().map(|(_, r)| *r));
+        m.distance_curve = distance_curve(radial.into_iter());
         m
+    }
+}
+
+/// The figures of one set of radial trials, in the order they ran (the task time between the first
+/// trial's start and the last one's end includes the centre trials in between).
+fn set_metrics(set: &[&TrialRecord], raw_rate_hz: f64) -> SetMetrics {
+    let hits = set.iter().filter(|r| r.success).count();
+    let minutes = seconds(
+        set[set.len() - 1].end_sample - set[0].start_sample,
+        raw_rate_hz,
+    ) / 60.0;
+    SetMetrics {
+        trials: set.len(),
+        success_pct: 100.0 * hits as f64 / set.len() as f64,
+        hit_rate_per_min: if minutes > 0.0 {
+            hits as f64 / minutes
+        } else {
+            0.0
+        },
+        median_trial_time_s: median(
+            set.iter()
+                .filter(|r| r.success)
+                .map(|r| r.duration_s)
+                .collect(),
+        ),
     }
 }
 
@@ -293,6 +314,56 @@ mod tests {
         assert!((m.fitts_itr_bps.unwrap() - itr).abs() < 1e-12);
         assert!((m.target_diameter_cm - 7.0).abs() < 1e-9);
         assert!((m.distance_curve[0] - 0.7).abs() < 1e-4);
+    }
+
+    /// A block of radial trials from sample 0 (as every participant's block starts), `ok` saying
+    /// which are acquired (in 4 s; a miss runs out its 24 s), each followed by a 2 s centre trial.
+    fn block(ok: &[bool]) -> Vec<TrialRecord> {
+        let mut records = Vec::new();
+        let mut t = 0;
+        for &hit in ok {
+            let r = radial(t, hit, if hit { 4.0 } else { 24.0 }, Some(2.0));
+            t = r.end_sample + 2000;
+            records.push(r);
+            let mut c = TrialRecord::open(0, TrialKind::Centre, t - 2000, [0.7, 0.0]);
+            c.target = Some([0.0, 0.0]);
+            c.success = true;
+            c.duration_s = 2.0;
+            c.end_sample = t;
+            records.push(c);
+        }
+        records
+    }
+
+    #[test]
+    fn blocks_pooled_keep_their_own_sets_and_add_their_minutes() {
+        let a = block(&[true; 8]);
+        let b = block(&[true, true, false, false, false, false, false, false]);
+        let m = BlockMetrics::from_blocks("center_out", &[&a, &b], 1000.0);
+        assert_eq!(m.trials, 16);
+        assert_eq!(m.sets.len(), 2);
+        assert!((m.success_pct - 62.5).abs() < 1e-9, "{}", m.success_pct);
+        // a set runs from its first radial trial's start to its last one's end (the last centre
+        // trial is the block's): a: 8 hits in 8 x 6 - 2 s; b: 2 hits in 2 x 6 + 6 x 26 - 2 s
+        let (ra, rb) = (8.0 / (46.0 / 60.0), 2.0 / (166.0 / 60.0));
+        assert!((m.hit_rate_per_min - (ra + rb) / 2.0).abs() < 1e-9);
+        assert!((m.task_minutes - (48.0 + 168.0) / 60.0).abs() < 1e-9);
+        assert_eq!(m.median_trial_time_s, Some(4.0));
+        // one block alone gives what from_records gives
+        assert_eq!(
+            BlockMetrics::from_blocks("center_out", &[&b], 1000.0),
+            BlockMetrics::from_records("center_out", &b, 1000.0)
+        );
+        // a set never spans two blocks: 4 + 4 trials are two sets of 4, not one of 8
+        let (c, d) = (block(&[true; 4]), block(&[false; 4]));
+        let m = BlockMetrics::from_blocks("center_out", &[&c, &d], 1000.0);
+        assert_eq!(m.sets.iter().map(|s| s.trials).collect::<Vec<_>>(), [4, 4]);
+        assert!((m.success_pct - 50.0).abs() < 1e-9);
+        assert!(
+            BlockMetrics::from_blocks("center_out", &[&[], &[]], 1000.0)
+                .sets
+                .is_empty()
+        );
     }
 
     #[test]

@@ -1,15 +1,18 @@
 //! `aibmi eval copilot`: center-out 8 with each copilot, SPEC 7's figures side by side. With the surrogate
 //! user (SPEC 8) the block runs in-process through the referee's center-out rules; every copilot goes
-//! through the same charge field and blend as in a session.
+//! through the same charge field and blend as in a session. With several `--seed`s every participant
+//! (or surrogate user) runs every copilot, and the figures are given per seed and over all of them.
 
 use std::path::PathBuf;
 
 use aibmi_copilot::bayes::BayesConfig;
 use aibmi_copilot::{Copilot, CopilotChoice};
 use aibmi_learn::copilot::env::{CursorEnv, EnvConfig};
-use aibmi_referee::BlockMetrics;
+use aibmi_referee::{BlockMetrics, TrialRecord};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
+
+use super::session::EvaluatedBlock;
 
 /// Where the project's trained PPO policy lives in the repository.
 pub const SHIPPED_PPO: &str = "models/copilot/ppo.onnx";
@@ -118,9 +121,10 @@ pub struct EvalCopilotOptions {
     /// Radius of the radial targets (a.u.; SPEC 6 and the training environment: 0.7; the authors': 0.8).
     #[arg(long, default_value_t = 0.7)]
     pub radius: f64,
-    /// Seed.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed: the participant (sim-eeg) or the surrogate user's noise, and the targets' order; give it
+    /// several times for the figures of each and over all of them.
+    #[arg(long = "seed", default_value = "1")]
+    pub seeds: Vec<u64>,
     /// The charge field and blend every copilot runs with (TOML with `[charge]` and `[blend]` tables, as
     /// in the copilot actor's configuration); default SPEC 8's (softmax temperature 0.2, alpha blend).
     #[arg(long)]
@@ -129,7 +133,8 @@ pub struct EvalCopilotOptions {
     #[arg(long)]
     pub json: bool,
     /// sim-eeg: where the participant's decoder and the recordings go (and where a decoder from an
-    /// earlier run is reused); default `aibmi-eval-PROFILE-sSEED` in the system's temporary directory.
+    /// earlier run is reused), `DIR/sSEED` for each seed when there are several; default
+    /// `aibmi-eval-PROFILE-sSEED` in the system's temporary directory.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -149,8 +154,20 @@ struct Report {
     user: String,
     profile: Option<String>,
     target_diameter: f64,
-    seed: u64,
+    seeds: Vec<u64>,
     assist: AssistSettings,
+    /// One block per copilot; with several seeds, all the seeds' blocks of that copilot taken as one
+    /// ([`BlockMetrics::from_blocks`]).
+    results: Vec<BlockMetrics>,
+    /// With several seeds, each seed's blocks.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    per_seed: Vec<SeedResults>,
+}
+
+/// One seed's blocks, one per copilot.
+#[derive(Debug, Serialize)]
+struct SeedResults {
+    seed: u64,
     results: Vec<BlockMetrics>,
 }
 
@@ -166,19 +183,19 @@ fn task_config(opts: &EvalCopilotOptions) -> aibmi_referee::CenterOutConfig {
     }
 }
 
-/// One center-out block with the surrogate user and `copilot`.
+/// One center-out block with the surrogate user of `seed` and `copilot`: its figures and trials.
 pub fn surrogate_block(
     copilot: &CopilotArg,
     opts: &EvalCopilotOptions,
     assist: &AssistSettings,
-) -> Result<BlockMetrics> {
+    seed: u64,
+) -> Result<EvaluatedBlock> {
     let cfg = EnvConfig {
         task: task_config(opts),
         charge: assist.charge.clone(),
         blend: assist.blend.clone(),
         ..EnvConfig::default()
     };
-    let seed = opts.seed;
     let mut env = CursorEnv::new(cfg.clone(), seed);
     let mut policy = if *copilot == CopilotArg::Oracle {
         None
@@ -220,7 +237,7 @@ pub fn surrogate_block(
     }
     let mut m = BlockMetrics::from_records("center_out", env.records(), 1000.0);
     m.copilot = copilot.label();
-    Ok(m)
+    Ok((m, env.records().to_vec()))
 }
 
 /// The copilot actor's configuration for `arg` on center-out at `radius`.
@@ -249,51 +266,29 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
             opts.target_diameter
         );
     }
+    let mut seeds = opts.seeds.clone();
+    seeds.sort_unstable();
+    seeds.dedup();
+    if seeds.len() != opts.seeds.len() {
+        bail!("a --seed is given twice: {:?}", opts.seeds);
+    }
     let assist: AssistSettings = super::read_toml(opts.assist.as_deref())?;
-    let results = match opts.user {
-        EvalUser::Surrogate => opts
-            .copilots
-            .iter()
-            .map(|c| surrogate_block(c, opts, &assist))
-            .collect::<Result<Vec<_>>>()?,
-        EvalUser::SimEeg => {
-            let copilots = opts
+    let mut per_seed = Vec::new();
+    for &seed in &opts.seeds {
+        let blocks = match opts.user {
+            EvalUser::Surrogate => opts
                 .copilots
                 .iter()
-                .map(|c| Ok((c.label(), actor_config(c, opts.radius, &assist)?)))
-                .collect::<Result<Vec<_>>>()?;
-            let out = opts.out.clone().unwrap_or_else(|| {
-                // a profile file's path made one file name
-                let profile: String = opts
-                    .profile
-                    .chars()
-                    .map(|c| {
-                        if c.is_ascii_alphanumeric() || c == '-' {
-                            c
-                        } else {
-                            '_'
-                        }
-                    })
-                    .collect();
-                std::env::temp_dir().join(format!("aibmi-eval-{profile}-s{}", opts.seed))
-            });
-            if !opts.json {
-                println!(
-                    "participant {} seed {}: decoder and recordings in {}",
-                    opts.profile,
-                    opts.seed,
-                    out.display()
-                );
-            }
-            super::session::copilot_blocks(
-                &opts.profile,
-                opts.seed,
-                &out,
-                &copilots,
-                &task_config(opts),
-            )
-            .await?
-        }
+                .map(|c| surrogate_block(c, opts, &assist, seed))
+                .collect::<Result<Vec<_>>>()?,
+            EvalUser::SimEeg => sim_eeg_blocks(opts, &assist, seed).await?,
+        };
+        per_seed.push((seed, blocks));
+    }
+    let results = if let [(_, blocks)] = per_seed.as_slice() {
+        blocks.iter().map(|(m, _)| m.clone()).collect()
+    } else {
+        pooled(&per_seed)
     };
     let report = Report {
         user: match opts.user {
@@ -302,9 +297,20 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
         },
         profile: (opts.user == EvalUser::SimEeg).then(|| opts.profile.clone()),
         target_diameter: opts.target_diameter,
-        seed: opts.seed,
+        seeds: opts.seeds.clone(),
         assist,
         results,
+        per_seed: if per_seed.len() > 1 {
+            per_seed
+                .into_iter()
+                .map(|(seed, blocks)| SeedResults {
+                    seed,
+                    results: blocks.into_iter().map(|(m, _)| m).collect(),
+                })
+                .collect()
+        } else {
+            Vec::new()
+        },
     };
     if opts.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -314,20 +320,76 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
     Ok(())
 }
 
+/// One center-out block per copilot with the simulated EEG participant of `seed`.
+async fn sim_eeg_blocks(
+    opts: &EvalCopilotOptions,
+    assist: &AssistSettings,
+    seed: u64,
+) -> Result<Vec<EvaluatedBlock>> {
+    let copilots = opts
+        .copilots
+        .iter()
+        .map(|c| Ok((c.label(), actor_config(c, opts.radius, assist)?)))
+        .collect::<Result<Vec<_>>>()?;
+    let out = match &opts.out {
+        Some(dir) if opts.seeds.len() > 1 => dir.join(format!("s{seed}")),
+        Some(dir) => dir.clone(),
+        None => {
+            // a profile file's path made one file name
+            let profile: String = opts
+                .profile
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '-' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            std::env::temp_dir().join(format!("aibmi-eval-{profile}-s{seed}"))
+        }
+    };
+    if !opts.json {
+        println!(
+            "participant {} seed {seed}: decoder and recordings in {}",
+            opts.profile,
+            out.display()
+        );
+    }
+    super::session::copilot_blocks(&opts.profile, seed, &out, &copilots, &task_config(opts)).await
+}
+
+/// Each copilot's blocks over all the seeds taken as one.
+fn pooled(per_seed: &[(u64, Vec<EvaluatedBlock>)]) -> Vec<BlockMetrics> {
+    let copilots = per_seed.first().map_or(0, |(_, b)| b.len());
+    (0..copilots)
+        .map(|i| {
+            let blocks: Vec<&[TrialRecord]> =
+                per_seed.iter().map(|(_, b)| b[i].1.as_slice()).collect();
+            let mut m = BlockMetrics::from_blocks("center_out", &blocks, 1000.0);
+            m.copilot = per_seed[0].1[i].0.copilot.clone();
+            m
+        })
+        .collect()
+}
+
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |v| format!("{v:.digits$}"))
 }
 
 fn print_table(r: &Report) {
+    let seeds: Vec<String> = r.seeds.iter().map(u64::to_string).collect();
     println!(
-        "center-out 8, {} user{}, {:.2} a.u. targets ({:.1} cm), seed {}:",
+        "center-out 8, {} user{}, {:.2} a.u. targets ({:.1} cm), seed{} {}:",
         r.user,
         r.profile
             .as_ref()
             .map_or(String::new(), |p| format!(" ({p})")),
         r.target_diameter,
         r.target_diameter * aibmi_referee::config::CM_PER_AU,
-        r.seed
+        if seeds.len() > 1 { "s" } else { "" },
+        seeds.join(", ")
     );
     println!(
         "  field: softmax temperature {}; blend {:?}",
@@ -337,7 +399,34 @@ fn print_table(r: &Report) {
             .map_or("none".into(), |t| t.to_string()),
         r.assist.blend
     );
-    let base = r.results.first().map(|m| m.hit_rate_per_min);
+    for s in &r.per_seed {
+        println!("  seed {}:", s.seed);
+        print_blocks(&s.results);
+    }
+    if !r.per_seed.is_empty() {
+        println!("  all {} seeds as one block per copilot:", r.per_seed.len());
+    }
+    print_blocks(&r.results);
+    if !r.per_seed.is_empty() {
+        for (i, m) in r.results.iter().enumerate().skip(1) {
+            let ratios: Vec<String> = r
+                .per_seed
+                .iter()
+                .map(|s| opt(ratio(&s.results, i), 2))
+                .collect();
+            println!("  {}: x first per seed {}", m.copilot, ratios.join(" / "));
+        }
+    }
+    println!("  (x first: hit rate relative to the first copilot listed)");
+}
+
+/// Copilot `i`'s hit rate relative to the first copilot's.
+fn ratio(blocks: &[BlockMetrics], i: usize) -> Option<f64> {
+    let base = blocks.first()?.hit_rate_per_min;
+    (base > 0.0).then(|| blocks[i].hit_rate_per_min / base)
+}
+
+fn print_blocks(blocks: &[BlockMetrics]) {
     println!(
         "  {:<28} {:>7} {:>9} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8}",
         "copilot",
@@ -350,20 +439,18 @@ fn print_table(r: &Report) {
         "path eff",
         "ITR"
     );
-    for m in &r.results {
-        let ratio = base.filter(|b| *b > 0.0).map(|b| m.hit_rate_per_min / b);
+    for (i, m) in blocks.iter().enumerate() {
         println!(
             "  {:<28} {:>7} {:>8.1}% {:>10.2} {:>8} {:>9}s {:>9}s {:>8}% {:>8}",
             m.copilot,
             m.trials,
             m.success_pct,
             m.hit_rate_per_min,
-            opt(ratio, 2),
+            opt(ratio(blocks, i), 2),
             opt(m.median_trial_time_s, 2),
             opt(m.median_dial_in_s, 2),
             opt(m.path_efficiency_pct, 1),
             opt(m.fitts_itr_bps, 2)
         );
     }
-    println!("  (x first: hit rate relative to the first copilot listed)");
 }

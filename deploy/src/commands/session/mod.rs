@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 
 use aibmi_amplifier::Speed;
 use aibmi_learn::train_decoder::{TrainOptions, train_decoder};
-use aibmi_referee::BlockMetrics;
 use aibmi_referee::config::{CenterOutConfig, TaskConfig};
+use aibmi_referee::{BlockMetrics, TrialRecord};
 use aibmi_runtime::{Session, ZenohConfig, open_session};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -535,18 +535,21 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
     Ok(())
 }
 
+/// One evaluation block: its figures and its trials.
+pub type EvaluatedBlock = (BlockMetrics, Vec<TrialRecord>);
+
 /// `aibmi eval copilot --user sim-eeg`: the simulated participant's day-1 decoder (open loop,
 /// decorrelated block, EEGNet + KF, one center-out block with CLDA at the largest targets; reused from
 /// `out` when it is there), then one center-out block per copilot, the decoder fixed, with
 /// the same targets and the same participant noise for every copilot (`task`: the block, its size, hold
-/// and trials); returns the blocks' metrics.
+/// and trials); returns each block's metrics and trials.
 pub async fn copilot_blocks(
     profile: &str,
     seed: u64,
     out: &Path,
     copilots: &[(String, aibmi_copilot::CopilotConfig)],
     task: &CenterOutConfig,
-) -> Result<Vec<BlockMetrics>> {
+) -> Result<Vec<EvaluatedBlock>> {
     aibmi_amplifier::sim::Profile::resolve(profile).map_err(anyhow::Error::msg)?;
     let plan = SessionPlan::default();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -613,10 +616,10 @@ pub async fn copilot_blocks(
             save_decoder: None,
             copilot: Some(config.clone()),
         };
-        r.block(spec, label, true).await?;
+        let result = r.block(spec, label, true).await?;
         let mut m = r.blocks.last().expect("just run").metrics.clone();
         m.copilot = label.clone();
-        metrics.push(m);
+        metrics.push((m, result.records));
     }
     r.bar.finish_and_clear();
     session
