@@ -148,7 +148,7 @@ fn eval_copilot_refuses_a_missing_model_clearly() {
     assert!(!out.status.success());
     assert!(
         String::from_utf8_lossy(&out.stderr)
-            .contains("expected none, ppo, bayes, oracle or a FILE.onnx")
+            .contains("expected none, ppo, bayes, bayes-task, oracle or a FILE.onnx")
     );
 }
 

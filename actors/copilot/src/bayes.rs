@@ -7,6 +7,10 @@
 //! one wild tick, such as a direction switch, cannot rule a goal out). The log-posterior forgets at
 //! `memory` per tick, so that it follows a user who changes their mind. The actions are `2 P(g) - 1`, so
 //! the charges of the field are the posterior.
+//!
+//! The prior is uniform unless the copilot is told the task's order ([`Prior::CenterOutAndBack`]): then a
+//! trial that starts on the centre goes to one of the other candidates, and any other trial goes back to
+//! the centre. That is what a policy trained on center-out-and-back learns from where its trials start.
 
 use crate::candidates::Vec2;
 use crate::copilot::{Copilot, CopilotError, Observation};
@@ -26,6 +30,67 @@ pub struct BayesConfig {
     pub memory: f64,
     /// Largest evidence against a goal in one tick, relative to the best goal (nats).
     pub max_evidence: f64,
+    /// What the copilot knows before a trial's first decoded velocity.
+    pub prior: Prior,
+}
+
+/// The prior over the candidates at a trial's start.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Prior {
+    /// Every candidate alike.
+    #[default]
+    Uniform,
+    /// Center-out-and-back (SPEC 6): a trial starting within `start_radius` of the centre (the
+    /// candidate nearest the origin) goes to another candidate, any other trial to the centre; the rule
+    /// weighs `weight` nats for the goals it names against the others. It does not forget.
+    CenterOutAndBack {
+        /// Log-odds the rule gives its goals (nats).
+        weight: f64,
+        /// A trial starting this close to the centre is an outward one (a.u.).
+        start_radius: f64,
+    },
+}
+
+impl Prior {
+    /// The task-order prior with its default weight (5 nats) and start radius (0.1 a.u., a 2.3 cm
+    /// target's radius: a centre trial that timed out restarts the cursor at the centre).
+    pub fn center_out_and_back() -> Prior {
+        Prior::CenterOutAndBack {
+            weight: 5.0,
+            start_radius: 0.1,
+        }
+    }
+
+    /// The log-prior over `goals` for a trial starting at `start`.
+    pub fn log_prior(&self, goals: &[Vec2], start: Vec2) -> Vec<f64> {
+        match *self {
+            Prior::Uniform => vec![0.0; goals.len()],
+            Prior::CenterOutAndBack {
+                weight,
+                start_radius,
+            } => {
+                let Some(centre) = (0..goals.len()).min_by(|&a, &b| {
+                    goals[a][0]
+                        .hypot(goals[a][1])
+                        .total_cmp(&goals[b][0].hypot(goals[b][1]))
+                }) else {
+                    return Vec::new();
+                };
+                let g = goals[centre];
+                let outward = (start[0] - g[0]).hypot(start[1] - g[1]) <= start_radius;
+                (0..goals.len())
+                    .map(|i| {
+                        if (i == centre) != outward {
+                            weight
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
+            }
+        }
+    }
 }
 
 impl Default for BayesConfig {
@@ -36,6 +101,7 @@ impl Default for BayesConfig {
             near: 0.1,
             memory: 0.95,
             max_evidence: 2.0,
+            prior: Prior::Uniform,
         }
     }
 }
@@ -46,6 +112,8 @@ pub struct BayesCopilot {
     cfg: BayesConfig,
     goals: Vec<Vec2>,
     log_post: Vec<f64>,
+    /// The trial's prior, set from its first observation (none before it).
+    log_prior: Option<Vec<f64>>,
 }
 
 impl BayesCopilot {
@@ -56,17 +124,23 @@ impl BayesCopilot {
             cfg,
             goals,
             log_post: vec![0.0; n],
+            log_prior: None,
         }
     }
 
     /// The posterior over the goals.
     pub fn posterior(&self) -> Vec<f64> {
-        let max = self
-            .log_post
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max);
-        let e: Vec<f64> = self.log_post.iter().map(|l| (l - max).exp()).collect();
+        let log: Vec<f64> = match &self.log_prior {
+            Some(prior) => self
+                .log_post
+                .iter()
+                .zip(prior)
+                .map(|(l, p)| l + p)
+                .collect(),
+            None => self.log_post.clone(),
+        };
+        let max = log.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let e: Vec<f64> = log.iter().map(|l| (l - max).exp()).collect();
         let sum: f64 = e.iter().sum();
         e.iter().map(|v| v / sum).collect()
     }
@@ -108,6 +182,7 @@ impl Copilot for BayesCopilot {
 
     fn reset(&mut self) {
         self.log_post.iter_mut().for_each(|l| *l = 0.0);
+        self.log_prior = None;
     }
 
     fn act(&mut self, obs: Observation) -> Result<Vec<f64>, CopilotError> {
@@ -115,6 +190,9 @@ impl Copilot for BayesCopilot {
             return Err(CopilotError::Output(format!(
                 "non-finite observation {obs:?}"
             )));
+        }
+        if self.log_prior.is_none() {
+            self.log_prior = Some(self.cfg.prior.log_prior(&self.goals, obs.cursor));
         }
         let ev = self.evidence(obs);
         for (l, e) in self.log_post.iter_mut().zip(ev) {
@@ -157,6 +235,44 @@ mod tests {
         assert!(post[7] > 0.5, "{post:?}");
         b.reset();
         assert!(b.posterior().iter().all(|p| (p - 1.0 / 9.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn told_the_task_order_a_trial_from_the_centre_goes_out_and_any_other_comes_back() {
+        let goals = center_out(0.7);
+        let centre = goals
+            .iter()
+            .position(|g| g[0] == 0.0 && g[1] == 0.0)
+            .unwrap();
+        let cfg = BayesConfig {
+            prior: Prior::center_out_and_back(),
+            ..BayesConfig::default()
+        };
+        let mut b = BayesCopilot::new(cfg, goals.clone());
+        let still = |cursor| Observation {
+            cursor,
+            decoded: [0.0, 0.0],
+        };
+        // from anywhere but the centre (a radial trial that timed out) the goal is the centre
+        b.act(still([0.3, -0.4])).unwrap();
+        let post = b.posterior();
+        assert_eq!(argmax(&post), centre, "{post:?}");
+        assert!(post[centre] > 0.9, "{post:?}");
+        // from the centre: an outward trial. Holding still there favours the centre by at most 2
+        // nats a tick, the rule weighs 5 against it
+        b.reset();
+        b.act(still([0.03, -0.02])).unwrap();
+        let post = b.posterior();
+        let radial = post[(centre + 1) % 9];
+        assert!(post[centre] < radial / 10.0, "{post:?}");
+        // the prior comes from the trial's first tick only: later ones elsewhere do not make it a
+        // trial back to the centre
+        b.act(still([0.3, -0.4])).unwrap();
+        assert!(b.posterior()[centre] < 0.05, "{:?}", b.posterior());
+        // the uniform prior (the default) knows nothing of where a trial starts
+        let mut u = BayesCopilot::new(BayesConfig::default(), goals.clone());
+        u.act(still([0.3, -0.4])).unwrap();
+        assert!(u.posterior()[centre] < 0.2, "{:?}", u.posterior());
     }
 
     #[test]

@@ -109,6 +109,16 @@ mod tests {
         );
         assert_eq!(c.radius, 0.7);
         assert_eq!(c.build().unwrap().name(), "bayes");
+        let told: CopilotConfig = toml_like(
+            r#"{"copilot": {"kind": "bayes", "prior": {"kind": "center_out_and_back", "weight": 5.0, "start_radius": 0.1}}}"#,
+        );
+        assert_eq!(
+            told.copilot,
+            CopilotChoice::Bayes(BayesConfig {
+                prior: crate::bayes::Prior::center_out_and_back(),
+                ..BayesConfig::default()
+            })
+        );
         let missing: CopilotConfig =
             toml_like(r#"{"copilot": {"kind": "onnx", "path": "/nonexistent.onnx"}}"#);
         let e = missing.build().unwrap_err().to_string();

@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use aibmi_copilot::bayes::BayesConfig;
+use aibmi_copilot::bayes::{BayesConfig, Prior};
 use aibmi_copilot::{Copilot, CopilotChoice};
 use aibmi_learn::copilot::env::{CursorEnv, EnvConfig};
 use aibmi_referee::{BlockMetrics, TrialRecord};
@@ -26,6 +26,9 @@ pub enum CopilotArg {
     Ppo,
     /// Bayesian goal inference.
     Bayes,
+    /// Bayesian goal inference told the task's order (center-out-and-back: out from the centre, then
+    /// back to it).
+    BayesTask,
     /// Any ONNX policy that meets the contract.
     File(PathBuf),
     /// The upper bound (surrogate user only): all the charge on the true target.
@@ -39,11 +42,12 @@ impl std::str::FromStr for CopilotArg {
             "none" => CopilotArg::None,
             "ppo" => CopilotArg::Ppo,
             "bayes" => CopilotArg::Bayes,
+            "bayes-task" => CopilotArg::BayesTask,
             "oracle" => CopilotArg::Oracle,
             f if f.ends_with(".onnx") => CopilotArg::File(PathBuf::from(f)),
             other => {
                 return Err(format!(
-                    "`{other}`: expected none, ppo, bayes, oracle or a FILE.onnx"
+                    "`{other}`: expected none, ppo, bayes, bayes-task, oracle or a FILE.onnx"
                 ));
             }
         })
@@ -57,6 +61,7 @@ impl CopilotArg {
             CopilotArg::None => "none".into(),
             CopilotArg::Ppo => "ppo".into(),
             CopilotArg::Bayes => "bayes".into(),
+            CopilotArg::BayesTask => "bayes-task".into(),
             CopilotArg::Oracle => "oracle".into(),
             CopilotArg::File(p) => p.display().to_string(),
         }
@@ -67,6 +72,10 @@ impl CopilotArg {
         Ok(match self {
             CopilotArg::None => CopilotChoice::None,
             CopilotArg::Bayes => CopilotChoice::Bayes(BayesConfig::default()),
+            CopilotArg::BayesTask => CopilotChoice::Bayes(BayesConfig {
+                prior: Prior::center_out_and_back(),
+                ..BayesConfig::default()
+            }),
             CopilotArg::Ppo => CopilotChoice::Onnx {
                 path: super::repo_file(SHIPPED_PPO).with_context(|| {
                     format!("the shipped PPO policy ({SHIPPED_PPO}) is missing: `aibmi train copilot` writes one")
@@ -97,7 +106,8 @@ pub enum EvalUser {
 /// The command's options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct EvalCopilotOptions {
-    /// none, ppo (the shipped policy), bayes, or FILE.onnx; give it several times to compare.
+    /// none, ppo (the shipped policy), bayes, bayes-task (told the task's order), or FILE.onnx; give it
+    /// several times to compare.
     #[arg(long = "copilot", required = true)]
     pub copilots: Vec<CopilotArg>,
     /// Who closes the loop.
