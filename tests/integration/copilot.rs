@@ -133,6 +133,51 @@ fn eval_copilot_over_several_seeds_gives_each_seed_and_all_of_them_as_one() {
 }
 
 #[test]
+fn eval_copilot_runs_a_copilot_from_its_actor_configuration() {
+    let dir = tempfile::tempdir().unwrap();
+    let told = dir.path().join("told.toml");
+    std::fs::write(
+        &told,
+        "kind = \"bayes\"\nprior = { kind = \"center_out_and_back\", weight = 5.0, start_radius = 0.1 }\n",
+    )
+    .unwrap();
+    let out = run_ok(
+        aibmi()
+            .args(["eval", "copilot", "--copilot", "bayes-task", "--copilot"])
+            .arg(&told)
+            .args([
+                "--copilot",
+                "bayes",
+                "--trials",
+                "16",
+                "--seed",
+                "2",
+                "--json",
+            ]),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let r = &v["results"];
+    assert_eq!(r[1]["copilot"], told.display().to_string());
+    let mut file = r[1].clone();
+    file["copilot"] = "bayes-task".into();
+    assert_eq!(file, r[0], "the file is the built-in bayes-task");
+    assert_ne!(
+        r[0]["hit_rate_per_min"], r[2]["hit_rate_per_min"],
+        "the prior changes the figures"
+    );
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "kind = \"bayes\"\nsigmaa = 0.3\n").unwrap();
+    let out = aibmi()
+        .args(["eval", "copilot", "--copilot"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml") && err.contains("sigmaa"), "{err}");
+}
+
+#[test]
 fn eval_copilot_refuses_a_missing_model_clearly() {
     let out = aibmi()
         .args(["eval", "copilot", "--copilot", "/nonexistent/policy.onnx"])
@@ -147,8 +192,9 @@ fn eval_copilot_refuses_a_missing_model_clearly() {
         .unwrap();
     assert!(!out.status.success());
     assert!(
-        String::from_utf8_lossy(&out.stderr)
-            .contains("expected none, ppo, bayes, bayes-task, oracle or a FILE.onnx")
+        String::from_utf8_lossy(&out.stderr).contains(
+            "expected none, ppo, bayes, bayes-task, oracle, a FILE.onnx or a COPILOT.toml"
+        )
     );
 }
 

@@ -31,6 +31,9 @@ pub enum CopilotArg {
     BayesTask,
     /// Any ONNX policy that meets the contract.
     File(PathBuf),
+    /// A copilot as the actor's configuration gives it: a TOML file holding the `copilot` table's
+    /// content (`kind = "bayes"`, `sigma = 0.3`, ...).
+    Config(PathBuf),
     /// The upper bound (surrogate user only): all the charge on the true target.
     Oracle,
 }
@@ -45,9 +48,10 @@ impl std::str::FromStr for CopilotArg {
             "bayes-task" => CopilotArg::BayesTask,
             "oracle" => CopilotArg::Oracle,
             f if f.ends_with(".onnx") => CopilotArg::File(PathBuf::from(f)),
+            f if f.ends_with(".toml") => CopilotArg::Config(PathBuf::from(f)),
             other => {
                 return Err(format!(
-                    "`{other}`: expected none, ppo, bayes, bayes-task, oracle or a FILE.onnx"
+                    "`{other}`: expected none, ppo, bayes, bayes-task, oracle, a FILE.onnx or a COPILOT.toml"
                 ));
             }
         })
@@ -63,7 +67,7 @@ impl CopilotArg {
             CopilotArg::Bayes => "bayes".into(),
             CopilotArg::BayesTask => "bayes-task".into(),
             CopilotArg::Oracle => "oracle".into(),
-            CopilotArg::File(p) => p.display().to_string(),
+            CopilotArg::File(p) | CopilotArg::Config(p) => p.display().to_string(),
         }
     }
 
@@ -82,6 +86,12 @@ impl CopilotArg {
                 })?,
             },
             CopilotArg::File(p) => CopilotChoice::Onnx { path: p.clone() },
+            CopilotArg::Config(p) => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading the copilot {}", p.display()))?;
+                toml::from_str(&text)
+                    .with_context(|| format!("the copilot {}", p.display()))?
+            }
             CopilotArg::Oracle => bail!("the oracle copilot knows the goal: only with --user surrogate"),
         })
     }
@@ -106,8 +116,9 @@ pub enum EvalUser {
 /// The command's options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct EvalCopilotOptions {
-    /// none, ppo (the shipped policy), bayes, bayes-task (told the task's order), or FILE.onnx; give it
-    /// several times to compare.
+    /// none, ppo (the shipped policy), bayes, bayes-task (told the task's order), FILE.onnx, or
+    /// COPILOT.toml (the copilot actor's `copilot` table, e.g. `kind = "bayes"`); give it several times
+    /// to compare.
     #[arg(long = "copilot", required = true)]
     pub copilots: Vec<CopilotArg>,
     /// Who closes the loop.
