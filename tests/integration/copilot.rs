@@ -138,7 +138,7 @@ fn eval_copilot_runs_a_copilot_from_its_actor_configuration() {
     let told = dir.path().join("told.toml");
     std::fs::write(
         &told,
-        "kind = \"bayes\"\nprior = { kind = \"center_out_and_back\", weight = 5.0, start_radius = 0.1 }\n",
+        "kind = \"bayes\"\nprior = { kind = \"center_out_and_back\", weight = 40.0, start_radius = 0.1 }\n",
     )
     .unwrap();
     let out = run_ok(

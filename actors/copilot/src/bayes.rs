@@ -53,11 +53,14 @@ pub enum Prior {
 }
 
 impl Prior {
-    /// The task-order prior with its default weight (5 nats) and start radius (0.1 a.u., a 2.3 cm
-    /// target's radius: a centre trial that timed out restarts the cursor at the centre).
+    /// The task-order prior with its default weight and start radius. The weight, 40 nats, is the most
+    /// evidence the default inference can hold against a goal (2 nats a tick kept at 0.95: 2 / 0.05),
+    /// so the rule is never overridden, as center-out-and-back never breaks it; tuned on a participant
+    /// the acceptance figures do not use (README). The start radius, 0.1 a.u., is a 2.3 cm target's: a
+    /// centre trial that timed out restarts the cursor at the centre.
     pub fn center_out_and_back() -> Prior {
         Prior::CenterOutAndBack {
-            weight: 5.0,
+            weight: 40.0,
             start_radius: 0.1,
         }
     }
@@ -259,12 +262,12 @@ mod tests {
         assert_eq!(argmax(&post), centre, "{post:?}");
         assert!(post[centre] > 0.9, "{post:?}");
         // from the centre: an outward trial. Holding still there favours the centre by at most 2
-        // nats a tick, the rule weighs 5 against it
+        // nats a tick, the rule weighs 40 against it
         b.reset();
         b.act(still([0.03, -0.02])).unwrap();
         let post = b.posterior();
         let radial = post[(centre + 1) % 9];
-        assert!(post[centre] < radial / 10.0, "{post:?}");
+        assert!(post[centre] < radial * 1e-6, "{post:?}");
         // the prior comes from the trial's first tick only: later ones elsewhere do not make it a
         // trial back to the centre
         b.act(still([0.3, -0.4])).unwrap();

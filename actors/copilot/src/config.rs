@@ -110,7 +110,7 @@ mod tests {
         assert_eq!(c.radius, 0.7);
         assert_eq!(c.build().unwrap().name(), "bayes");
         let told: CopilotConfig = toml_like(
-            r#"{"copilot": {"kind": "bayes", "prior": {"kind": "center_out_and_back", "weight": 5.0, "start_radius": 0.1}}}"#,
+            r#"{"copilot": {"kind": "bayes", "prior": {"kind": "center_out_and_back", "weight": 40.0, "start_radius": 0.1}}}"#,
         );
         assert_eq!(
             told.copilot,
