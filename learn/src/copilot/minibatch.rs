@@ -23,6 +23,8 @@ pub struct Rollout {
     pub adv: Vec<f64>,
     /// Value targets.
     pub returns: Vec<f64>,
+    /// A teacher's actions [n, A] for the same observations (empty without a teacher).
+    pub teacher: Vec<f32>,
     /// Every environment's LSTM states at the rollout start ([envs, H] each: actor h, c, critic h, c).
     pub start_states: [Vec<f32>; 4],
     /// Environments and steps per environment.
@@ -40,6 +42,8 @@ pub struct LossConfig {
     pub vf_coef: f64,
     /// Weight of the entropy bonus.
     pub ent_coef: f64,
+    /// Weight of the mean squared distance from the policy's mean action to the teacher's.
+    pub teacher_coef: f64,
 }
 
 /// A [rows, cols] float tensor from row-major values.
@@ -152,7 +156,7 @@ impl Rollout {
             .collect();
         let actions = tensor2(actions, [m, actions_n], device);
         let log_std = model.log_std.val().unsqueeze::<2>();
-        let z = (actions - out.mean) / log_std.clone().exp();
+        let z = (actions - out.mean.clone()) / log_std.clone().exp();
         let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone())
             .sum_dim(1)
             .sub_scalar(half_ln_2pi * actions_n as f64);
@@ -170,6 +174,19 @@ impl Rollout {
         let mut total = surrogate.mean().neg() + value_loss.mul_scalar(loss.vf_coef);
         if loss.ent_coef > 0.0 {
             total = total - log_std.sum().mul_scalar(loss.ent_coef);
+        }
+        if loss.teacher_coef > 0.0 && !self.teacher.is_empty() {
+            let teacher: Vec<f32> = (0..t_len)
+                .flat_map(|t| slice.iter().map(move |&e| t * envs + e))
+                .flat_map(|i| {
+                    self.teacher[i * actions_n..(i + 1) * actions_n]
+                        .iter()
+                        .copied()
+                })
+                .collect();
+            let teacher = tensor2(teacher, [m, actions_n], device);
+            let imitation = (out.mean - teacher).powi_scalar(2).mean();
+            total = total + imitation.mul_scalar(loss.teacher_coef);
         }
         GradientsParams::from_grads(total.mul_scalar(weight).backward(), model)
     }
@@ -206,6 +223,7 @@ mod tests {
             logp,
             adv,
             returns,
+            teacher: f(n * 9, 1.0),
             start_states,
             envs,
             t_len,
@@ -222,6 +240,7 @@ mod tests {
             clip: 0.2,
             vf_coef: 0.5,
             ent_coef: 0.01,
+            teacher_coef: 0.5,
         };
         let group = [4, 0, 5, 2, 1];
         let one = ro.grads(&model, &group, loss, 1, &device);

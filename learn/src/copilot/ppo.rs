@@ -13,6 +13,9 @@ use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
+use aibmi_copilot::Copilot;
+use aibmi_copilot::bayes::{BayesConfig, BayesCopilot, Prior};
+
 use super::eeg_user::{EegParticipant, LoadedParticipant};
 use super::env::{CursorEnv, EnvConfig, EnvError};
 use super::gae::gae;
@@ -74,6 +77,41 @@ pub struct PpoConfig {
     pub participant_eval_envs: usize,
     /// Threads stepping the environments (when participants make the steps expensive).
     pub env_threads: usize,
+    /// A copilot the policy learns from as well as from its returns (kickstarting): none by default.
+    pub teacher: Option<Teacher>,
+}
+
+/// A teacher for the policy: its actions on the same observations pull the policy's mean action toward
+/// them, with a weight that falls linearly to zero, after which PPO alone trains the policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Teacher {
+    /// The teacher: Bayesian goal inference (by default told the task's order).
+    pub bayes: BayesConfig,
+    /// Weight of the mean squared distance to the teacher's actions at step 0.
+    pub coef: f64,
+    /// The step at which the weight reaches zero.
+    pub until_step: usize,
+}
+
+impl Default for Teacher {
+    fn default() -> Self {
+        Teacher {
+            bayes: BayesConfig {
+                prior: Prior::center_out_and_back(),
+                ..BayesConfig::default()
+            },
+            coef: 1.0,
+            until_step: 600_000,
+        }
+    }
+}
+
+impl Teacher {
+    /// The weight at `step`.
+    pub fn coef_at(&self, step: usize) -> f64 {
+        self.coef * (1.0 - step as f64 / self.until_step.max(1) as f64).max(0.0)
+    }
 }
 
 impl Default for PpoConfig {
@@ -104,6 +142,7 @@ impl Default for PpoConfig {
             participant_fraction: 0.5,
             participant_eval_envs: 4,
             env_threads: 2,
+            teacher: None,
         }
     }
 }
@@ -350,6 +389,14 @@ pub fn train(
         )))
         .init();
     let mut states = States::zeros(envs, h, &inner);
+    let mut teachers: Vec<BayesCopilot> = match &cfg.teacher {
+        Some(t) => pool
+            .envs()
+            .iter()
+            .map(|e| BayesCopilot::new(t.bayes.clone(), e.goals().to_vec()))
+            .collect(),
+        None => Vec::new(),
+    };
     let mut start = vec![true; envs];
     let mut episode_return = vec![0.0; envs];
     let (mut episodes, mut window_returns, mut window_successes) = (0usize, Vec::new(), 0usize);
@@ -409,6 +456,11 @@ pub fn train(
             logp: Vec::with_capacity(n),
             adv: Vec::new(),
             returns: Vec::new(),
+            teacher: Vec::with_capacity(if teachers.is_empty() {
+                0
+            } else {
+                n * actions_n
+            }),
             start_states,
             envs,
             t_len,
@@ -418,6 +470,15 @@ pub fn train(
         let mut terminal = vec![vec![false; t_len]; envs];
         for t in 0..t_len {
             let (obs, mask, out) = step_all(&policy, pool.envs(), &start, states, &inner);
+            for (e, teacher) in teachers.iter_mut().enumerate() {
+                if start[e] {
+                    teacher.reset();
+                }
+                let a = teacher
+                    .act(pool.envs()[e].observation())
+                    .map_err(|err| anyhow::anyhow!("the teacher: {err}"))?;
+                ro.teacher.extend(a.iter().map(|v| *v as f32));
+            }
             ro.obs.extend_from_slice(&obs);
             ro.masks.extend_from_slice(&mask);
             states = out.last;
@@ -489,6 +550,7 @@ pub fn train(
             clip: cfg.clip,
             vf_coef: cfg.vf_coef,
             ent_coef: cfg.ent_coef,
+            teacher_coef: cfg.teacher.as_ref().map_or(0.0, |t| t.coef_at(steps - n)),
         };
         let mut order: Vec<usize> = (0..envs).collect();
         for _ in 0..cfg.epochs {
@@ -556,6 +618,72 @@ pub fn train(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Mean squared distance from `model`'s deterministic actions to `teacher`'s over 400 ticks of a
+    /// surrogate block that the teacher steers.
+    fn distance_to_teacher(model: &ActorCritic, hidden: usize, teacher: &Teacher) -> f64 {
+        let device = Device::default();
+        let mut env = CursorEnv::new(EnvConfig::default(), 77);
+        let mut bayes = BayesCopilot::new(teacher.bayes.clone(), env.goals().to_vec());
+        let mut states = States::zeros(1, hidden, &device);
+        let (mut start, mut sum) = (true, 0.0);
+        for _ in 0..400 {
+            let (_, _, out) =
+                step_all(model, std::slice::from_ref(&env), &[start], states, &device);
+            states = out.last;
+            if start {
+                bayes.reset();
+            }
+            let t = bayes.act(env.observation()).unwrap();
+            let mean = floats(out.mean);
+            sum += mean
+                .iter()
+                .zip(&t)
+                .map(|(a, b)| (f64::from(*a).clamp(-1.0, 1.0) - b).powi(2))
+                .sum::<f64>()
+                / t.len() as f64;
+            start = env.step(Some(t)).unwrap().trial_end;
+        }
+        sum / 400.0
+    }
+
+    #[test]
+    fn a_teacher_pulls_the_policy_toward_its_actions() {
+        let cfg = PpoConfig {
+            total_steps: 8192,
+            envs: 8,
+            rollout_steps: 512,
+            minibatch: 256,
+            epochs: 2,
+            hidden: 16,
+            eval_every: 8192,
+            eval_envs: 2,
+            eval_radial: 1,
+            ..PpoConfig::default()
+        };
+        let teacher = Teacher {
+            coef: 5.0,
+            until_step: 1_000_000,
+            ..Teacher::default()
+        };
+        let alone = train(&cfg, |_, _| ()).unwrap();
+        let taught = train(
+            &PpoConfig {
+                teacher: Some(teacher.clone()),
+                ..cfg.clone()
+            },
+            |_, _| (),
+        )
+        .unwrap();
+        let (a, t) = (
+            distance_to_teacher(&alone.best, 16, &teacher),
+            distance_to_teacher(&taught.best, 16, &teacher),
+        );
+        assert!(t < 0.7 * a, "taught {t} vs alone {a}");
+        assert_eq!(teacher.coef_at(0), 5.0);
+        assert!((teacher.coef_at(500_000) - 2.5).abs() < 1e-12);
+        assert_eq!(teacher.coef_at(2_000_000), 0.0);
+    }
 
     #[test]
     fn a_short_training_run_improves_the_return_and_keeps_the_best() {
