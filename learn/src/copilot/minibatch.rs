@@ -146,15 +146,15 @@ impl Rollout {
         };
         let m = t_len * g;
         let out = model.forward(&pick(&self.obs, OBS), &pick(&self.masks, 1), states);
-        let actions: Vec<f32> = (0..t_len)
-            .flat_map(|t| slice.iter().map(move |&e| t * envs + e))
-            .flat_map(|i| {
-                self.actions[i * actions_n..(i + 1) * actions_n]
-                    .iter()
-                    .copied()
-            })
-            .collect();
-        let actions = tensor2(actions, [m, actions_n], device);
+        // [m, A] of per-step action rows (the sampled ones, the teacher's), in the rows' order
+        let action_rows = |src: &[f32]| -> Tensor<2> {
+            let v: Vec<f32> = (0..t_len)
+                .flat_map(|t| slice.iter().map(move |&e| t * envs + e))
+                .flat_map(|i| src[i * actions_n..(i + 1) * actions_n].iter().copied())
+                .collect();
+            tensor2(v, [m, actions_n], device)
+        };
+        let actions = action_rows(&self.actions);
         let log_std = model.log_std.val().unsqueeze::<2>();
         let z = (actions - out.mean.clone()) / log_std.clone().exp();
         let logp = (z.powi_scalar(2).mul_scalar(-0.5) - log_std.clone())
@@ -176,16 +176,9 @@ impl Rollout {
             total = total - log_std.sum().mul_scalar(loss.ent_coef);
         }
         if loss.teacher_coef > 0.0 && !self.teacher.is_empty() {
-            let teacher: Vec<f32> = (0..t_len)
-                .flat_map(|t| slice.iter().map(move |&e| t * envs + e))
-                .flat_map(|i| {
-                    self.teacher[i * actions_n..(i + 1) * actions_n]
-                        .iter()
-                        .copied()
-                })
-                .collect();
-            let teacher = tensor2(teacher, [m, actions_n], device);
-            let imitation = (out.mean - teacher).powi_scalar(2).mean();
+            let imitation = (out.mean - action_rows(&self.teacher))
+                .powi_scalar(2)
+                .mean();
             total = total + imitation.mul_scalar(loss.teacher_coef);
         }
         GradientsParams::from_grads(total.mul_scalar(weight).backward(), model)

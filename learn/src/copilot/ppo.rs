@@ -647,19 +647,26 @@ mod tests {
         sum / 400.0
     }
 
-    #[test]
-    fn a_teacher_pulls_the_policy_toward_its_actions() {
-        let cfg = PpoConfig {
+    /// A short run: 8192 steps of 8 environments, H = 16.
+    fn short_run() -> PpoConfig {
+        PpoConfig {
             total_steps: 8192,
             envs: 8,
             rollout_steps: 512,
             minibatch: 256,
             epochs: 2,
             hidden: 16,
+            ..PpoConfig::default()
+        }
+    }
+
+    #[test]
+    fn a_teacher_pulls_the_policy_toward_its_actions() {
+        let cfg = PpoConfig {
             eval_every: 8192,
             eval_envs: 2,
             eval_radial: 1,
-            ..PpoConfig::default()
+            ..short_run()
         };
         let teacher = Teacher {
             coef: 5.0,
@@ -688,16 +695,10 @@ mod tests {
     #[test]
     fn a_short_training_run_improves_the_return_and_keeps_the_best() {
         let cfg = PpoConfig {
-            total_steps: 8192,
-            envs: 8,
-            rollout_steps: 512,
-            minibatch: 256,
-            epochs: 2,
-            hidden: 16,
             eval_every: 4096,
             eval_envs: 4,
             eval_radial: 2,
-            ..PpoConfig::default()
+            ..short_run()
         };
         let mut calls = 0;
         let out = train(&cfg, |_, _| calls += 1).unwrap();
