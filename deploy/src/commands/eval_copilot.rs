@@ -294,6 +294,15 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
         bail!("a --seed is given twice: {:?}", opts.seeds);
     }
     let assist: AssistSettings = super::read_toml(opts.assist.as_deref())?;
+    // the copilot actors' configurations, read once for every participant (and before any runs)
+    let actor_configs = match opts.user {
+        EvalUser::Surrogate => Vec::new(),
+        EvalUser::SimEeg => opts
+            .copilots
+            .iter()
+            .map(|c| Ok((c.label(), actor_config(c, opts.radius, &assist)?)))
+            .collect::<Result<Vec<_>>>()?,
+    };
     let mut per_seed = Vec::new();
     for &seed in &opts.seeds {
         let blocks = match opts.user {
@@ -302,7 +311,7 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
                 .iter()
                 .map(|c| surrogate_block(c, opts, &assist, seed))
                 .collect::<Result<Vec<_>>>()?,
-            EvalUser::SimEeg => sim_eeg_blocks(opts, &assist, seed).await?,
+            EvalUser::SimEeg => sim_eeg_blocks(opts, &actor_configs, seed).await?,
         };
         per_seed.push((seed, blocks));
     }
@@ -341,17 +350,13 @@ pub async fn run(opts: &EvalCopilotOptions) -> Result<()> {
     Ok(())
 }
 
-/// One center-out block per copilot with the simulated EEG participant of `seed`.
+/// One center-out block per copilot (`copilots`: label and actor configuration) with the simulated EEG
+/// participant of `seed`.
 async fn sim_eeg_blocks(
     opts: &EvalCopilotOptions,
-    assist: &AssistSettings,
+    copilots: &[(String, aibmi_copilot::CopilotConfig)],
     seed: u64,
 ) -> Result<Vec<EvaluatedBlock>> {
-    let copilots = opts
-        .copilots
-        .iter()
-        .map(|c| Ok((c.label(), actor_config(c, opts.radius, assist)?)))
-        .collect::<Result<Vec<_>>>()?;
     let out = match &opts.out {
         Some(dir) if opts.seeds.len() > 1 => dir.join(format!("s{seed}")),
         Some(dir) => dir.clone(),
@@ -378,7 +383,7 @@ async fn sim_eeg_blocks(
             out.display()
         );
     }
-    super::session::copilot_blocks(&opts.profile, seed, &out, &copilots, &task_config(opts)).await
+    super::session::copilot_blocks(&opts.profile, seed, &out, copilots, &task_config(opts)).await
 }
 
 /// Each copilot's blocks over all the seeds taken as one.
