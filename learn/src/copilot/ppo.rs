@@ -82,7 +82,8 @@ pub struct PpoConfig {
 }
 
 /// A teacher for the policy: its actions on the same observations pull the policy's mean action toward
-/// them, with a weight that falls linearly to zero, after which PPO alone trains the policy.
+/// them, with a weight that stays all through training or falls linearly to zero, after which PPO alone
+/// trains the policy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Teacher {
@@ -90,8 +91,9 @@ pub struct Teacher {
     pub bayes: BayesConfig,
     /// Weight of the mean squared distance to the teacher's actions at step 0.
     pub coef: f64,
-    /// The step at which the weight reaches zero.
-    pub until_step: usize,
+    /// The step at which the weight, falling linearly from `coef`, reaches zero; none (the default): the
+    /// weight stays `coef` all through training.
+    pub until_step: Option<usize>,
 }
 
 impl Default for Teacher {
@@ -102,7 +104,7 @@ impl Default for Teacher {
                 ..BayesConfig::default()
             },
             coef: 1.0,
-            until_step: 600_000,
+            until_step: None,
         }
     }
 }
@@ -110,7 +112,10 @@ impl Default for Teacher {
 impl Teacher {
     /// The weight at `step`.
     pub fn coef_at(&self, step: usize) -> f64 {
-        self.coef * (1.0 - step as f64 / self.until_step.max(1) as f64).max(0.0)
+        match self.until_step {
+            Some(until) => self.coef * (1.0 - step as f64 / until.max(1) as f64).max(0.0),
+            None => self.coef,
+        }
     }
 }
 
@@ -670,7 +675,7 @@ mod tests {
         };
         let teacher = Teacher {
             coef: 5.0,
-            until_step: 1_000_000,
+            until_step: Some(1_000_000),
             ..Teacher::default()
         };
         let alone = train(&cfg, |_, _| ()).unwrap();
@@ -690,6 +695,8 @@ mod tests {
         assert_eq!(teacher.coef_at(0), 5.0);
         assert!((teacher.coef_at(500_000) - 2.5).abs() < 1e-12);
         assert_eq!(teacher.coef_at(2_000_000), 0.0);
+        let constant = Teacher::default();
+        assert_eq!(constant.coef_at(2_000_000), constant.coef);
     }
 
     #[test]
