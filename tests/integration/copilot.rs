@@ -293,6 +293,13 @@ fn the_shipped_training_configuration_names_participants_whose_decoders_load() {
     let cfg: PpoConfig = toml::from_str(&text).unwrap();
     assert_eq!(cfg.participants.len(), 2);
     assert!(cfg.participant_fraction > 0.0 && cfg.participant_fraction < 1.0);
+    // the Bayesian copilot told the task's order teaches it all through training
+    let teacher = cfg
+        .teacher
+        .as_ref()
+        .expect("the shipped policy has a teacher");
+    assert_eq!(teacher.until_step, None);
+    assert_eq!(teacher.coef_at(cfg.total_steps), teacher.coef);
     for p in &cfg.participants {
         let mut p = p.clone();
         p.decoder = repo.join(&p.decoder);
