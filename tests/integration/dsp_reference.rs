@@ -1,6 +1,6 @@
 //! `aibmi dsp --until filter` on real EEG equals scipy's causal sosfilt of the same chain.
 
-use crate::support::{aibmi, read_npy, repo, run_ok, shared_data};
+use crate::support::{aibmi, eegmmidb, read_npy, repo, run_ok};
 
 #[test]
 fn filter_stage_matches_scipy_on_eegmmidb_within_1e_9_of_rms() {
@@ -9,7 +9,7 @@ fn filter_stage_matches_scipy_on_eegmmidb_within_1e_9_of_rms() {
     let run = run_ok(
         aibmi()
             .args(["dsp", "--until", "filter", "--in"])
-            .arg(shared_data().join("S001R04.edf"))
+            .arg(eegmmidb().join("S001R04.edf"))
             .arg("--out")
             .arg(&out),
     );
@@ -47,7 +47,7 @@ fn every_stage_runs_and_the_resampled_output_has_the_window_rate() {
     run_ok(
         aibmi()
             .args(["dsp", "--decoding-channels", "--in"])
-            .arg(shared_data().join("S001R04.edf"))
+            .arg(eegmmidb().join("S001R04.edf"))
             .arg("--out")
             .arg(&out),
     );

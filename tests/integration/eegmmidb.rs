@@ -1,13 +1,13 @@
 //! Real EEG: EEGNet trained on EEGMMIDB S001 runs 3-8 (4 classes), held out on runs 9-10, beside the
 //! CSP + shrinkage LDA baseline on the same split; then `aibmi eval decoder` on the held-out runs.
 
-use crate::support::{aibmi, run_ok, shared_data};
+use crate::support::{aibmi, eegmmidb, run_ok};
 
 fn runs(numbers: &[u32]) -> Vec<String> {
     numbers
         .iter()
         .map(|r| {
-            shared_data()
+            eegmmidb()
                 .join(format!("S001R{r:02}.edf"))
                 .display()
                 .to_string()

@@ -22,9 +22,9 @@ pub fn repo() -> PathBuf {
         .join("..")
 }
 
-/// The shared EEG data folder (beside the repository).
-pub fn shared_data() -> PathBuf {
-    repo().join("../shared/data/eegmmidb-s001")
+/// The real EEG shipped with the repository (EEGMMIDB subject 1, runs 3-10).
+pub fn eegmmidb() -> PathBuf {
+    repo().join("data/eegmmidb-s001")
 }
 
 /// Runs a command and fails the test with its output if it did not succeed.

@@ -3,6 +3,7 @@
 use crate::source::{ReadOutcome, Source, SourceError};
 use aibmi_proto::montage::{normalize_label, position};
 use aibmi_proto::{ChannelInfo, ChannelKind, StreamInfo};
+use edf_rs::error::edf_error::EDFError;
 use edf_rs::file::EDFFile;
 use edf_rs::headers::signal_header::SignalHeader;
 use edf_rs::record::Samples;
@@ -60,14 +61,60 @@ pub fn kind_of_label(label: &str) -> ChannelKind {
     }
 }
 
+/// What went wrong with an EDF file, in words a lab can act on (edf-rs's own text is its Debug output).
+fn in_words(e: &EDFError) -> String {
+    use std::io::ErrorKind;
+    match e {
+        EDFError::FileReadError(io) | EDFError::FileWriteError(io) => match io.kind() {
+            ErrorKind::NotFound => "no such file".into(),
+            ErrorKind::PermissionDenied => "permission denied".into(),
+            ErrorKind::IsADirectory => "a directory, not a file".into(),
+            ErrorKind::UnexpectedEof => {
+                "the file ends before its header or last data record does (truncated?)".into()
+            }
+            _ => io.to_string(),
+        },
+        EDFError::ReadWhileRecording => {
+            "the header's record count is -1: the recorder never closed the file".into()
+        }
+        EDFError::InvalidHeaderSize => {
+            "the header size field does not match the signal count".into()
+        }
+        EDFError::InvalidRecordCount => "the header's record count is not a number".into(),
+        EDFError::InvalidRecordDuration => "the header's record duration is not a number".into(),
+        EDFError::InvalidSignalCount => "the header's signal count is not a number".into(),
+        EDFError::InvalidPhysicalRange => {
+            "a signal's physical minimum or maximum is not a number".into()
+        }
+        EDFError::InvalidDigitalRange => {
+            "a signal's digital minimum or maximum is not a number".into()
+        }
+        EDFError::InvalidSamplesCount => "a signal's samples per record is not a number".into(),
+        EDFError::InvalidStartDate | EDFError::InvalidStartTime => {
+            "the header's start date or time is not dd.mm.yy / hh.mm.ss".into()
+        }
+        EDFError::InvalidASCII | EDFError::IllegalCharacters => {
+            "the header holds characters that are not printable ASCII: not an EDF/BDF file?".into()
+        }
+        EDFError::InvalidHeaderTAL | EDFError::MissingAnnotations => {
+            "an EDF+ annotation record is malformed".into()
+        }
+        other => format!("not a readable EDF/BDF file ({other:?})"),
+    }
+}
+
 /// Reads a whole EDF, EDF+, BDF or BDF+ file. All data signals must share one sampling rate.
 pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
     let name = path.display().to_string();
-    let open_err =
-        |e: edf_rs::error::edf_error::EDFError| SourceError::Open(format!("{name}: {e}"));
-    let mut edf = EDFFile::open(path).map_err(open_err)?;
+    let mut edf =
+        EDFFile::open(path).map_err(|e| SourceError::Open(format!("{name}: {}", in_words(&e))))?;
     let signals: Vec<SignalHeader> = edf.header.get_signals().clone();
     let duration = edf.header.get_record_duration();
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(SourceError::Open(format!(
+            "{name}: the header's record duration is {duration} s; it must be a positive number of seconds"
+        )));
+    }
     let data_signals: Vec<usize> = (0..signals.len())
         .filter(|&i| !signals[i].is_annotation())
         .collect();
@@ -89,7 +136,7 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
     let mut annotations = Vec::new();
     while let Some(record) = edf
         .read_record()
-        .map_err(|e| SourceError::Read(format!("{name}: {e}")))?
+        .map_err(|e| SourceError::Read(format!("{name}: {}", in_words(&e))))?
     {
         let start = data.len();
         data.resize(start + per_record * c, 0.0);
@@ -189,16 +236,35 @@ mod tests {
     use super::*;
 
     #[test]
-    fn reads_the_shared_eegmmidb_run() {
+    fn file_errors_name_the_file_and_say_what_is_wrong_in_words() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("nowhere.edf");
+        let text = read_edf(&missing).unwrap_err().to_string();
+        assert!(
+            text.contains("nowhere.edf") && text.contains("no such file"),
+            "{text}"
+        );
+        assert!(!text.contains("FileReadError"), "{text}");
+        let short = dir.path().join("short.edf");
+        std::fs::write(&short, b"0       ").unwrap();
+        let text = read_edf(&short).unwrap_err().to_string();
+        assert!(
+            text.contains("short.edf") && text.contains("truncated"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn reads_a_real_eegmmidb_run() {
         // the directory cargo runs the test in, not the one it was compiled in: a target directory
         // shared between clones may hold a binary built from another clone's path
         let dir = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
             || env!("CARGO_MANIFEST_DIR").into(),
             std::path::PathBuf::from,
         );
-        let path = dir.join("../../../shared/data/eegmmidb-s001/S001R04.edf");
+        let path = dir.join("../../data/eegmmidb-s001/S001R04.edf");
         if !path.exists() {
-            panic!("shared data missing at {}", path.display());
+            panic!("the repository's EEG data is missing at {}", path.display());
         }
         let rec = read_edf(&path).unwrap();
         assert_eq!(rec.info.rate_hz, 160.0);
