@@ -1,6 +1,7 @@
 //! `aibmi`: parses the command line, loads the manifest, starts the runtime. Nothing more.
 
 mod commands;
+mod kinds;
 mod manifest;
 
 use clap::{Parser, Subcommand};
@@ -113,6 +114,12 @@ enum Command {
     Viz {
         #[command(subcommand)]
         command: VizCommand,
+    },
+    /// The actor kinds a manifest may name, with what each does (the README's table).
+    Kinds {
+        /// As JSON: each kind's name and summary.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -353,6 +360,7 @@ async fn main() -> std::process::ExitCode {
             out,
             duration_s,
         } => commands::run::run(&manifest, None, &out, duration_s).await,
+        Command::Kinds { json } => kinds::print(json),
         Command::Node {
             manifest,
             host,

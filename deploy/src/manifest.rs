@@ -1,38 +1,35 @@
 //! Manifests: the actors of a deployment, their configuration and hosts, loaded from TOML and checked.
 
 use aibmi_amplifier::AmplifierConfig;
-use aibmi_decoder::actor::DecoderConfig;
-use aibmi_decoder::trainer_actor::TrainerConfig;
+#[cfg(test)]
 use aibmi_dsp::DspConfig;
-use aibmi_proto::keys::{self, Topic};
+#[cfg(test)]
 use aibmi_recorder::RecorderConfig;
-use aibmi_referee::RefereeConfig;
 use aibmi_runtime::{RestartPolicy, ZenohConfig};
 use anyhow::{Context, Result, bail};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// One actor entry as written in the manifest.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActorEntry {
-    /// `amplifier`, `dsp`, `recorder`, `decoder`, `clda`, `referee`, `viz`, `copilot`, `arm` or
-    /// `vision`.
+    /// One of [`crate::kinds::KINDS`].
     pub kind: String,
     /// Host that runs it in a multi-host deployment (default: the only host).
     #[serde(default)]
     pub host: Option<String>,
     /// Make the actor panic at this sample index (fault-injection tests).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fault_at_sample: Option<u64>,
     /// The actor's own configuration (its kind's keys; unknown keys are errors).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub config: Option<toml::Value>,
 }
 
 /// One host of a multi-host deployment.
-#[derive(Debug, Clone, Deserialize, Default)]
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct HostEntry {
     /// Its Zenoh peer.
@@ -41,7 +38,7 @@ pub struct HostEntry {
 }
 
 /// A manifest file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ManifestFile {
     /// Session name: the key prefix `aibmi/<session>/`.
@@ -55,95 +52,45 @@ pub struct ManifestFile {
     /// Actors by name.
     pub actors: BTreeMap<String, ActorEntry>,
     /// Hosts by name (multi-host deployments).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub hosts: BTreeMap<String, HostEntry>,
 }
 
-/// An actor with its typed configuration.
-#[derive(Debug, Clone)]
-pub enum ActorConfig {
-    /// The amplifier.
-    Amplifier(AmplifierConfig),
-    /// The DSP.
-    Dsp(DspConfig),
-    /// The recorder.
-    Recorder(RecorderConfig),
-    /// The decoder (EEGNet + Kalman filter).
-    Decoder(DecoderConfig),
-    /// The CLDA trainer.
-    Clda(TrainerConfig),
-    /// The task referee.
-    Referee(RefereeConfig),
-    /// The rerun view.
-    Viz(aibmi_viz::VizConfig),
-    /// The cursor copilot.
-    Copilot(aibmi_copilot::CopilotConfig),
-    /// The robot arm driver.
-    Arm(aibmi_arm::ArmConfig),
-    /// The camera and vision detector.
-    Vision(aibmi_vision::VisionConfig),
-}
-
-impl ActorConfig {
-    /// Topics the actor of this kind subscribes to.
-    pub fn inputs(&self) -> Vec<Topic> {
-        match self {
-            ActorConfig::Amplifier(a) => match a.source {
-                aibmi_amplifier::SourceConfig::Sim {
-                    follow_task: true, ..
-                } => vec![keys::TASK_STATE],
-                _ => vec![],
-            },
-            ActorConfig::Dsp(_) => vec![keys::EEG_INFO, keys::EEG_RAW, keys::EEG_END],
-            ActorConfig::Recorder(_) => vec![],
-            // it shows whatever of its topics the session has
-            ActorConfig::Viz(_) => vec![],
-            // parameters and task state are optional: without a trainer or referee it decodes open loop
-            ActorConfig::Decoder(_) => vec![keys::DSP_INFO, keys::DSP_WINDOW],
-            ActorConfig::Clda(_) => vec![keys::DECODER_OUTPUT, keys::TASK_STATE],
-            ActorConfig::Referee(r) => match (&r.task, r.velocity_from) {
-                (aibmi_referee::TaskConfig::OpenLoop(_), _) => vec![keys::EEG_RAW, keys::EEG_END],
-                (t, _) if t.is_robot() => vec![
-                    keys::DECODER_OUTPUT,
-                    keys::ARM_STATUS,
-                    keys::VISION_DETECTIONS,
-                ],
-                (_, aibmi_referee::VelocityFrom::Decoder) => vec![keys::DECODER_OUTPUT],
-                (_, aibmi_referee::VelocityFrom::Copilot) => vec![keys::COPILOT_OUTPUT],
-            },
-            // the task state is optional (it marks trial starts): without it the LSTM never resets
-            ActorConfig::Copilot(_) => vec![keys::DECODER_OUTPUT],
-            ActorConfig::Arm(_) => vec![keys::ARM_COMMAND],
-            // the table's truth only in simulation; a real camera needs none
-            ActorConfig::Vision(_) => vec![keys::ARM_STATUS],
-        }
-    }
-
-    /// Topics it publishes.
-    pub fn outputs(&self) -> Vec<Topic> {
-        match self {
-            ActorConfig::Amplifier(_) => vec![keys::EEG_RAW, keys::EEG_INFO, keys::EEG_END],
-            ActorConfig::Dsp(_) => vec![
-                keys::DSP_INFO,
-                keys::DSP_WINDOW,
-                keys::DSP_ARTEFACTS,
-                keys::DSP_GAP,
-                keys::DSP_END,
-            ],
-            ActorConfig::Recorder(_) => vec![],
-            ActorConfig::Decoder(_) => vec![keys::DECODER_OUTPUT],
-            ActorConfig::Clda(_) => vec![keys::CLDA_PARAMS],
-            ActorConfig::Referee(r) if r.task.is_robot() => {
-                vec![keys::ARM_COMMAND, keys::TASK_STATE]
+impl ManifestFile {
+    /// A single-process manifest of `actors` (defaults for Zenoh, supervision and hosts).
+    pub fn of(session: &str, actors: &[(String, ActorConfig)]) -> Result<ManifestFile> {
+        let mut entries = BTreeMap::new();
+        for (name, config) in actors {
+            let entry = ActorEntry {
+                kind: config.kind().to_owned(),
+                host: None,
+                fault_at_sample: None,
+                config: Some(config.to_toml().with_context(|| format!("actor {name}"))?),
+            };
+            if entries.insert(name.clone(), entry).is_some() {
+                bail!("two actors named {name}");
             }
-            ActorConfig::Referee(_) => vec![keys::TASK_STATE],
-            ActorConfig::Viz(_) => vec![],
-            ActorConfig::Copilot(_) => vec![keys::COPILOT_OUTPUT],
-            ActorConfig::Arm(_) => vec![keys::ARM_STATUS, keys::SIM_WORLD],
-            ActorConfig::Vision(_) => vec![keys::VISION_DETECTIONS, keys::VISION_FRAME],
         }
+        Ok(ManifestFile {
+            session: session.to_owned(),
+            zenoh: ZenohConfig::default(),
+            supervision: RestartPolicy::default(),
+            actors: entries,
+            hosts: BTreeMap::new(),
+        })
+    }
+
+    /// Writes the manifest as TOML to `path` (its folder is made if needed).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = toml::to_string(self).context("the manifest as TOML")?;
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
     }
 }
+
+pub use crate::kinds::ActorConfig;
 
 /// A checked manifest.
 #[derive(Debug, Clone)]
@@ -154,20 +101,6 @@ pub struct Manifest {
     pub actors: BTreeMap<String, ActorConfig>,
 }
 
-fn typed<T: serde::de::DeserializeOwned>(
-    name: &str,
-    value: Option<toml::Value>,
-    default: Option<T>,
-) -> Result<T> {
-    match (value, default) {
-        (Some(v), _) => v
-            .try_into()
-            .with_context(|| format!("actor {name}: config")),
-        (None, Some(d)) => Ok(d),
-        (None, None) => bail!("actor {name}: needs a [actors.{name}.config] table"),
-    }
-}
-
 impl Manifest {
     /// Parses and checks a manifest: known kinds, their configs, hosts that exist, and every input topic
     /// published by some actor of the manifest.
@@ -176,41 +109,7 @@ impl Manifest {
         aibmi_proto::SessionKeys::new(&file.session).map_err(anyhow::Error::msg)?;
         let mut actors = BTreeMap::new();
         for (name, entry) in &file.actors {
-            let config = match entry.kind.as_str() {
-                "amplifier" => ActorConfig::Amplifier(typed(name, entry.config.clone(), None)?),
-                "dsp" => ActorConfig::Dsp(typed(
-                    name,
-                    entry.config.clone(),
-                    Some(DspConfig::default()),
-                )?),
-                "recorder" => ActorConfig::Recorder(typed(name, entry.config.clone(), None)?),
-                "decoder" => ActorConfig::Decoder(typed(name, entry.config.clone(), None)?),
-                "clda" => ActorConfig::Clda(typed(name, entry.config.clone(), None)?),
-                "referee" => ActorConfig::Referee(typed(
-                    name,
-                    entry.config.clone(),
-                    Some(RefereeConfig::default()),
-                )?),
-                "viz" => ActorConfig::Viz(typed(name, entry.config.clone(), None)?),
-                "copilot" => ActorConfig::Copilot(typed(
-                    name,
-                    entry.config.clone(),
-                    Some(aibmi_copilot::CopilotConfig::default()),
-                )?),
-                "arm" => ActorConfig::Arm(typed(
-                    name,
-                    entry.config.clone(),
-                    Some(aibmi_arm::ArmConfig::default()),
-                )?),
-                "vision" => ActorConfig::Vision(typed(
-                    name,
-                    entry.config.clone(),
-                    Some(aibmi_vision::VisionConfig::default()),
-                )?),
-                other => bail!(
-                    "actor {name}: unknown kind {other:?} (amplifier, dsp, recorder, decoder, clda, referee, viz, copilot, arm, vision)"
-                ),
-            };
+            let config = ActorConfig::parse(name, &entry.kind, entry.config.clone())?;
             if let Some(host) = &entry.host
                 && !file.hosts.contains_key(host)
             {
@@ -225,11 +124,13 @@ impl Manifest {
             }
             actors.insert(name.clone(), config);
         }
+        let published: Vec<_> = actors.values().flat_map(|a| a.ports().publishes).collect();
         for (name, config) in &actors {
-            for input in config.inputs() {
-                if !actors.values().any(|a| a.outputs().contains(&input)) {
+            for input in config.ports().needs {
+                if !published.contains(&input) {
                     bail!(
-                        "actor {name}: nothing in the manifest publishes its input {}",
+                        "actor {name} ({}): nothing in the manifest publishes its input {}",
+                        config.kind(),
                         input.suffix
                     );
                 }
@@ -264,19 +165,36 @@ impl Manifest {
             .collect())
     }
 
-    /// Points the recorders' (and a saving viz's) relative paths into `out`.
+    /// How the runtime runs the actors `names`: the amplifiers last, so that everything that listens to
+    /// the session is subscribed by the time its source, and the referee waiting for it, begin.
+    pub fn specs(&self, names: &[String]) -> Vec<aibmi_runtime::NodeSpec> {
+        let mut names: Vec<&String> = names.iter().collect();
+        names.sort_by_key(|n| matches!(self.actors[*n], ActorConfig::Amplifier(_)));
+        names
+            .into_iter()
+            .map(|n| self.actors[n].spec(n, self.file.actors[n].fault_at_sample))
+            .collect()
+    }
+
+    /// Points every relative output path into `out`: recordings, trial files, adapted decoders and a
+    /// saved view. Inputs (decoder directories, models, files to replay) are left as written.
     pub fn place_outputs(&mut self, out: &Path) {
-        for config in self.actors.values_mut() {
-            if let ActorConfig::Recorder(r) = config
-                && r.path.is_relative()
-            {
-                r.path = out.join(&r.path);
-            }
-            if let ActorConfig::Viz(v) = config
-                && let aibmi_viz::RerunTarget::Save { path } = &mut v.target
-                && path.is_relative()
-            {
+        let place = |path: &mut PathBuf| {
+            if path.is_relative() {
                 *path = out.join(&*path);
+            }
+        };
+        for config in self.actors.values_mut() {
+            match config {
+                ActorConfig::Recorder(r) => place(&mut r.path),
+                ActorConfig::Referee(r) => r.trials_path.iter_mut().for_each(place),
+                ActorConfig::Clda(c) => c.save_dir.iter_mut().for_each(place),
+                ActorConfig::Viz(v) => {
+                    if let aibmi_viz::RerunTarget::Save { path } = &mut v.target {
+                        place(path);
+                    }
+                }
+                _ => {}
             }
         }
     }

@@ -130,6 +130,21 @@ pub struct Header {
     pub epoch: u32,
 }
 
+impl Header {
+    /// The header of a message of `kind` at `sample_index`, in this build's [`PROTOCOL_VERSION`], first of
+    /// its publisher's first life; the runtime stamps wall time, sequence and epoch when it sends.
+    pub fn new(kind: Kind, sample_index: u64) -> Header {
+        Header {
+            version: crate::PROTOCOL_VERSION,
+            kind,
+            sample_index,
+            wall_time_ns: 0,
+            seq: 0,
+            epoch: 0,
+        }
+    }
+}
+
 /// A message body with its header.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Envelope<T> {

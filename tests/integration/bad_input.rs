@@ -2,13 +2,13 @@
 //! receivers, no crash, no bad value passed on, the session's data intact.
 
 use crate::support::inspect;
-use aibmi_amplifier::{AmplifierConfig, AmplifierNode, SourceConfig, Speed};
-use aibmi_dsp::{DspConfig, actor::DspNode};
+use aibmi_amplifier::{AmplifierConfig, AmplifierKind, SourceConfig, Speed};
+use aibmi_dsp::{DspConfig, DspKind};
 use aibmi_proto::keys::ALL_TOPICS;
 use aibmi_proto::{EndOfStream, Header, Kind, PROTOCOL_VERSION, SessionKeys, encode};
-use aibmi_recorder::{RecorderConfig, actor::RecorderNode};
+use aibmi_recorder::{RecorderConfig, RecorderKind};
 use aibmi_runtime::{
-    NodeSpec, RestartPolicy, ZenohConfig, open_session, publish_raw, run_nodes, wait_until_alive,
+    ActorKind, RestartPolicy, ZenohConfig, open_session, publish_raw, run_nodes, wait_until_alive,
 };
 use std::time::Duration;
 
@@ -68,21 +68,9 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
     };
     let recording = dir.path().join("bad.mcap");
     let specs = vec![
-        NodeSpec {
-            name: "amplifier".into(),
-            factory: AmplifierNode::factory(amplifier),
-            fault_at_sample: None,
-        },
-        NodeSpec {
-            name: "dsp".into(),
-            factory: DspNode::factory(DspConfig::default()),
-            fault_at_sample: None,
-        },
-        NodeSpec {
-            name: "recorder".into(),
-            factory: RecorderNode::factory(RecorderConfig::new(recording.clone())),
-            fault_at_sample: None,
-        },
+        AmplifierKind::spec("amplifier", amplifier, None),
+        DspKind::spec("dsp", DspConfig::default(), None),
+        RecorderKind::spec("recorder", RecorderConfig::new(recording.clone()), None),
     ];
     let run = {
         let (session, keys) = (session.clone(), keys.clone());

@@ -5,11 +5,10 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use aibmi_copilot::actor::CopilotNode;
-use aibmi_copilot::{CopilotChoice, CopilotConfig, Observation};
+use aibmi_copilot::{CopilotChoice, CopilotConfig, CopilotKind, Observation};
 use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, TASK_STATE};
-use aibmi_proto::{AnyMessage, CopilotOutput, DecoderOutput, EndOfStream, TaskState, Topic};
-use aibmi_runtime::{Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received};
+use aibmi_proto::{AnyMessage, CopilotOutput, DecoderOutput, EndOfStream, TaskState};
+use aibmi_runtime::{ActorKind, Flow, Node, NodeError, NodeSpec, Outbox, Ports, Received};
 
 use crate::support::run_in_process;
 
@@ -52,12 +51,6 @@ impl Script {
 }
 
 impl Node for Script {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![COPILOT_OUTPUT])
-    }
-    fn outputs(&self) -> Vec<Topic> {
-        vec![DECODER_OUTPUT, TASK_STATE, DSP_END]
-    }
     fn wait_for(&self) -> Vec<String> {
         vec!["copilot".into()]
     }
@@ -125,13 +118,10 @@ fn run(config: CopilotConfig, name: &str) -> Vec<(DecoderOutput, CopilotOutput)>
         log: log.clone(),
     })));
     let specs = vec![
-        NodeSpec {
-            name: "copilot".into(),
-            factory: CopilotNode::factory(config),
-            fault_at_sample: None,
-        },
+        CopilotKind::spec("copilot", config, None),
         NodeSpec {
             name: "script".into(),
+            ports: Ports::new(&[COPILOT_OUTPUT], &[DECODER_OUTPUT, TASK_STATE, DSP_END]),
             factory: Arc::new(move |_, _| {
                 Ok(Box::new(script.lock().unwrap().take().ok_or("restarted")?) as Box<dyn Node>)
             }),

@@ -5,16 +5,17 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use aibmi_decoder::actor::{DecoderConfig, DecoderNode};
+use aibmi_decoder::actor::DecoderConfig;
 use aibmi_decoder::decoder_dir::DecoderDir;
 use aibmi_decoder::kalman::KalmanFilter;
 use aibmi_decoder::params_msg::from_message;
-use aibmi_decoder::trainer_actor::{TrainerConfig, TrainerNode};
+use aibmi_decoder::trainer_actor::TrainerConfig;
+use aibmi_decoder::{CldaKind, DecoderKind};
 use aibmi_proto::keys::{CLDA_PARAMS, DECODER_OUTPUT, DSP_END, DSP_INFO, DSP_WINDOW, TASK_STATE};
 use aibmi_proto::{
-    AnyMessage, DecoderOutput, DecoderParams, DspInfo, EegWindow, EndOfStream, TaskState, Topic,
+    AnyMessage, DecoderOutput, DecoderParams, DspInfo, EegWindow, EndOfStream, TaskState,
 };
-use aibmi_runtime::{Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received};
+use aibmi_runtime::{ActorKind, Flow, Node, NodeError, NodeSpec, Outbox, Ports, Received};
 use nalgebra::DVector;
 use rand::{Rng, SeedableRng};
 
@@ -90,12 +91,6 @@ impl ScriptedTask {
 }
 
 impl Node for ScriptedTask {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![DECODER_OUTPUT, CLDA_PARAMS])
-    }
-    fn outputs(&self) -> Vec<Topic> {
-        vec![DSP_INFO, DSP_WINDOW, DSP_END, TASK_STATE]
-    }
     fn wait_for(&self) -> Vec<String> {
         vec!["decoder".into(), "clda".into()]
     }
@@ -175,25 +170,29 @@ fn decoder_and_trainer_resume_with_the_newest_parameters_after_a_restart() {
     let decoder_fault = end(130);
     let trainer_fault = end(100);
     let specs = vec![
-        NodeSpec {
-            name: "decoder".into(),
-            factory: DecoderNode::factory(DecoderConfig {
+        DecoderKind::spec(
+            "decoder",
+            DecoderConfig {
                 decoder_dir: fixture.clone(),
                 lockstep: false,
-            }),
-            fault_at_sample: Some(decoder_fault),
-        },
-        NodeSpec {
-            name: "clda".into(),
-            factory: TrainerNode::factory(TrainerConfig {
+            },
+            Some(decoder_fault),
+        ),
+        CldaKind::spec(
+            "clda",
+            TrainerConfig {
                 decoder_dir: fixture.clone(),
                 save_dir: Some(saved.clone()),
                 ..TrainerConfig::default()
-            }),
-            fault_at_sample: Some(trainer_fault),
-        },
+            },
+            Some(trainer_fault),
+        ),
         NodeSpec {
             name: "task".into(),
+            ports: Ports::new(
+                &[DECODER_OUTPUT, CLDA_PARAMS],
+                &[DSP_INFO, DSP_WINDOW, DSP_END, TASK_STATE],
+            ),
             factory: Arc::new(move |_, _| {
                 Ok(Box::new(task.lock().unwrap().take().ok_or("task restarted")?) as Box<dyn Node>)
             }),

@@ -3,14 +3,12 @@
 //! on, runs the block over in a trial file of its own, and the first life's trials stay in place.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Duration;
 
-use aibmi_referee::actor::RefereeNode;
-use aibmi_referee::{CenterOutConfig, RefereeConfig, TaskConfig};
-use aibmi_runtime::{Node, NodeSpec};
+use aibmi_referee::{CenterOutConfig, RefereeConfig, RefereeKind, TaskConfig};
+use aibmi_runtime::ActorKind;
 
-use super::robot_actors::Pilot;
+use super::robot_actors::pilot_spec;
 use crate::support::run_in_process;
 
 fn samples(path: &std::path::Path) -> Vec<(u64, u64)> {
@@ -42,16 +40,8 @@ fn run_block(dir: &Path, fault_at: Option<u64>) -> PathBuf {
         ..RefereeConfig::default()
     };
     let specs = vec![
-        NodeSpec {
-            name: "pilot".into(),
-            factory: Arc::new(|_, _| Ok(Box::new(Pilot::default()) as Box<dyn Node>)),
-            fault_at_sample: None,
-        },
-        NodeSpec {
-            name: "referee".into(),
-            factory: RefereeNode::factory(referee),
-            fault_at_sample: fault_at,
-        },
+        pilot_spec(),
+        RefereeKind::spec("referee", referee, fault_at),
     ];
     // a session of its own per run: tests run side by side in one process
     let name = if fault_at.is_some() {

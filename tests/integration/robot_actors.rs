@@ -7,15 +7,14 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
-use aibmi_arm::{ArmConfig, ArmNode};
+use aibmi_arm::{ArmConfig, ArmKind};
 use aibmi_proto::keys::{DECODER_OUTPUT, DSP_END, TASK_STATE};
-use aibmi_proto::{AnyMessage, DecoderOutput, EndOfStream, Topic};
-use aibmi_referee::actor::RefereeNode;
+use aibmi_proto::{AnyMessage, DecoderOutput, EndOfStream};
 use aibmi_referee::robot::{RobotTaskConfig, RobotTrial};
-use aibmi_referee::{RefereeConfig, TaskConfig};
-use aibmi_runtime::{Flow, Inputs, Node, NodeError, NodeSpec, Outbox, Received};
-use aibmi_vision::{VisionConfig, VisionNode};
-use aibmi_viz::{RerunTarget, VizConfig, VizNode};
+use aibmi_referee::{RefereeConfig, RefereeKind, TaskConfig};
+use aibmi_runtime::{ActorKind, Flow, Node, NodeError, NodeSpec, Outbox, Ports, Received};
+use aibmi_vision::{VisionConfig, VisionKind};
+use aibmi_viz::{RerunTarget, VizConfig, VizKind};
 
 use super::robot::steer;
 use crate::support::run_in_process;
@@ -28,12 +27,6 @@ pub struct Pilot {
 }
 
 impl Node for Pilot {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![TASK_STATE])
-    }
-    fn outputs(&self) -> Vec<Topic> {
-        vec![DECODER_OUTPUT, DSP_END]
-    }
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         let AnyMessage::TaskState(s) = &input.message.body else {
             return Ok(Flow::Wait);
@@ -67,6 +60,16 @@ impl Node for Pilot {
     }
 }
 
+/// The pilot as the runtime runs it: it watches the screen and publishes in the decoder's place.
+pub fn pilot_spec() -> NodeSpec {
+    NodeSpec {
+        name: "pilot".into(),
+        ports: Ports::new(&[TASK_STATE], &[DECODER_OUTPUT, DSP_END]),
+        factory: Arc::new(|_, _| Ok(Box::new(Pilot::default()) as Box<dyn Node>)),
+        fault_at_sample: None,
+    }
+}
+
 /// Runs a paired set of 8 over Zenoh, the referee writing its trials to `trials_path`, with the view
 /// saving `rrd` if given and the referee panicking once at `fault_at` if given.
 fn run_paired_set(trials_path: &Path, rrd: Option<&Path>, fault_at: Option<u64>) {
@@ -80,26 +83,10 @@ fn run_paired_set(trials_path: &Path, rrd: Option<&Path>, fault_at: Option<u64>)
         ..RefereeConfig::default()
     };
     let mut specs = vec![
-        NodeSpec {
-            name: "pilot".into(),
-            factory: Arc::new(|_, _| Ok(Box::new(Pilot::default()) as Box<dyn Node>)),
-            fault_at_sample: None,
-        },
-        NodeSpec {
-            name: "referee".into(),
-            factory: RefereeNode::factory(referee),
-            fault_at_sample: fault_at,
-        },
-        NodeSpec {
-            name: "arm".into(),
-            factory: ArmNode::factory(ArmConfig::default()),
-            fault_at_sample: None,
-        },
-        NodeSpec {
-            name: "vision".into(),
-            factory: VisionNode::factory(VisionConfig::default()),
-            fault_at_sample: None,
-        },
+        pilot_spec(),
+        RefereeKind::spec("referee", referee, fault_at),
+        ArmKind::spec("arm", ArmConfig::default(), None),
+        VisionKind::spec("vision", VisionConfig::default(), None),
     ];
     if let Some(rrd) = rrd {
         let viz = VizConfig {
@@ -108,11 +95,7 @@ fn run_paired_set(trials_path: &Path, rrd: Option<&Path>, fault_at: Option<u64>)
                 path: rrd.to_owned(),
             })
         };
-        specs.push(NodeSpec {
-            name: "viz".into(),
-            factory: VizNode::factory(viz),
-            fault_at_sample: None,
-        });
+        specs.push(VizKind::spec("viz", viz, None));
     }
     // a session of its own per run: tests run side by side in one process
     let name = if fault_at.is_some() {

@@ -98,6 +98,35 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
         assert!(a.join("day1").join(format!("{name}.trials.jsonl")).exists());
     }
     check_view(&rrd, &a, blocks);
+    // every block ran from a manifest of its own; the adapting center-out block runs again alone from
+    // it and writes the same trials, byte for byte
+    let name = blocks[2]["name"].as_str().unwrap();
+    let block = a.join("day1").join(format!("{name}.manifest.toml"));
+    let again = dir.path().join("again");
+    run_ok(
+        aibmi()
+            .args(["run", "--manifest"])
+            .arg(&block)
+            .arg("--out")
+            .arg(&again),
+    );
+    let trials = |root: &Path| {
+        std::fs::read(root.join("day1").join(format!("{name}.trials.jsonl"))).unwrap()
+    };
+    let (first, second) = (trials(&a), trials(&again));
+    assert!(!first.is_empty());
+    assert!(
+        first == second,
+        "{name} ran again from its manifest with other trials"
+    );
+    assert!(
+        again
+            .join("decoders")
+            .join(name)
+            .join("decoder.toml")
+            .exists(),
+        "its adapted decoder"
+    );
     // the eye-artefact check runs on the session and reports both decoders
     run_ok(aibmi().args([
         "analyze",
@@ -336,4 +365,35 @@ fn a_used_output_directory_is_refused_and_left_as_it_was() {
     assert!(err.contains("already holds a session (day1)"), "{err}");
     assert_eq!(std::fs::read_to_string(&trials).unwrap(), "{\"trial\":0}\n");
     assert!(!dir.path().join("plan.toml").exists());
+}
+
+/// The default day (seed 1) and a 2-day run with 8 radial trials per block give, byte for byte, the
+/// `metrics.json` recorded in `tests/fixtures/metrics/` before the blocks became manifests. A default day
+/// takes about five minutes on two cores, so this runs only with `AIBMI_SLOW_TESTS=1`.
+#[test]
+fn the_default_day_and_two_short_days_give_the_metrics_recorded_before() {
+    if std::env::var_os("AIBMI_SLOW_TESTS").is_none() {
+        eprintln!(
+            "skipped: set AIBMI_SLOW_TESTS=1 to run the default day against its recorded metrics"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let fixtures = crate::support::repo().join("tests/fixtures/metrics");
+    for (fixture, args) in [
+        ("day-seed1.json", vec!["--seed", "1"]),
+        (
+            "days2-radial8-seed1.json",
+            vec!["--seed", "1", "--days", "2", "--radial-trials", "8"],
+        ),
+    ] {
+        let out = dir.path().join(fixture);
+        run_ok(aibmi().arg("session").args(&args).arg("--out").arg(&out));
+        let got = std::fs::read(out.join("metrics.json")).unwrap();
+        let want = std::fs::read(fixtures.join(fixture)).unwrap();
+        assert!(
+            got == want,
+            "{fixture}: metrics.json differs from the recorded one"
+        );
+    }
 }

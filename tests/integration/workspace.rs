@@ -45,3 +45,50 @@ fn packages_are_named_after_their_folder() {
         assert_eq!(name, format!("aibmi_{folder}"), "{dir}");
     }
 }
+
+#[test]
+fn the_table_geometry_lives_apart_from_the_arm_driver() {
+    for (dir, manifest) in members() {
+        let deps = manifest
+            .get("dependencies")
+            .and_then(|d| d.as_table())
+            .cloned()
+            .unwrap_or_default();
+        if ["actors/referee", "actors/vision", "viz"].contains(&dir.as_str()) {
+            assert!(
+                !deps.contains_key("aibmi_arm"),
+                "{dir} depends on the arm driver"
+            );
+            assert!(
+                deps.contains_key("aibmi_table"),
+                "{dir} takes the table from aibmi_table"
+            );
+        }
+    }
+    // the workspace polygon is defined once, in the table crate
+    let defined: Vec<_> = members()
+        .into_iter()
+        .filter(|(dir, _)| {
+            walk(&repo().join(dir).join("src")).iter().any(|f| {
+                std::fs::read_to_string(f)
+                    .unwrap()
+                    .contains("pub struct Polygon")
+            })
+        })
+        .map(|(dir, _)| dir)
+        .collect();
+    assert_eq!(defined, vec!["table".to_string()]);
+}
+
+fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            files.extend(walk(&path));
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            files.push(path);
+        }
+    }
+    files
+}

@@ -3,10 +3,10 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use aibmi_proto::{AnyMessage, Topic, keys};
+use aibmi_proto::AnyMessage;
 use aibmi_runtime::{
-    Checkpoint, EndWatch, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox,
-    Received, next_part, part_path,
+    Checkpoint, EndWatch, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    next_part, part_path,
 };
 
 use crate::eeg::EegPicker;
@@ -56,7 +56,7 @@ impl VizNode {
                 part,
                 robot: RobotFeed::default(),
                 view: RobotView::new(),
-                workspace: aibmi_arm::Polygon::spec().vertices().to_vec(),
+                workspace: aibmi_table::Polygon::spec().vertices().to_vec(),
                 config: config.clone(),
             }) as Box<dyn Node>)
         })
@@ -64,25 +64,6 @@ impl VizNode {
 }
 
 impl Node for VizNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![
-            keys::EEG_INFO,
-            keys::EEG_RAW,
-            keys::EEG_END,
-            keys::DSP_END,
-            keys::DECODER_OUTPUT,
-            keys::CLDA_PARAMS,
-            keys::TASK_STATE,
-            keys::SIM_WORLD,
-            keys::VISION_DETECTIONS,
-            keys::VISION_FRAME,
-        ])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        Vec::new()
-    }
-
     fn on_message(&mut self, input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
         self.last_sample = self.last_sample.max(input.message.header.sample_index);
         match &input.message.body {

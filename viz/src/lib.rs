@@ -20,6 +20,7 @@
 pub mod actor;
 pub mod config;
 pub mod eeg;
+pub mod kind;
 pub mod logger;
 pub mod panda;
 pub mod paths;
@@ -31,6 +32,7 @@ pub mod target;
 
 pub use actor::VizNode;
 pub use config::VizConfig;
+pub use kind::VizKind;
 pub use logger::VizLogger;
 pub use target::RerunTarget;
 

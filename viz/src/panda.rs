@@ -297,7 +297,7 @@ mod tests {
 
     /// Points of SPEC 6's workspace polygon on a grid, at heights -0.045 to 0.081 m (table frame).
     fn workspace_grid() -> Vec<[f64; 3]> {
-        let ws = aibmi_arm::Polygon::spec();
+        let ws = aibmi_table::Polygon::spec();
         let inside = |p: [f64; 2]| ws.contains(p, 1e-9);
         let mut grid = Vec::new();
         for z in [-0.045, 0.0, 0.04, 0.081] {

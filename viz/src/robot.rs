@@ -274,7 +274,7 @@ mod tests {
             crosses: (0..4)
                 .map(|i| object(&format!("cross {i}"), colours[i], at(i, 0.65), 0.06))
                 .collect(),
-            workspace: aibmi_arm::Polygon::spec().vertices().to_vec(),
+            workspace: aibmi_table::Polygon::spec().vertices().to_vec(),
         }
     }
 

@@ -7,9 +7,9 @@ use crate::lsl::LslSource;
 use crate::sim::Profile;
 use crate::sim_source::SimSource;
 use crate::source::{ReadOutcome, Source};
-use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW, TASK_STATE};
-use aibmi_proto::{AnyMessage, EndOfStream, RawChunk, Topic};
-use aibmi_runtime::{Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, Outbox, Received};
+use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW};
+use aibmi_proto::{AnyMessage, EndOfStream, RawChunk};
+use aibmi_runtime::{Checkpoint, Flow, Node, NodeContext, NodeError, Outbox, Received};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -125,18 +125,6 @@ impl AmplifierNode {
 }
 
 impl Node for AmplifierNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(if self.source.follows_task() {
-            vec![TASK_STATE]
-        } else {
-            Vec::new()
-        })
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![EEG_RAW, EEG_INFO, EEG_END]
-    }
-
     fn wait_for(&self) -> Vec<String> {
         self.config.wait_for.clone()
     }

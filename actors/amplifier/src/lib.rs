@@ -11,6 +11,7 @@
 pub mod actor;
 pub mod config;
 pub mod edf;
+pub mod kind;
 pub mod lsl;
 pub mod sim;
 pub mod sim_source;
@@ -18,4 +19,5 @@ pub mod source;
 
 pub use actor::{AmplifierNode, open_source};
 pub use config::{AmplifierConfig, SourceConfig, Speed};
+pub use kind::AmplifierKind;
 pub use source::{ReadOutcome, Source, SourceError};

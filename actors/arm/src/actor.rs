@@ -5,9 +5,9 @@
 
 use std::sync::Arc;
 
-use aibmi_proto::keys::{ARM_COMMAND, ARM_STATUS, DSP_END, SIM_WORLD};
-use aibmi_proto::{AnyMessage, ArmAction, ArmCommand, ArmStatus, SimWorld, Topic, WorldObject};
-use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::keys::{ARM_STATUS, SIM_WORLD};
+use aibmi_proto::{AnyMessage, ArmAction, ArmCommand, ArmStatus, SimWorld, WorldObject};
+use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
 
 use crate::config::{ArmConfig, BackendKind};
 use crate::driver::{ArmBackend, ArmDriver, Gripper};
@@ -163,14 +163,6 @@ fn bit(l: Limit) -> u8 {
 }
 
 impl Node for ArmNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![ARM_COMMAND, DSP_END])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![ARM_STATUS, SIM_WORLD]
-    }
-
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         let c = match &input.message.body {
             AnyMessage::ArmCommand(c) => c,

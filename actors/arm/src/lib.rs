@@ -1,6 +1,6 @@
 //! The robot arm (SPEC 6 and 9). Safety outranks everything, so the envelope ([`envelope`]) sits inside
 //! the driver ([`driver`]) and every backend, simulated ([`sim`]) or real, only ever receives what the
-//! envelope let through: a 2-D endpoint velocity inside the workspace polygon ([`workspace`]), at most
+//! envelope let through: a 2-D endpoint velocity inside the workspace polygon (`aibmi_table`), at most
 //! 5 cm/s, a height on the z law ([`zlaw`]), and a stop when commands go stale (the deadman).
 //!
 //! Everything but [`actor`] is plain logic with no Zenoh or ractor; [`actor`] is the shell: commands in
@@ -12,18 +12,14 @@ pub mod driver;
 pub mod envelope;
 #[cfg(feature = "franka")]
 pub mod franka;
-pub mod layout;
+pub mod kind;
 mod real;
 pub mod sim;
-pub mod workspace;
 pub mod zlaw;
 
 pub use actor::ArmNode;
+pub use aibmi_table::{Layout, Polygon, Vec2, layout, workspace};
 pub use config::{ArmConfig, BackendKind};
 pub use driver::{ArmBackend, ArmDriver, ArmState, Gripper};
 pub use envelope::{Envelope, EnvelopeConfig, Limit, Limited};
-pub use layout::Layout;
-pub use workspace::Polygon;
-
-/// A point or a velocity on the table plane (m, m/s; robot base frame).
-pub type Vec2 = [f64; 2];
+pub use kind::ArmKind;

@@ -2,13 +2,12 @@
 //! applies). In lock-step it handles a decoder output only once the referee answered the previous one,
 //! so the trial boundaries it sees (and the LSTM resets) are exact and a seed replays bit for bit.
 
-use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Instant;
 
-use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, TASK_STATE};
-use aibmi_proto::{AnyMessage, CopilotOutput, DecoderOutput, Topic};
-use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::keys::COPILOT_OUTPUT;
+use aibmi_proto::{AnyMessage, CopilotOutput, DecoderOutput};
+use aibmi_runtime::{Flow, LockStep, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
 
 use crate::assist::Assist;
 use crate::config::CopilotConfig;
@@ -18,10 +17,7 @@ use crate::copilot::Observation;
 pub struct CopilotNode {
     name: String,
     assist: Assist,
-    lockstep: bool,
-    queue: VecDeque<DecoderOutput>,
-    /// The last output the referee has not answered yet (lock-step).
-    unanswered: Option<u64>,
+    gate: LockStep<DecoderOutput>,
     /// The next tick starts a trial.
     reset_next: bool,
     failures: u64,
@@ -35,9 +31,7 @@ impl CopilotNode {
         Ok(CopilotNode {
             name: name.to_owned(),
             assist,
-            lockstep: config.lockstep,
-            queue: VecDeque::new(),
-            unanswered: None,
+            gate: LockStep::new(config.lockstep),
             reset_next: true,
             failures: 0,
         })
@@ -51,10 +45,7 @@ impl CopilotNode {
     }
 
     fn drain(&mut self, out: &mut Outbox) {
-        while !(self.lockstep && self.unanswered.is_some()) {
-            let Some(o) = self.queue.pop_front() else {
-                return;
-            };
+        while let Some(o) = self.gate.next(true) {
             let reset = std::mem::take(&mut self.reset_next);
             if reset {
                 self.assist.reset();
@@ -93,29 +84,19 @@ impl CopilotNode {
                 latency_ns: started.elapsed().as_nanos() as u64,
             };
             out.publish(&COPILOT_OUTPUT, o.end_sample, &msg);
-            self.unanswered = Some(o.end_sample);
+            self.gate.sent(o.end_sample);
         }
     }
 }
 
 impl Node for CopilotNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![DECODER_OUTPUT, TASK_STATE, DSP_END])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![COPILOT_OUTPUT]
-    }
-
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         match &input.message.body {
             AnyMessage::DecoderOutput(o) => {
-                self.queue.push_back(o.clone());
+                self.gate.push(o.clone());
             }
             AnyMessage::TaskState(t) => {
-                if self.unanswered == Some(t.end_sample) {
-                    self.unanswered = None;
-                }
+                self.gate.answered(t.end_sample);
                 if t.trial_end {
                     self.reset_next = true;
                 }

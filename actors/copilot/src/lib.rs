@@ -17,9 +17,11 @@ pub mod candidates;
 pub mod charge;
 pub mod config;
 pub mod copilot;
+pub mod kind;
 pub mod policy;
 
 pub use assist::{Assist, Assisted, from_actions};
 pub use blend::Blend;
 pub use config::{CopilotChoice, CopilotConfig};
 pub use copilot::{Copilot, CopilotError, Observation};
+pub use kind::CopilotKind;

@@ -2,17 +2,15 @@
 //! New parameters from the CLDA trainer are applied at the next tick (a sync); a restarted decoder
 //! resumes with the newest parameters it had synced.
 
-use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use aibmi_proto::keys::{CLDA_PARAMS, DECODER_OUTPUT, DSP_END, DSP_INFO, DSP_WINDOW, TASK_STATE};
-use aibmi_proto::{AnyMessage, DecoderOutput, EegWindow, Topic};
+use aibmi_proto::keys::DECODER_OUTPUT;
+use aibmi_proto::{AnyMessage, DecoderOutput, EegWindow};
 use aibmi_runtime::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    Checkpoint, Flow, LockStep, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
 };
-use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use crate::decoder_dir::DecoderDir;
@@ -20,6 +18,7 @@ use crate::eegnet::EegNetRunner;
 use crate::kalman::KalmanFilter;
 use crate::params::KfParams;
 use crate::params_msg::from_message;
+use crate::step::DecoderStep;
 
 /// Decoder actor settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -53,19 +52,14 @@ struct DecoderCheckpoint {
 pub struct DecoderNode {
     name: String,
     dir: DecoderDir,
-    runner: EegNetRunner,
-    kf: KalmanFilter,
+    step: DecoderStep,
     params: Arc<KfParams>,
     version: u64,
     pending: Option<(Arc<KfParams>, u64)>,
     cursor: [f64; 2],
-    input: Vec<f32>,
     mismatch: Option<String>,
-    lockstep: bool,
-    /// Windows through EEGNet, waiting for the referee (lock-step).
-    queue: VecDeque<Inferred>,
-    /// The last output, until the referee answers it.
-    unanswered: Option<u64>,
+    /// Windows through EEGNet, waiting for the referee's answer to the last output (lock-step).
+    gate: LockStep<Inferred>,
     /// Parameter version when the node opened, and sync answers seen since: the version the next window
     /// needs is their sum.
     base_version: u64,
@@ -92,15 +86,11 @@ impl DecoderNode {
             name: name.to_string(),
             params: Arc::new(dir.params.clone()),
             version: m.syncs,
-            runner,
-            kf,
+            step: DecoderStep::new(runner, kf, m.channels.len(), m.samples),
             pending: None,
             cursor: [0.0, 0.0],
-            input: vec![0.0; m.channels.len() * m.samples],
             mismatch: None,
-            lockstep: config.lockstep,
-            queue: VecDeque::new(),
-            unanswered: None,
+            gate: LockStep::new(config.lockstep),
             base_version: m.syncs,
             syncs_seen: 0,
             dir,
@@ -112,7 +102,10 @@ impl DecoderNode {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
             let mut node = DecoderNode::open(&ctx.name, &config)?;
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DecoderCheckpoint>().cloned()) {
-                node.kf.sync(&cp.params).map_err(|e| e.to_string())?;
+                node.step
+                    .kf_mut()
+                    .sync(&cp.params)
+                    .map_err(|e| e.to_string())?;
                 node.params = cp.params;
                 node.version = cp.version;
                 node.cursor = cp.cursor;
@@ -130,16 +123,18 @@ impl DecoderNode {
 
     /// Decodes queued windows while the lock-step allows.
     fn drain(&mut self, out: &mut Outbox) -> Result<(), NodeError> {
-        while !self.queue.is_empty() {
+        loop {
+            // after a sync answer, the next window waits for the new parameters
             let newest = self.pending.as_ref().map_or(self.version, |(_, v)| *v);
-            if self.unanswered.is_some() || newest < self.base_version + self.syncs_seen {
+            let Some(net) = self
+                .gate
+                .next(newest >= self.base_version + self.syncs_seen)
+            else {
                 return Ok(());
-            }
-            let net = self.queue.pop_front().expect("not empty");
-            self.unanswered = Some(net.end_sample);
+            };
+            self.gate.sent(net.end_sample);
             self.step(net, out)?;
         }
-        Ok(())
     }
 
     /// EEGNet on one window (bad or non-finite channels zeroed and reported). Independent of the cursor
@@ -159,32 +154,15 @@ impl DecoderNode {
                 m.samples
             )));
         }
-        let t = m.samples;
-        let mut bad: Vec<u16> = w.bad_channels.clone();
-        self.input.copy_from_slice(&w.samples);
-        for c in 0..m.channels.len() {
-            if !bad.contains(&(c as u16))
-                && self.input[c * t..(c + 1) * t]
-                    .iter()
-                    .any(|v| !v.is_finite())
-            {
-                bad.push(c as u16);
-            }
-        }
-        bad.sort_unstable();
-        for &c in &bad {
-            self.input[c as usize * t..(c as usize + 1) * t].fill(0.0);
-        }
-        let mut net = self
-            .runner
-            .run(&self.input)
+        let net = self
+            .step
+            .infer(&w.samples, &w.bad_channels)
             .map_err(|e| NodeError::Fatal(e.to_string()))?;
-        let net = net.swap_remove(0);
         Ok(Inferred {
             end_sample: w.end_sample,
             logits: net.logits,
             hidden: net.hidden,
-            bad,
+            bad: net.bad,
             compute: started.elapsed(),
         })
     }
@@ -194,28 +172,25 @@ impl DecoderNode {
     fn step(&mut self, net: Inferred, out: &mut Outbox) -> Result<(), NodeError> {
         let started = Instant::now();
         if let Some((params, version)) = self.pending.take() {
-            self.kf
+            self.step
+                .kf_mut()
                 .sync(&params)
                 .map_err(|e| NodeError::Rejected(e.to_string()))?;
             self.params = params;
             self.version = version;
             tracing::debug!(actor = %self.name, version, "synced to new parameters");
         }
-        let y = DVector::from_iterator(net.hidden.len(), net.hidden.iter().map(|v| f64::from(*v)));
-        self.kf.set_position(self.cursor);
-        let state = self
-            .kf
-            .step(&y)
+        let s = self
+            .step
+            .filter(&net.hidden, self.cursor)
             .map_err(|e| NodeError::Rejected(e.to_string()))?;
-        let mut s = [0.0; 7];
-        s.copy_from_slice(state.as_slice());
         let output = DecoderOutput {
             end_sample: net.end_sample,
             logits: net.logits,
             hidden: net.hidden,
             state: s,
             cursor: self.cursor,
-            velocity: self.kf.velocity(),
+            velocity: self.step.velocity(),
             params_version: self.version,
             bad_channels: net.bad,
             latency_ns: (net.compute + started.elapsed()).as_nanos() as u64,
@@ -237,14 +212,6 @@ struct Inferred {
 }
 
 impl Node for DecoderNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![DSP_INFO, DSP_WINDOW, DSP_END, CLDA_PARAMS, TASK_STATE])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![DECODER_OUTPUT]
-    }
-
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         match &input.message.body {
             AnyMessage::DspInfo(info) => {
@@ -267,15 +234,10 @@ impl Node for DecoderNode {
                 }
                 Ok(Flow::Wait)
             }
-            AnyMessage::EegWindow(w) if self.lockstep => {
-                let net = self.infer(w)?;
-                self.queue.push_back(net);
-                self.drain(out)?;
-                Ok(Flow::Wait)
-            }
             AnyMessage::EegWindow(w) => {
                 let net = self.infer(w)?;
-                self.step(net, out)?;
+                self.gate.push(net);
+                self.drain(out)?;
                 Ok(Flow::Wait)
             }
             AnyMessage::DecoderParams(p) => {
@@ -285,11 +247,11 @@ impl Node for DecoderNode {
                     return Ok(Flow::Wait); // already have these
                 }
                 let params = from_message(p).map_err(|e| NodeError::Rejected(e.to_string()))?;
-                if params.n_obs() != self.kf.n_obs() {
+                if params.n_obs() != self.step.kf().n_obs() {
                     return Err(NodeError::Rejected(format!(
                         "parameters for {} observations, the decoder has {}",
                         params.n_obs(),
-                        self.kf.n_obs()
+                        self.step.kf().n_obs()
                     )));
                 }
                 self.pending = Some((Arc::new(params), p.version));
@@ -298,11 +260,8 @@ impl Node for DecoderNode {
             }
             AnyMessage::TaskState(t) => {
                 self.cursor = t.cursor;
-                if self.unanswered == Some(t.end_sample) {
-                    self.unanswered = None;
-                    if t.sync {
-                        self.syncs_seen += 1;
-                    }
+                if self.gate.answered(t.end_sample) && t.sync {
+                    self.syncs_seen += 1;
                 }
                 self.drain(out)?;
                 Ok(Flow::Wait)

@@ -59,7 +59,9 @@ impl Default for KfConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CldaConfig {
-    /// Half-life of the sufficient statistics (s); `None` means infinite (lambda = 1).
+    /// Half-life of the sufficient statistics (s); `None` means infinite (lambda = 1), written `inf` in
+    /// TOML.
+    #[serde(with = "infinite_is_none")]
     pub half_life_s: Option<f64>,
     /// Statistics start this long into each trial (s).
     pub adapt_after_s: f64,
@@ -86,6 +88,21 @@ impl Default for CldaConfig {
     }
 }
 
+/// An optional duration whose absence means "forever": `None` is written as `inf` and read back from it,
+/// so that a configuration survives a trip through a file.
+mod infinite_is_none {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_f64(v.unwrap_or(f64::INFINITY))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        let v = f64::deserialize(d)?;
+        Ok((!v.is_infinite()).then_some(v))
+    }
+}
+
 impl CldaConfig {
     /// The forgetting factor per tick of `dt` seconds: exp(ln 0.5 / (half_life / dt)), 1 if infinite.
     pub fn lambda(&self, dt: f64) -> f64 {
@@ -93,5 +110,24 @@ impl CldaConfig {
             Some(h) if h.is_finite() && h > 0.0 => (0.5f64.ln() / (h / dt)).exp(),
             _ => 1.0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_infinite_half_life_survives_a_file() {
+        for half_life_s in [None, Some(2000.0)] {
+            let c = CldaConfig {
+                half_life_s,
+                ..CldaConfig::default()
+            };
+            let text = toml::to_string(&c).unwrap();
+            assert_eq!(toml::from_str::<CldaConfig>(&text).unwrap(), c, "{text}");
+        }
+        let c: CldaConfig = toml::from_str("half_life_s = inf").unwrap();
+        assert_eq!(c.lambda(0.05), 1.0);
     }
 }

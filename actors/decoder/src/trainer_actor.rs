@@ -6,10 +6,10 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use aibmi_proto::keys::{CLDA_PARAMS, DECODER_OUTPUT, DSP_END, TASK_STATE};
-use aibmi_proto::{AnyMessage, DecoderOutput, TaskState, Topic};
+use aibmi_proto::keys::CLDA_PARAMS;
+use aibmi_proto::{AnyMessage, DecoderOutput, TaskState};
 use aibmi_runtime::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
 };
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
@@ -151,14 +151,6 @@ impl TrainerNode {
 }
 
 impl Node for TrainerNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![DECODER_OUTPUT, TASK_STATE, DSP_END])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![CLDA_PARAMS]
-    }
-
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         match &input.message.body {
             AnyMessage::DecoderOutput(o) => {

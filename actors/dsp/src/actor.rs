@@ -1,12 +1,10 @@
 //! The DSP actor shell: raw chunks in, decoder windows, artefact flags and gap marks out.
 
 use crate::{Chain, DspConfig};
-use aibmi_proto::keys::{
-    DSP_ARTEFACTS, DSP_END, DSP_GAP, DSP_INFO, DSP_WINDOW, EEG_END, EEG_INFO, EEG_RAW,
-};
-use aibmi_proto::{AnyMessage, EndOfStream, StreamInfo, Topic};
+use aibmi_proto::keys::{DSP_ARTEFACTS, DSP_END, DSP_GAP, DSP_INFO, DSP_WINDOW};
+use aibmi_proto::{AnyMessage, EndOfStream, StreamInfo};
 use aibmi_runtime::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
 };
 use std::sync::Arc;
 
@@ -72,14 +70,6 @@ impl DspNode {
 }
 
 impl Node for DspNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![EEG_INFO, EEG_RAW, EEG_END])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![DSP_INFO, DSP_WINDOW, DSP_ARTEFACTS, DSP_GAP, DSP_END]
-    }
-
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         match &input.message.body {
             AnyMessage::StreamInfo(info) => {

@@ -14,6 +14,7 @@ pub mod config;
 pub mod design;
 mod dispatch;
 pub mod error;
+pub mod kind;
 pub mod laplacian;
 pub mod montage;
 pub mod normalize;
@@ -24,6 +25,7 @@ pub mod window_ring;
 pub use chain::{Chain, ChainOutput, Until};
 pub use config::{DspConfig, LaplacianRing, NotchConfig, ResampleMethod};
 pub use error::DspError;
+pub use kind::DspKind;
 
 #[cfg(test)]
 mod chain_tests;

@@ -1,10 +1,10 @@
 //! The recorder actor shell: every message of the session into the MCAP sink.
 
 use crate::{McapSink, RecorderConfig};
-use aibmi_proto::{AnyMessage, Topic};
+use aibmi_proto::AnyMessage;
 use aibmi_runtime::{
-    Checkpoint, EndWatch, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox,
-    Received, next_part, part_path,
+    Checkpoint, EndWatch, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    next_part, part_path,
 };
 use std::sync::Arc;
 use std::time::Duration;
@@ -48,14 +48,6 @@ impl RecorderNode {
 }
 
 impl Node for RecorderNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Everything
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        Vec::new()
-    }
-
     fn start(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
         Ok(Flow::After(self.flush_every()))
     }

@@ -11,11 +11,13 @@ pub mod config;
 pub mod error;
 pub mod export_edf;
 pub mod inspect;
+pub mod kind;
 pub mod reader;
 pub mod writer;
 
 pub use config::RecorderConfig;
 pub use error::RecorderError;
 pub use inspect::{Inspection, TopicSummary, inspect};
+pub use kind::RecorderKind;
 pub use reader::{RecordedMessage, read_messages, read_recording, recording_parts};
 pub use writer::McapSink;

@@ -145,16 +145,12 @@ impl McapSink {
 mod tests {
     use super::*;
     use crate::read_messages;
-    use aibmi_proto::{PROTOCOL_VERSION, RawChunk, encode};
+    use aibmi_proto::{RawChunk, encode};
 
     fn message(i: u64) -> (Header, Vec<u8>) {
         let h = Header {
-            version: PROTOCOL_VERSION,
-            kind: Kind::RawChunk,
-            sample_index: i * 10,
-            wall_time_ns: 0,
             seq: i,
-            epoch: 0,
+            ..Header::new(Kind::RawChunk, i * 10)
         };
         let body = RawChunk {
             first_sample: i * 10,

@@ -5,12 +5,12 @@
 
 use std::sync::Arc;
 
-use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, EEG_END, EEG_RAW, TASK_STATE};
-use aibmi_proto::{AnyMessage, TaskState, Topic};
-use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::keys::TASK_STATE;
+use aibmi_proto::{AnyMessage, TaskState};
+use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
 
 use crate::center_out::CenterOut;
-use crate::config::{RefereeConfig, TaskConfig, VelocityFrom};
+use crate::config::{RefereeConfig, TaskConfig};
 use crate::decorrelated::Decorrelated;
 use crate::open_loop::OpenLoop;
 use crate::robot_actor::RobotRefereeNode;
@@ -149,21 +149,6 @@ impl RefereeNode {
 }
 
 impl Node for RefereeNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(if self.open_loop {
-            vec![EEG_RAW, EEG_END]
-        } else {
-            match self.config.velocity_from {
-                VelocityFrom::Decoder => vec![DECODER_OUTPUT, DSP_END],
-                VelocityFrom::Copilot => vec![COPILOT_OUTPUT, DSP_END],
-            }
-        })
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![TASK_STATE]
-    }
-
     fn wait_for(&self) -> Vec<String> {
         self.config.wait_for.clone()
     }

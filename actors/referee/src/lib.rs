@@ -14,6 +14,7 @@ pub mod config;
 pub mod decorrelated;
 pub mod difficulty;
 pub mod geometry;
+pub mod kind;
 pub mod metrics;
 pub mod open_loop;
 pub mod robot;
@@ -26,6 +27,7 @@ pub mod trial_file;
 pub use config::{
     CenterOutConfig, DecorrelatedConfig, OpenLoopConfig, RefereeConfig, TaskConfig, VelocityFrom,
 };
+pub use kind::RefereeKind;
 pub use metrics::{BlockMetrics, SetMetrics};
 pub use task::Task;
 pub use trial::TrialRecord;

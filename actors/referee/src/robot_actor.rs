@@ -6,11 +6,9 @@
 
 use std::sync::Arc;
 
-use aibmi_proto::keys::{
-    ARM_COMMAND, ARM_STATUS, DECODER_OUTPUT, DSP_END, TASK_STATE, VISION_DETECTIONS,
-};
-use aibmi_proto::{AnyMessage, ArmStatus, Topic};
-use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::keys::{ARM_COMMAND, TASK_STATE};
+use aibmi_proto::{AnyMessage, ArmStatus};
+use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
 
 use crate::config::{RefereeConfig, TaskConfig};
 use crate::robot::{RobotKind, RobotTask};
@@ -67,14 +65,6 @@ impl RobotRefereeNode {
 }
 
 impl Node for RobotRefereeNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![DECODER_OUTPUT, ARM_STATUS, VISION_DETECTIONS, DSP_END])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![ARM_COMMAND, TASK_STATE]
-    }
-
     fn wait_for(&self) -> Vec<String> {
         self.config.wait_for.clone()
     }

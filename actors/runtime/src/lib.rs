@@ -1,8 +1,9 @@
 //! The AI-BMI runtime: every actor is a ractor actor whose inputs and outputs are Zenoh subscribers and
 //! publishers, under a supervisor that restarts what fails.
 //!
-//! Actor crates implement [`Node`] (plain, synchronous, no Zenoh or ractor in sight) and hand a
-//! [`NodeSpec`] to [`run_nodes`]. This crate is the only one that depends on Zenoh directly.
+//! Actor crates implement [`Node`] (plain, synchronous, no Zenoh or ractor in sight), declare each kind of
+//! actor they offer as an [`ActorKind`] (its name, config, [`Ports`] and factory), and hand a [`NodeSpec`]
+//! to [`run_nodes`]. This crate is the only one that depends on Zenoh directly.
 //!
 //! What the runtime guarantees for every node:
 //! - input arrives decoded and checked; garbage, wrong versions and wrong kinds are counted, logged and
@@ -16,7 +17,9 @@
 #![deny(missing_docs)]
 
 mod end_watch;
+mod kind;
 mod liveliness;
+mod lockstep;
 mod node;
 mod node_actor;
 mod part_file;
@@ -25,7 +28,9 @@ mod session;
 mod supervisor;
 
 pub use end_watch::EndWatch;
+pub use kind::{ActorKind, Ports};
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
+pub use lockstep::LockStep;
 pub use node::{
     Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Received,
 };
@@ -66,4 +71,25 @@ pub async fn subscribe_raw(
         .await
         .map_err(|e| e.to_string())?;
     Ok((sub, rx))
+}
+
+/// The topics of a session that some subscriber takes (tests, tools): each topic of
+/// [`aibmi_proto::keys::ALL_TOPICS`] on whose key a publisher would find a matching subscriber, local or
+/// remote.
+pub async fn subscribed_topics(
+    session: &Session,
+    keys: &aibmi_proto::SessionKeys,
+) -> Result<Vec<aibmi_proto::Topic>, String> {
+    let mut taken = Vec::new();
+    for topic in aibmi_proto::keys::ALL_TOPICS {
+        let probe = session
+            .declare_publisher(keys.topic_of(&topic, "probe"))
+            .await
+            .map_err(|e| e.to_string())?;
+        let status = probe.matching_status().await.map_err(|e| e.to_string())?;
+        if status.matching() {
+            taken.push(topic);
+        }
+    }
+    Ok(taken)
 }

@@ -75,14 +75,7 @@ impl Outbox {
             ));
             return;
         }
-        let header = aibmi_proto::Header {
-            version: aibmi_proto::PROTOCOL_VERSION,
-            kind: T::KIND,
-            sample_index,
-            wall_time_ns: 0,
-            seq: 0,
-            epoch: 0,
-        };
+        let header = aibmi_proto::Header::new(T::KIND, sample_index);
         match aibmi_proto::encode(&header, body) {
             Ok(bytes) => self.items.push((*topic, sample_index, bytes)),
             Err(e) => self.error = Some(e.to_string()),
@@ -116,13 +109,10 @@ pub struct NodeContext {
 }
 
 /// An actor's algorithm behind the runtime. Implementations are plain synchronous code.
+///
+/// What it subscribes to and may publish is its kind's [`crate::Ports`], declared beside the node and
+/// carried by its [`NodeSpec`].
 pub trait Node: Send + 'static {
-    /// Topics to subscribe to.
-    fn inputs(&self) -> Inputs;
-
-    /// Topics this node publishes on (declared up front with their QoS).
-    fn outputs(&self) -> Vec<Topic>;
-
     /// Actors that must be alive before the node starts ticking, and gone before it is considered finished
     /// (a source waits for its consumers). Default: none.
     fn wait_for(&self) -> Vec<String> {
@@ -173,6 +163,8 @@ pub type NodeFactory =
 pub struct NodeSpec {
     /// Actor name, unique in the session.
     pub name: String,
+    /// The topics it takes and publishes.
+    pub ports: crate::Ports,
     /// Builds the node (on start and on every restart).
     pub factory: NodeFactory,
     /// Make the actor panic when it first reaches this sample index (fault-injection tests).
@@ -183,6 +175,7 @@ impl std::fmt::Debug for NodeSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("NodeSpec")
             .field("name", &self.name)
+            .field("ports", &self.ports)
             .field("fault_at_sample", &self.fault_at_sample)
             .finish()
     }

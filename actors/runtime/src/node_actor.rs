@@ -67,6 +67,8 @@ pub(crate) struct NodeState {
     publishers: HashMap<String, zenoh::pubsub::Publisher<'static>>,
     session: zenoh::Session,
     hears_everything: bool,
+    /// What the node's kind declares it publishes (besides the runtime's own status topics).
+    publishes: Vec<Topic>,
     seq: HashMap<String, u64>,
     epoch: u32,
     shared: Arc<Mutex<ChildShared>>,
@@ -124,6 +126,13 @@ impl NodeState {
         }
         let mut flow = Flow::Wait;
         for (topic, _sample, mut bytes) in std::mem::take(&mut out.items) {
+            if topic != STATUS_REJECTIONS && !self.publishes.contains(&topic) {
+                return Err(format!(
+                    "{}: published on {}, which its kind does not declare",
+                    self.name, topic.suffix
+                )
+                .into());
+            }
             let key = self.keys.topic_of(&topic, &self.name);
             let seq = self.seq.entry(key.clone()).or_insert(0);
             aibmi_proto::stamp(&mut bytes, now_ns(), *seq, self.epoch);
@@ -325,7 +334,7 @@ impl Actor for NodeActor {
         let node =
             (spec.factory)(&context, checkpoint).map_err(|e| format!("{}: {e}", spec.name))?;
 
-        let inputs = node.inputs();
+        let inputs = spec.ports.inputs();
         let hears_everything = inputs == Inputs::Everything;
         let mut input_keys = match &inputs {
             Inputs::Everything => vec![keys.all()],
@@ -335,8 +344,9 @@ impl Actor for NodeActor {
             input_keys.push(keys.topic(&CONTROL_FAULT));
             input_keys.push(keys.topic(&CONTROL_STOP));
         }
-        let own_keys: Vec<String> = node
-            .outputs()
+        let own_keys: Vec<String> = spec
+            .ports
+            .publishes
             .iter()
             .chain([STATUS_REJECTIONS].iter())
             .map(|t| keys.topic_of(t, &spec.name))
@@ -401,6 +411,7 @@ impl Actor for NodeActor {
             publishers: HashMap::new(),
             session,
             hears_everything,
+            publishes: spec.ports.publishes.clone(),
             seq: HashMap::new(),
             epoch,
             shared,
@@ -411,7 +422,7 @@ impl Actor for NodeActor {
             _forwarder: AbortOnDrop(forwarder),
             _token: token,
         };
-        for topic in state.node.outputs() {
+        for topic in spec.ports.publishes {
             state.publisher_for(&topic)?;
         }
         Ok(state)

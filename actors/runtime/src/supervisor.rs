@@ -4,9 +4,7 @@
 use crate::node::NodeSpec;
 use crate::node_actor::{ChildShared, NodeActor, NodeArgs};
 use aibmi_proto::keys::STATUS_ACTORS;
-use aibmi_proto::{
-    ActorEvent, ActorEventKind, Header, Kind, PROTOCOL_VERSION, SessionKeys, encode,
-};
+use aibmi_proto::{ActorEvent, ActorEventKind, Header, Kind, SessionKeys, encode};
 use ractor::{Actor, ActorId, ActorProcessingErr, ActorRef, SupervisionEvent};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, VecDeque};
@@ -92,12 +90,8 @@ impl SupervisorState {
             event,
         };
         let header = Header {
-            version: PROTOCOL_VERSION,
-            kind: Kind::ActorEvent,
-            sample_index: 0,
-            wall_time_ns: 0,
-            seq: 0,
             epoch,
+            ..Header::new(Kind::ActorEvent, 0)
         };
         let Ok(bytes) = encode(&header, &body) else {
             return;

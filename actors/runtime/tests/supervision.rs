@@ -1,14 +1,13 @@
 //! The runtime over an in-process Zenoh session: restarts with checkpoints, fault injection from the
 //! control topic, escalation past the restart-intensity limit.
 
-use aibmi_proto::keys::{CONTROL_FAULT, EEG_RAW};
+use aibmi_proto::keys::{CONTROL_FAULT, EEG_END, EEG_RAW};
 use aibmi_proto::{
-    AnyMessage, FaultInjection, Header, Message, PROTOCOL_VERSION, RawChunk, SessionKeys, Topic,
-    encode,
+    AnyMessage, EndOfStream, FaultInjection, Header, Message, RawChunk, SessionKeys, Topic, encode,
 };
 use aibmi_runtime::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox,
-    Received, RestartPolicy, RunReport, Session, ZenohConfig, open_session, publish_raw, run_nodes,
+    Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Ports, Received,
+    RestartPolicy, RunReport, Session, ZenohConfig, open_session, publish_raw, run_nodes,
     wait_until_alive,
 };
 use std::sync::{Arc, Mutex};
@@ -25,12 +24,6 @@ struct Counter {
 }
 
 impl Node for Counter {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![EEG_RAW])
-    }
-    fn outputs(&self) -> Vec<Topic> {
-        Vec::new()
-    }
     fn on_message(&mut self, input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
         let AnyMessage::RawChunk(_) = &input.message.body else {
             return Err(NodeError::Rejected("not a chunk".into()));
@@ -55,12 +48,8 @@ impl Node for Counter {
 
 fn bytes<T: Message>(sample: u64, body: &T) -> Vec<u8> {
     let h = Header {
-        version: PROTOCOL_VERSION,
-        kind: T::KIND,
-        sample_index: sample,
-        wall_time_ns: 0,
         seq: sample,
-        epoch: 0,
+        ..Header::new(T::KIND, sample)
     };
     encode(&h, body).unwrap()
 }
@@ -115,6 +104,7 @@ async fn start(
     let keys = SessionKeys::new(session_name).unwrap();
     let specs = vec![NodeSpec {
         name: name.into(),
+        ports: Ports::new(&[EEG_RAW], &[]),
         factory,
         fault_at_sample: None,
     }];
@@ -208,4 +198,55 @@ fn backoff_doubles_up_to_its_ceiling() {
     };
     let ms: Vec<u128> = (1..=7).map(|n| p.backoff(n).as_millis()).collect();
     assert_eq!(ms, vec![2, 4, 8, 16, 32, 50, 50]);
+}
+
+/// Publishes an end of stream on the first chunk and finishes.
+struct Ender;
+
+impl Node for Ender {
+    fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
+        let end = EndOfStream {
+            end_sample: input.message.header.sample_index,
+            source: "ender".into(),
+        };
+        out.publish(&EEG_END, end.end_sample, &end);
+        Ok(Flow::Done)
+    }
+}
+
+/// Runs an [`Ender`] whose kind declares `publishes`.
+async fn run_ender(session_name: &str, publishes: &[Topic]) -> RunReport {
+    let session = open_session(&ZenohConfig::default()).await.unwrap();
+    let keys = SessionKeys::new(session_name).unwrap();
+    let specs = vec![NodeSpec {
+        name: "ender".into(),
+        ports: Ports::new(&[EEG_RAW], publishes),
+        factory: Arc::new(|_, _| Ok(Box::new(Ender) as Box<dyn Node>)),
+        fault_at_sample: None,
+    }];
+    let policy = RestartPolicy {
+        max_restarts: 2,
+        window_s: 30.0,
+        backoff_initial_ms: 1.0,
+        backoff_max_ms: 10.0,
+    };
+    let run = {
+        let (s, k) = (session.clone(), keys.clone());
+        tokio::spawn(async move { run_nodes(&s, &k, specs, policy).await })
+    };
+    wait_until_alive(&session, &keys, &["ender".into()], Duration::from_secs(10))
+        .await
+        .unwrap();
+    feed(&session, &keys, run).await
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_node_may_publish_only_what_its_kind_declares() {
+    let declared = run_ender("declared", &[EEG_END]).await;
+    assert!(declared.gave_up.is_none(), "{declared:?}");
+    assert_eq!(declared.restarts, vec![("ender".to_string(), 0)]);
+    // the same node with the topic left out of its ports fails on every life until it escalates
+    let stray = run_ender("undeclared", &[]).await;
+    assert_eq!(stray.gave_up.as_deref(), Some("ender"), "{stray:?}");
+    assert_eq!(stray.restarts, vec![("ender".to_string(), 2)]);
 }

@@ -11,12 +11,12 @@ use opencv::imgcodecs;
 use opencv::imgproc;
 use opencv::prelude::*;
 
-use aibmi_arm::Polygon;
-use aibmi_proto::keys::{ARM_STATUS, DSP_END, SIM_WORLD, VISION_DETECTIONS, VISION_FRAME};
+use aibmi_proto::keys::{VISION_DETECTIONS, VISION_FRAME};
 use aibmi_proto::{
-    AnyMessage, ArmStatus, CameraFrame, DetectionBox, Detections, SimWorld, Topic, TrackedObject,
+    AnyMessage, ArmStatus, CameraFrame, DetectionBox, Detections, SimWorld, TrackedObject,
 };
-use aibmi_runtime::{Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_table::Polygon;
 
 use crate::calib::{CalibrationConfig, Homography};
 use crate::config::VisionConfig;
@@ -227,14 +227,6 @@ pub fn scene_of(w: &SimWorld) -> Scene {
 }
 
 impl Node for VisionNode {
-    fn inputs(&self) -> Inputs {
-        Inputs::Topics(vec![SIM_WORLD, ARM_STATUS, DSP_END])
-    }
-
-    fn outputs(&self) -> Vec<Topic> {
-        vec![VISION_DETECTIONS, VISION_FRAME]
-    }
-
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         match &input.message.body {
             AnyMessage::SimWorld(w) => {

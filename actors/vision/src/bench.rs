@@ -16,7 +16,7 @@ use crate::detect::{Detection, Detector};
 use crate::error::VisionError;
 use crate::render::{RenderConfig, SimCamera};
 use crate::scene::{ArmPose, Object, Scene, dist};
-use aibmi_arm::Polygon;
+use aibmi_table::Polygon;
 
 /// How the benchmark's scenes are drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::calib::Homography;
 use crate::error::VisionError;
 use crate::palette::{CROSS_COLOURS, CUBE_COLOURS, Class, Colour};
-use aibmi_arm::Polygon;
+use aibmi_table::Polygon;
 
 /// One detected object.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

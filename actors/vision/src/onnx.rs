@@ -21,7 +21,7 @@ use crate::calib::Homography;
 use crate::detect::{Detection, Detector};
 use crate::error::VisionError;
 use crate::palette::{Class, Colour};
-use aibmi_arm::Polygon;
+use aibmi_table::Polygon;
 
 /// Input name of the contract.
 pub const INPUT: &str = "images";

@@ -5,8 +5,8 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::palette::{CROSS_COLOURS, CUBE_COLOURS, Class, Colour};
-use aibmi_arm::Polygon;
-use aibmi_arm::layout::{HOME, Layout};
+use aibmi_table::Polygon;
+use aibmi_table::layout::{HOME, Layout};
 
 /// Height of the table top in the robot base frame (m): a cube held at the driver's grasp height
 /// (-0.045 m) has its centre there.

@@ -3,8 +3,8 @@
 //! to the table, and what the contract says to drop is dropped; a model off the contract is refused
 //! with a message that names what is missing.
 
-use aibmi_arm::Polygon;
 use aibmi_learn::onnx_writer::{Attr, Dim, GraphBuilder};
+use aibmi_table::Polygon;
 use aibmi_vision::onnx::{Label, OnnxDetector, OnnxDetectorConfig};
 use aibmi_vision::{
     CalibrationConfig, CameraModel, Class, Colour, Detector, RenderConfig, Scene, SimCamera,

@@ -34,6 +34,9 @@ pub async fn run(
         out: out.clone(),
         clda: Default::default(),
         rerun: None,
+        dsp: Default::default(),
+        arm: Default::default(),
+        vision: Default::default(),
     };
     let mut rates = Vec::new();
     for with_view in [false, true].into_iter().take(if view { 2 } else { 1 }) {

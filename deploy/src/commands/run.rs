@@ -1,40 +1,24 @@
 //! `aibmi run` and `aibmi node`: start a manifest's actors (all, or one host's) and wait until they finish.
 
 use crate::manifest::{ActorConfig, Manifest};
-use aibmi_amplifier::{AmplifierNode, SourceConfig};
-use aibmi_dsp::actor::DspNode;
+use aibmi_amplifier::SourceConfig;
 use aibmi_proto::SessionKeys;
-use aibmi_recorder::actor::RecorderNode;
-use aibmi_runtime::{NodeSpec, open_session, run_nodes};
+use aibmi_runtime::{open_session, run_nodes};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::Path;
-
-pub(crate) fn spec(name: &str, config: &ActorConfig, fault_at_sample: Option<u64>) -> NodeSpec {
-    let factory = match config {
-        ActorConfig::Amplifier(c) => AmplifierNode::factory(c.clone()),
-        ActorConfig::Dsp(c) => DspNode::factory(c.clone()),
-        ActorConfig::Recorder(c) => RecorderNode::factory(c.clone()),
-        ActorConfig::Decoder(c) => aibmi_decoder::actor::DecoderNode::factory(c.clone()),
-        ActorConfig::Clda(c) => aibmi_decoder::trainer_actor::TrainerNode::factory(c.clone()),
-        ActorConfig::Referee(c) => aibmi_referee::actor::RefereeNode::factory(c.clone()),
-        ActorConfig::Viz(c) => aibmi_viz::VizNode::factory(c.clone()),
-        ActorConfig::Copilot(c) => aibmi_copilot::actor::CopilotNode::factory(c.clone()),
-        ActorConfig::Arm(c) => aibmi_arm::ArmNode::factory(c.clone()),
-        ActorConfig::Vision(c) => aibmi_vision::VisionNode::factory(c.clone()),
-    };
-    NodeSpec {
-        name: name.to_owned(),
-        factory,
-        fault_at_sample,
-    }
-}
 
 /// Simulated samples the run will stream, if known (for the progress bar).
 fn expected_samples(manifest: &Manifest, names: &[String]) -> Option<u64> {
     names.iter().find_map(|n| match manifest.actors.get(n) {
         Some(ActorConfig::Amplifier(a)) => match &a.source {
-            SourceConfig::Sim { duration_s, .. } => Some((duration_s * 1000.0) as u64),
+            // a participant who follows the task streams until the referee's block ends, not for its
+            // duration (a cap)
+            SourceConfig::Sim {
+                follow_task: false,
+                duration_s,
+                ..
+            } => Some((duration_s * 1000.0) as u64),
             _ => None,
         },
         _ => None,
@@ -76,14 +60,7 @@ async fn stop_on_ctrl_c(session: aibmi_runtime::Session, keys: SessionKeys) {
         return;
     }
     eprintln!("stopping the session (Ctrl-C again to quit at once)");
-    let header = aibmi_proto::Header {
-        version: aibmi_proto::PROTOCOL_VERSION,
-        kind: aibmi_proto::Kind::EndOfStream,
-        sample_index: 0,
-        wall_time_ns: 0,
-        seq: 0,
-        epoch: 0,
-    };
+    let header = aibmi_proto::Header::new(aibmi_proto::Kind::EndOfStream, 0);
     let stop = aibmi_proto::EndOfStream {
         end_sample: 0,
         source: "operator".into(),
@@ -130,16 +107,7 @@ pub async fn run(
     };
     let keys = SessionKeys::new(&manifest.file.session).map_err(anyhow::Error::msg)?;
     let session = open_session(&zenoh).await.map_err(anyhow::Error::msg)?;
-    let specs: Vec<NodeSpec> = names
-        .iter()
-        .map(|n| {
-            spec(
-                n,
-                &manifest.actors[n],
-                manifest.file.actors[n].fault_at_sample,
-            )
-        })
-        .collect();
+    let specs = manifest.specs(&names);
     let _progress = match expected_samples(&manifest, &names) {
         Some(total) => Some(progress(&session, &keys, total).await?),
         None => None,

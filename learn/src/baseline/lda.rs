@@ -68,7 +68,7 @@ impl ShrinkageLda {
         let inv = cov
             .clone()
             .try_inverse()
-            .unwrap_or_else(|| crate::baseline::pinv(&cov));
+            .unwrap_or_else(|| aibmi_decoder::stats::pinv(&cov));
         let mut weights = DMatrix::zeros(k, f);
         let mut bias = DVector::from_element(k, f64::NEG_INFINITY);
         for c in 0..k {

@@ -24,13 +24,6 @@ pub fn baseline_dsp(session: &DspConfig) -> DspConfig {
     }
 }
 
-/// Pseudo-inverse through the SVD (for singular covariances).
-pub fn pinv(m: &DMatrix<f64>) -> DMatrix<f64> {
-    m.clone()
-        .pseudo_inverse(1e-12)
-        .unwrap_or_else(|_| DMatrix::zeros(m.ncols(), m.nrows()))
-}
-
 /// A fitted CSP + LDA pipeline.
 #[derive(Debug, Clone)]
 pub struct CspLda {

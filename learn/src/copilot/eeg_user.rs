@@ -18,10 +18,10 @@ use aibmi_amplifier::sim_source::SimSource;
 use aibmi_amplifier::{ReadOutcome, Source};
 use aibmi_decoder::KalmanFilter;
 use aibmi_decoder::decoder_dir::DecoderDir;
-use aibmi_decoder::eegnet::{EegNetPlan, EegNetRunner};
+use aibmi_decoder::eegnet::EegNetPlan;
+use aibmi_decoder::step::DecoderStep;
 use aibmi_dsp::{Chain, DspConfig};
-use aibmi_proto::{EegWindow, TaskState};
-use nalgebra::DVector;
+use aibmi_proto::TaskState;
 use serde::{Deserialize, Serialize};
 
 /// The raw rate of the simulated amplifier (Hz).
@@ -112,15 +112,13 @@ pub enum EegUserError {
 pub struct EegUser {
     source: SimSource,
     chain: Chain,
-    runner: EegNetRunner,
-    kf: KalmanFilter,
+    step: DecoderStep,
     n_raw: usize,
     /// Raw samples per window stride (one tick).
     stride: u64,
     raw: Vec<f32>,
     /// Raw samples generated so far (the next one's index).
     generated: u64,
-    input: Vec<f32>,
 }
 
 impl std::fmt::Debug for EegUser {
@@ -167,11 +165,9 @@ impl EegUser {
             stride,
             source,
             chain,
-            runner,
-            kf,
+            step: DecoderStep::new(runner, kf, m.channels.len(), m.samples),
             raw: Vec::new(),
             generated: 0,
-            input: vec![0.0; m.channels.len() * m.samples],
         })
     }
 
@@ -208,30 +204,12 @@ impl EegUser {
                 break w;
             }
         };
-        let velocity = self.infer_and_filter(&window, cursor)?;
-        Ok((window.end_sample, velocity))
-    }
-
-    /// EEGNet on `w` (bad channels zeroed, as the decoder actor does) and the Kalman filter step with
-    /// the position set to `cursor` first.
-    fn infer_and_filter(
-        &mut self,
-        w: &EegWindow,
-        cursor: [f64; 2],
-    ) -> Result<[f64; 2], EegUserError> {
         let err = |e: aibmi_decoder::DecoderError| EegUserError::Pipeline(e.to_string());
-        self.input.copy_from_slice(&w.samples);
-        let t = w.n_samples as usize;
-        for (c, row) in self.input.chunks_exact_mut(t).enumerate() {
-            if w.bad_channels.contains(&(c as u16)) || row.iter().any(|v| !v.is_finite()) {
-                row.fill(0.0);
-            }
-        }
-        let net = self.runner.run(&self.input).map_err(err)?;
-        let hidden = &net[0].hidden;
-        let y = DVector::from_iterator(hidden.len(), hidden.iter().map(|v| f64::from(*v)));
-        self.kf.set_position(cursor);
-        self.kf.step(&y).map_err(err)?;
-        Ok(self.kf.velocity())
+        let net = self
+            .step
+            .infer(&window.samples, &window.bad_channels)
+            .map_err(err)?;
+        self.step.filter(&net.hidden, cursor).map_err(err)?;
+        Ok((window.end_sample, self.step.velocity()))
     }
 }

@@ -2,6 +2,7 @@
 //! the share of blocks on the correct cross at the end, and the counts of correct, out-of-order, error
 //! and error-correction picks and places.
 
+use crate::metrics::median;
 use serde::{Deserialize, Serialize};
 
 /// How a pick or a place was judged.
@@ -94,30 +95,17 @@ impl RobotMetrics {
         let blocks: u32 = trials.iter().map(|t| t.blocks).sum();
         let correct: u32 = trials.iter().map(|t| t.blocks_correct).sum();
         let pct = |a: f64, b: f64| if b > 0.0 { 100.0 * a / b } else { 0.0 };
-        let mut times: Vec<f64> = trials.iter().map(|t| t.duration_s).collect();
-        let mut places: Vec<f64> = trials.iter().filter_map(|t| t.time_to_place_s).collect();
+        let times: Vec<f64> = trials.iter().map(|t| t.duration_s).collect();
+        let places: Vec<f64> = trials.iter().filter_map(|t| t.time_to_place_s).collect();
         RobotMetrics {
             trials: n,
             success_pct: pct(trials.iter().filter(|t| t.success).count() as f64, n as f64),
             blocks_correct_pct: pct(correct as f64, blocks as f64),
-            median_trial_time_s: median(&mut times).unwrap_or(0.0),
-            median_time_to_place_s: median(&mut places),
+            median_trial_time_s: median(times).unwrap_or(0.0),
+            median_time_to_place_s: median(places),
             counts,
         }
     }
-}
-
-fn median(v: &mut [f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        (v[m - 1] + v[m]) / 2.0
-    })
 }
 
 #[cfg(test)]

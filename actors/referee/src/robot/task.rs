@@ -18,9 +18,9 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use aibmi_arm::Polygon;
-use aibmi_arm::layout::{HOME, Layout};
 use aibmi_proto::{ArmAction, ArmCommand, ArmStatus, COLOURS, Detections, TaskState, task_kind};
+use aibmi_table::Polygon;
+use aibmi_table::layout::{HOME, Layout};
 
 use super::config::{Assist, RobotTaskConfig};
 use super::record::{Counts, RobotTrial};

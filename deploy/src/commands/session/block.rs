@@ -10,16 +10,17 @@ use aibmi_decoder::actor::DecoderConfig;
 use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_dsp::DspConfig;
 use aibmi_proto::SessionKeys;
+use aibmi_proto::keys::{DSP_END, DSP_WINDOW, EEG_END, VISION_FRAME};
 use aibmi_recorder::RecorderConfig;
 use aibmi_referee::robot::RobotTrial;
 use aibmi_referee::{RefereeConfig, TaskConfig, TrialRecord, VelocityFrom};
-use aibmi_runtime::{NodeSpec, RestartPolicy, Session, run_nodes};
+use aibmi_runtime::{RestartPolicy, Session, run_nodes};
+use aibmi_vision::VisionConfig;
 use aibmi_vision::source::CameraConfig;
-use aibmi_vision::{CameraModel, RenderConfig, VisionConfig};
 use aibmi_viz::{RerunTarget, VizConfig};
 use anyhow::{Context, Result, bail};
 
-use crate::manifest::ActorConfig;
+use crate::manifest::{ActorConfig, Manifest, ManifestFile};
 
 /// Longest simulated block (s): a cap, the referee ends a block long before.
 const MAX_BLOCK_S: f64 = 4.0 * 3600.0;
@@ -39,13 +40,39 @@ pub struct SessionContext {
     pub clda: CldaConfig,
     /// Where the live view goes, if anywhere (a saved view is written per block, then joined).
     pub rerun: Option<RerunTarget>,
+    /// The DSP of the closed-loop blocks (its mains frequency is the simulated participant's; its window
+    /// stride, one tick, is the amplifier's chunk).
+    pub dsp: DspConfig,
+    /// The robot blocks' arm driver.
+    pub arm: ArmConfig,
+    /// The robot blocks' camera and detector.
+    pub vision: VisionConfig,
+}
+
+/// The folder of a block's files, relative to the session's output directory.
+fn day_dir(spec: &BlockSpec) -> PathBuf {
+    PathBuf::from(format!("day{}", spec.day))
 }
 
 /// The `.rrd` a block's view is saved to before it is appended to the session's file.
 pub fn block_rrd(ctx: &SessionContext, spec: &BlockSpec) -> PathBuf {
     ctx.out
-        .join(format!("day{}", spec.day))
+        .join(day_dir(spec))
         .join(format!("{}.rrd", spec.name))
+}
+
+/// The manifest a block runs from: `DIR/dayD/NAME.manifest.toml`. `aibmi run --manifest` runs it again
+/// alone (its outputs relative to `--out`, its inputs where the session had them).
+pub fn block_manifest(ctx: &SessionContext, spec: &BlockSpec) -> PathBuf {
+    ctx.out
+        .join(day_dir(spec))
+        .join(format!("{}.manifest.toml", spec.name))
+}
+
+/// An input path as the block's manifest holds it: absolute, so that the block runs again from any
+/// working directory.
+fn input_path(path: &Path) -> Result<PathBuf> {
+    std::path::absolute(path).with_context(|| format!("the absolute path of {}", path.display()))
 }
 
 /// One block to run.
@@ -93,17 +120,38 @@ fn read_records<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
         .collect()
 }
 
-/// The actors of `spec` by name.
+/// A seed derived from the session's, kept to the 63 bits a TOML integer holds (unchanged for every
+/// seed the derivation does not carry past 2^63).
+fn manifest_seed(seed: u64) -> u64 {
+    seed & i64::MAX as u64
+}
+
+/// The actors of `spec` by name. Output paths are relative to the session's output directory, inputs
+/// absolute.
 pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(String, ActorConfig)>> {
-    let dir = ctx.out.join(format!("day{}", spec.day));
+    if ctx.seed > i64::MAX as u64 {
+        bail!(
+            "seed {} is above {}, the largest a block's manifest holds",
+            ctx.seed,
+            i64::MAX
+        );
+    }
+    let dir = day_dir(spec);
     let open_loop = matches!(spec.task, TaskConfig::OpenLoop(_));
+    // the open loop has no DSP: the raw stream's end is the block's
+    let end_topics: Vec<String> = if open_loop {
+        vec![EEG_END.suffix.into()]
+    } else {
+        vec![EEG_END.suffix.into(), DSP_END.suffix.into()]
+    };
     let mut actors: Vec<(String, ActorConfig)> = Vec::new();
     let referee = RefereeConfig {
         task: spec.task.clone(),
-        seed: ctx
-            .seed
-            .wrapping_mul(1_000_003)
-            .wrapping_add(u64::from(spec.day) * 100 + u64::from(spec.block)),
+        seed: manifest_seed(
+            ctx.seed
+                .wrapping_mul(1_000_003)
+                .wrapping_add(u64::from(spec.day) * 100 + u64::from(spec.block)),
+        ),
         adapt: spec.adapt,
         trials_path: Some(dir.join(format!("{}.trials.jsonl", spec.name))),
         wait_for: vec!["amplifier".into()],
@@ -118,24 +166,19 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
     actors.push((
         "recorder".into(),
         ActorConfig::Recorder(RecorderConfig {
-            path: dir.join(format!("{}.mcap", spec.name)),
-            flush_ms: 500,
-            end_topics: if open_loop {
-                vec!["eeg/end".into()]
-            } else {
-                vec!["eeg/end".into(), "dsp/end".into()]
-            },
-            end_grace_s: 10.0,
+            end_topics: end_topics.clone(),
             // recomputed from the raw EEG when needed (aibmi analyze): half the bytes; camera
             // previews are for the live view only
-            skip_topics: vec!["dsp/window".into(), "vision/frame".into()],
+            skip_topics: vec![DSP_WINDOW.suffix.into(), VISION_FRAME.suffix.into()],
+            ..RecorderConfig::new(dir.join(format!("{}.mcap", spec.name)))
         }),
     ));
     if !open_loop {
-        let Some(decoder) = spec.decoder.clone() else {
+        let Some(decoder) = &spec.decoder else {
             bail!("block {}: a closed-loop block needs a decoder", spec.name);
         };
-        actors.push(("dsp".into(), ActorConfig::Dsp(DspConfig::default())));
+        let decoder = input_path(decoder)?;
+        actors.push(("dsp".into(), ActorConfig::Dsp(ctx.dsp.clone())));
         actors.push((
             "decoder".into(),
             ActorConfig::Decoder(DecoderConfig {
@@ -144,35 +187,43 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
             }),
         ));
         if let Some(copilot) = &spec.copilot {
-            actors.push((
-                "copilot".into(),
-                ActorConfig::Copilot(aibmi_copilot::CopilotConfig {
-                    lockstep: true,
-                    ..copilot.clone()
-                }),
-            ));
+            let mut copilot = aibmi_copilot::CopilotConfig {
+                lockstep: true,
+                ..copilot.clone()
+            };
+            if let aibmi_copilot::CopilotChoice::Onnx { path } = &mut copilot.copilot {
+                *path = input_path(path)?;
+            }
+            actors.push(("copilot".into(), ActorConfig::Copilot(copilot)));
         }
         if spec.task.is_robot() {
-            actors.push(("arm".into(), ActorConfig::Arm(ArmConfig::default())));
-            let camera = CameraConfig::Sim {
-                render: RenderConfig::default(),
-                model: CameraModel::nominal(),
-                seed: ctx.seed.wrapping_add(u64::from(spec.block)),
-            };
-            actors.push((
-                "vision".into(),
-                ActorConfig::Vision(VisionConfig {
-                    camera,
-                    ..VisionConfig::default()
-                }),
-            ));
+            actors.push(("arm".into(), ActorConfig::Arm(ctx.arm.clone())));
+            let mut vision = ctx.vision.clone();
+            if let CameraConfig::Sim { seed, .. } = &mut vision.camera {
+                *seed = manifest_seed(ctx.seed.wrapping_add(u64::from(spec.block)));
+            }
+            if let Some(c) = &mut vision.calibration {
+                *c = input_path(c)?;
+            }
+            if let aibmi_vision::DetectorConfig::Onnx(d) = &mut vision.detector {
+                d.path = input_path(&d.path)?;
+            }
+            actors.push(("vision".into(), ActorConfig::Vision(vision)));
         }
         if spec.adapt {
             actors.push((
                 "clda".into(),
                 ActorConfig::Clda(TrainerConfig {
                     decoder_dir: decoder,
-                    save_dir: spec.save_decoder.clone(),
+                    // an output: relative to the session's directory when inside it
+                    save_dir: spec
+                        .save_decoder
+                        .as_ref()
+                        .map(|d| match d.strip_prefix(&ctx.out) {
+                            Ok(inside) => Ok(inside.to_path_buf()),
+                            Err(_) => input_path(d),
+                        })
+                        .transpose()?,
                     clda: ctx.clda.clone(),
                 }),
             ));
@@ -181,7 +232,7 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
     if let Some(target) = &ctx.rerun {
         let target = match target {
             RerunTarget::Save { .. } => RerunTarget::Save {
-                path: block_rrd(ctx, spec),
+                path: dir.join(format!("{}.rrd", spec.name)),
             },
             live => live.clone(),
         };
@@ -189,11 +240,7 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
             "viz".into(),
             ActorConfig::Viz(VizConfig {
                 recording: Some(format!("s{}-{}", ctx.seed, spec.name)),
-                end_topics: if open_loop {
-                    vec!["eeg/end".into()]
-                } else {
-                    vec!["eeg/end".into(), "dsp/end".into()]
-                },
+                end_topics,
                 ..VizConfig::new(target)
             }),
         ));
@@ -209,15 +256,19 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
         "amplifier".into(),
         ActorConfig::Amplifier(AmplifierConfig {
             source: SourceConfig::Sim {
-                profile: ctx.profile.clone(),
+                profile: if ctx.profile.ends_with(".toml") {
+                    input_path(Path::new(&ctx.profile))?.display().to_string()
+                } else {
+                    ctx.profile.clone()
+                },
                 seed: ctx.seed,
                 day: spec.day - 1,
-                line_hz: 60.0,
+                line_hz: ctx.dsp.line_hz,
                 duration_s: MAX_BLOCK_S,
                 follow_task: true,
                 block: spec.block,
             },
-            chunk_ms: 50.0,
+            chunk_ms: ctx.dsp.stride_ms,
             speed: ctx.speed,
             wait_for,
         }),
@@ -225,19 +276,36 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
     Ok(actors)
 }
 
-/// Runs `spec` to its end on `session`.
+/// Writes `spec`'s manifest and loads it back through the manifest loader (kinds, configurations, links),
+/// with its outputs placed in the session's directory.
+pub fn block_manifest_loaded(ctx: &SessionContext, spec: &BlockSpec) -> Result<Manifest> {
+    let actors = block_actors(ctx, spec)?;
+    let path = block_manifest(ctx, spec);
+    ManifestFile::of(&format!("s{}-{}", ctx.seed, spec.name), &actors)?.write(&path)?;
+    let mut manifest = Manifest::load(&path)?;
+    // what the file says must be what the session meant to run, or a re-run would differ
+    for (name, config) in &actors {
+        if format!("{config:?}") != format!("{:?}", manifest.actors[name]) {
+            bail!(
+                "{}: actor {name} does not read back as written",
+                path.display()
+            );
+        }
+    }
+    manifest.place_outputs(&ctx.out);
+    Ok(manifest)
+}
+
+/// Runs `spec` to its end on `session`, from its manifest.
 pub async fn run_block(
     session: &Session,
     ctx: &SessionContext,
     spec: &BlockSpec,
 ) -> Result<BlockResult> {
-    let actors = block_actors(ctx, spec)?;
-    let keys =
-        SessionKeys::new(&format!("s{}-{}", ctx.seed, spec.name)).map_err(anyhow::Error::msg)?;
-    let specs: Vec<NodeSpec> = actors
-        .iter()
-        .map(|(n, c)| crate::commands::run::spec(n, c, None))
-        .collect();
+    let manifest = block_manifest_loaded(ctx, spec)?;
+    let keys = SessionKeys::new(&manifest.file.session).map_err(anyhow::Error::msg)?;
+    let names: Vec<String> = manifest.actors.keys().cloned().collect();
+    let specs = manifest.specs(&names);
     let started = std::time::Instant::now();
     let report = run_nodes(session, &keys, specs, RestartPolicy::default())
         .await
@@ -246,18 +314,20 @@ pub async fn run_block(
         bail!("block {}: actor {actor} failed too often", spec.name);
     }
     let wall_s = started.elapsed().as_secs_f64();
-    let trials_path = actors
-        .iter()
-        .find_map(|(_, c)| match c {
+    let trials_path = manifest
+        .actors
+        .values()
+        .find_map(|c| match c {
             ActorConfig::Referee(r) => r.trials_path.clone(),
             _ => None,
         })
         .expect("the referee writes its trials");
     // a restarted referee ran the block over in a file of its own: the newest holds the whole block
     let trials_path = aibmi_runtime::newest_part(&trials_path);
-    let recording = actors
-        .iter()
-        .find_map(|(_, c)| match c {
+    let recording = manifest
+        .actors
+        .values()
+        .find_map(|c| match c {
             ActorConfig::Recorder(r) => Some(r.path.clone()),
             _ => None,
         })

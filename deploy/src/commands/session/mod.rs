@@ -74,8 +74,8 @@ pub struct SessionArgs {
     /// and the fields to override)
     #[arg(long, default_value = "healthy")]
     pub profile: String,
-    /// Seed: the same seed gives the same metrics, byte for byte.
-    #[arg(long, default_value_t = 1)]
+    /// Seed: the same seed gives the same metrics, byte for byte (at most 2^63 - 1, as a manifest holds).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
     pub seed: u64,
     /// Study days (from day 2 on, a `clda` and a `fixed` arm side by side).
     #[arg(long, default_value_t = 1)]
@@ -137,6 +137,14 @@ impl SessionArgs {
         }
         if let Some(n) = self.robot_sets {
             plan.robot.sets = n;
+        }
+        // the tick is restated by the referee, copilot, arm and vision at their 50 ms defaults
+        let tick_ms = aibmi_referee::RefereeConfig::default().tick_s * 1000.0;
+        if plan.dsp.stride_ms != tick_ms {
+            anyhow::bail!(
+                "the plan's dsp.stride_ms ({} ms) must be the closed-loop tick ({tick_ms} ms): one window per tick",
+                plan.dsp.stride_ms
+            );
         }
         plan.robot.copilot = match self.copilot {
             CopilotArg::None => aibmi_referee::robot::Assist::None,
@@ -221,12 +229,16 @@ impl<'a> Runner<'a> {
     async fn train(&mut self, data: &Path, block: &str, out: PathBuf) -> Result<PathBuf> {
         self.bar
             .set_message(format!("training EEGNet + KF on {block}"));
-        let opts = TrainOptions::defaults(
-            vec![data.display().to_string()],
-            out.clone(),
-            self.plan.max_epochs,
-            false,
-        );
+        let opts = TrainOptions {
+            // the windows the decoder will see online
+            dsp: self.plan.dsp.clone(),
+            ..TrainOptions::defaults(
+                vec![data.display().to_string()],
+                out.clone(),
+                self.plan.max_epochs,
+                false,
+            )
+        };
         let summary = self
             .bar
             .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
@@ -445,6 +457,9 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         out: out.clone(),
         clda: plan.clda.clone(),
         rerun: rerun.clone(),
+        dsp: plan.dsp.clone(),
+        arm: plan.arm.clone(),
+        vision: plan.vision.clone(),
     };
     let mut r = Runner::new(&session, ctx, plan.clone(), bar);
     let robot_kind = match args.task {
@@ -569,6 +584,9 @@ pub async fn copilot_blocks(
         out: out.to_path_buf(),
         clda: plan.clda.clone(),
         rerun: None,
+        dsp: plan.dsp.clone(),
+        arm: plan.arm.clone(),
+        vision: plan.vision.clone(),
     };
     let mut r = Runner::new(&session, ctx, plan.clone(), bar);
     let adapted = r.decoder_dir("d1-b03-center_out-day1");

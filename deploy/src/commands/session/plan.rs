@@ -1,9 +1,12 @@
 //! What a simulated study day holds (`aibmi session --plan FILE`, TOML); every default SPEC's.
 
+use aibmi_arm::ArmConfig;
 use aibmi_decoder::CldaConfig;
+use aibmi_dsp::DspConfig;
 use aibmi_referee::config::{CenterOutConfig, DecorrelatedConfig, OpenLoopConfig};
 use aibmi_referee::difficulty::DifficultyRule;
 use aibmi_referee::robot::RobotTaskConfig;
+use aibmi_vision::VisionConfig;
 use serde::{Deserialize, Serialize};
 
 /// The blocks of a session and their lengths.
@@ -30,6 +33,14 @@ pub struct SessionPlan {
     pub max_epochs: usize,
     /// The robot block of `--task robot-paired|robot-sequence`.
     pub robot: RobotTaskConfig,
+    /// The DSP of every closed-loop block and of the trainings between blocks; its mains frequency is the
+    /// simulated participant's too.
+    pub dsp: DspConfig,
+    /// The robot blocks' arm driver.
+    pub arm: ArmConfig,
+    /// The robot block's camera and detector (the `vision` actor's keys). A rendered camera's seed is the
+    /// session's, per block.
+    pub vision: VisionConfig,
 }
 
 impl Default for SessionPlan {
@@ -45,6 +56,38 @@ impl Default for SessionPlan {
             clda: CldaConfig::default(),
             max_epochs: 500,
             robot: RobotTaskConfig::default(),
+            dsp: DspConfig::default(),
+            arm: ArmConfig::default(),
+            vision: VisionConfig::default(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plan_key_that_does_not_exist_is_refused_by_name() {
+        let e = toml::from_str::<SessionPlan>("adaptation_blocks = 2\nevalution_radial_trials = 8")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("evalution_radial_trials"), "{e}");
+        let e =
+            toml::from_str::<SessionPlan>("[vision.detector]\nkind = \"colour_shape\"\nhue = 3")
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("hue"), "{e}");
+    }
+
+    #[test]
+    fn every_block_setting_is_reachable_from_the_plan() {
+        let plan: SessionPlan = toml::from_str(
+            "[dsp]\nline_hz = 50.0\n[arm.envelope]\ndeadman_s = 0.08\n[vision]\nframe_every_ticks = 2",
+        )
+        .unwrap();
+        assert_eq!(plan.dsp.line_hz, 50.0);
+        assert_eq!(plan.vision.frame_every_ticks, 2);
+        assert_eq!(plan.arm.envelope.deadman_s, 0.08);
     }
 }

@@ -1,0 +1,37 @@
+//! The `amplifier` actor kind.
+
+use crate::actor::AmplifierNode;
+use crate::config::{AmplifierConfig, SourceConfig};
+use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW, TASK_STATE};
+use aibmi_runtime::{ActorKind, NodeFactory, Ports};
+
+/// A source of raw EEG: the simulated participant, an EDF/BDF file or an LSL amplifier.
+pub struct AmplifierKind;
+
+impl ActorKind for AmplifierKind {
+    const NAME: &'static str = "amplifier";
+    const SUMMARY: &'static str =
+        "raw EEG from the simulated participant, an EDF/BDF file or an LSL amplifier";
+    type Config = AmplifierConfig;
+
+    fn default_config() -> Option<AmplifierConfig> {
+        None
+    }
+
+    fn ports(config: &AmplifierConfig) -> Ports {
+        // a simulated participant who follows the task watches the screen
+        let watches = matches!(
+            config.source,
+            SourceConfig::Sim {
+                follow_task: true,
+                ..
+            }
+        );
+        let needs: &[_] = if watches { &[TASK_STATE] } else { &[] };
+        Ports::new(needs, &[EEG_RAW, EEG_INFO, EEG_END])
+    }
+
+    fn factory(config: AmplifierConfig) -> NodeFactory {
+        AmplifierNode::factory(config)
+    }
+}

@@ -1,0 +1,27 @@
+//! The `arm` actor kind.
+
+use crate::{ArmConfig, ArmNode};
+use aibmi_proto::keys::{ARM_COMMAND, ARM_STATUS, DSP_END, SIM_WORLD};
+use aibmi_runtime::{ActorKind, NodeFactory, Ports};
+
+/// The arm driver: commands in, the arm's state out, inside the safety envelope whatever it is sent.
+pub struct ArmKind;
+
+impl ActorKind for ArmKind {
+    const NAME: &'static str = "arm";
+    const SUMMARY: &'static str =
+        "the arm driver (simulated or Franka): workspace, speed, height and deadman enforced";
+    type Config = ArmConfig;
+
+    fn default_config() -> Option<ArmConfig> {
+        Some(ArmConfig::default())
+    }
+
+    fn ports(_: &ArmConfig) -> Ports {
+        Ports::new(&[ARM_COMMAND], &[ARM_STATUS, SIM_WORLD]).may_take(&[DSP_END])
+    }
+
+    fn factory(config: ArmConfig) -> NodeFactory {
+        ArmNode::factory(config)
+    }
+}

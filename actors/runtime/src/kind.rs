@@ -1,0 +1,93 @@
+//! Actor kinds: what each kind of actor is called, which topics it takes and publishes, and how its node is
+//! built. Each actor crate declares its kinds here once; the manifest loader, the runtime's subscriptions
+//! and the docs' table of kinds all read the declaration.
+
+use crate::node::{Inputs, NodeFactory, NodeSpec};
+use aibmi_proto::Topic;
+
+/// The topics an actor exchanges with its session, derived from its configuration.
+///
+/// The runtime subscribes to exactly `needs` and `may_take` (or to everything) and refuses a publication on
+/// a topic outside `publishes`, so the declaration cannot drift from what the actor does.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Ports {
+    /// Inputs it cannot work without: a deployment must have an actor that publishes each.
+    pub needs: Vec<Topic>,
+    /// Inputs it takes when some actor publishes them and does without otherwise (end markers, optional
+    /// parameters).
+    pub may_take: Vec<Topic>,
+    /// It listens to every topic of the session (the recorder); `needs` and `may_take` are then empty.
+    pub everything: bool,
+    /// The topics it publishes, and the only ones it may.
+    pub publishes: Vec<Topic>,
+}
+
+impl Ports {
+    /// Ports with the given needed inputs and outputs, and nothing optional.
+    pub fn new(needs: &[Topic], publishes: &[Topic]) -> Ports {
+        Ports {
+            needs: needs.to_vec(),
+            publishes: publishes.to_vec(),
+            ..Ports::default()
+        }
+    }
+
+    /// Adds inputs taken when they are published.
+    pub fn may_take(mut self, topics: &[Topic]) -> Ports {
+        self.may_take.extend_from_slice(topics);
+        self
+    }
+
+    /// Ports of an actor that hears every topic of its session and publishes `publishes`.
+    pub fn everything(publishes: &[Topic]) -> Ports {
+        Ports {
+            everything: true,
+            publishes: publishes.to_vec(),
+            ..Ports::default()
+        }
+    }
+
+    /// What the runtime subscribes to.
+    pub fn inputs(&self) -> Inputs {
+        if self.everything {
+            Inputs::Everything
+        } else {
+            Inputs::Topics(self.needs.iter().chain(&self.may_take).copied().collect())
+        }
+    }
+}
+
+/// A kind of actor, as a manifest names it (`kind = "dsp"`).
+pub trait ActorKind {
+    /// The name manifests use.
+    const NAME: &'static str;
+    /// One line on what it does, for the docs' table of kinds.
+    const SUMMARY: &'static str;
+    /// Its configuration (a manifest's `[actors.NAME.config]` table).
+    type Config: serde::de::DeserializeOwned
+        + serde::Serialize
+        + Clone
+        + std::fmt::Debug
+        + Send
+        + Sync
+        + 'static;
+
+    /// The configuration used when a manifest gives none, or `None` when one must be written.
+    fn default_config() -> Option<Self::Config>;
+
+    /// The topics an actor so configured takes and publishes.
+    fn ports(config: &Self::Config) -> Ports;
+
+    /// Builds its node, on start and on every restart.
+    fn factory(config: Self::Config) -> NodeFactory;
+
+    /// How to run one actor of this kind.
+    fn spec(name: &str, config: Self::Config, fault_at_sample: Option<u64>) -> NodeSpec {
+        NodeSpec {
+            name: name.to_owned(),
+            ports: Self::ports(&config),
+            factory: Self::factory(config),
+            fault_at_sample,
+        }
+    }
+}
