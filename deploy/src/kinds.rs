@@ -37,6 +37,13 @@ macro_rules! kinds {
                 value.with_context(|| format!("a {} configuration as TOML", self.kind()))
             }
 
+            /// Refuses a configuration that restates the tick or the raw rate otherwise than `clock`.
+            pub fn check_clock(&self, clock: &aibmi_proto::Clock) -> Result<(), String> {
+                match self {
+                    $(ActorConfig::$variant(c) => <$kind>::check_clock(c, clock),)*
+                }
+            }
+
             /// The kind's name.
             pub fn kind(&self) -> &'static str {
                 match self {

@@ -49,6 +49,10 @@ pub struct ManifestFile {
     /// Restart policy of the supervisors.
     #[serde(default)]
     pub supervision: RestartPolicy,
+    /// The session clock: the raw sample rate and the closed-loop tick. Every actor setting that restates
+    /// them must agree.
+    #[serde(default)]
+    pub clock: aibmi_proto::Clock,
     /// Actors by name.
     pub actors: BTreeMap<String, ActorEntry>,
     /// Hosts by name (multi-host deployments).
@@ -75,6 +79,7 @@ impl ManifestFile {
             session: session.to_owned(),
             zenoh: ZenohConfig::default(),
             supervision: RestartPolicy::default(),
+            clock: aibmi_proto::Clock::default(),
             actors: entries,
             hosts: BTreeMap::new(),
         })
@@ -110,6 +115,9 @@ impl Manifest {
         let mut actors = BTreeMap::new();
         for (name, entry) in &file.actors {
             let config = ActorConfig::parse(name, &entry.kind, entry.config.clone())?;
+            config
+                .check_clock(&file.clock)
+                .map_err(|e| anyhow::anyhow!("actor {name}: {e}"))?;
             if let Some(host) = &entry.host
                 && !file.hosts.contains_key(host)
             {
@@ -278,6 +286,7 @@ mod tests {
             "amplifier keys in single.toml differ from the defaults:\n{text}"
         );
         assert_eq!(m.file.zenoh, ZenohConfig::default());
+        assert_eq!(m.file.clock, aibmi_proto::Clock::default());
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! Key expressions (the Zenoh topics) and their quality of service are defined in [`keys`], nowhere else.
 #![deny(missing_docs)]
 
+pub mod clock;
 pub mod codec;
 pub mod envelope;
 pub mod keys;
@@ -15,6 +16,7 @@ pub mod messages;
 pub mod montage;
 pub mod schema;
 
+pub use clock::Clock;
 pub use codec::{DecodeError, EncodeError, decode, decode_any, decode_header, encode, stamp};
 pub use envelope::{Envelope, Header, Kind, PROTOCOL_VERSION};
 pub use keys::{Qos, SessionKeys, Topic};

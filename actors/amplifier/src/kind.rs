@@ -2,6 +2,7 @@
 
 use crate::actor::AmplifierNode;
 use crate::config::{AmplifierConfig, SourceConfig};
+use aibmi_proto::Clock;
 use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW, TASK_STATE};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
@@ -29,6 +30,17 @@ impl ActorKind for AmplifierKind {
         );
         let needs: &[_] = if watches { &[TASK_STATE] } else { &[] };
         Ports::new(needs, &[EEG_RAW, EEG_INFO, EEG_END])
+    }
+
+    fn check_clock(config: &AmplifierConfig, clock: &Clock) -> Result<(), String> {
+        // a participant in lock-step with the task streams one tick per chunk; other sources chunk as
+        // their device or file does
+        match config.source {
+            SourceConfig::Sim {
+                follow_task: true, ..
+            } => clock.check_tick_ms("amplifier chunk_ms", config.chunk_ms),
+            _ => Ok(()),
+        }
     }
 
     fn factory(config: AmplifierConfig) -> NodeFactory {

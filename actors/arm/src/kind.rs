@@ -1,6 +1,7 @@
 //! The `arm` actor kind.
 
 use crate::{ArmConfig, ArmNode};
+use aibmi_proto::Clock;
 use aibmi_proto::keys::{ARM_COMMAND, ARM_STATUS, DSP_END, SIM_WORLD};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
@@ -19,6 +20,11 @@ impl ActorKind for ArmKind {
 
     fn ports(_: &ArmConfig) -> Ports {
         Ports::new(&[ARM_COMMAND], &[ARM_STATUS, SIM_WORLD]).may_take(&[DSP_END])
+    }
+
+    fn check_clock(config: &ArmConfig, clock: &Clock) -> Result<(), String> {
+        clock.check_tick_s("arm tick_s", config.tick_s)?;
+        clock.check_raw_rate_hz("arm sample_rate_hz", config.sample_rate_hz)
     }
 
     fn factory(config: ArmConfig) -> NodeFactory {

@@ -2,6 +2,7 @@
 
 use crate::CopilotConfig;
 use crate::actor::CopilotNode;
+use aibmi_proto::Clock;
 use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, TASK_STATE};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
@@ -20,6 +21,10 @@ impl ActorKind for CopilotKind {
     fn ports(_: &CopilotConfig) -> Ports {
         // the task state marks trial starts: without it the policy's memory is never reset
         Ports::new(&[DECODER_OUTPUT], &[COPILOT_OUTPUT]).may_take(&[TASK_STATE, DSP_END])
+    }
+
+    fn check_clock(config: &CopilotConfig, clock: &Clock) -> Result<(), String> {
+        clock.check_tick_s("copilot tick_s", config.tick_s)
     }
 
     fn factory(config: CopilotConfig) -> NodeFactory {

@@ -2,6 +2,7 @@
 
 use crate::DspConfig;
 use crate::actor::DspNode;
+use aibmi_proto::Clock;
 use aibmi_proto::keys::{
     DSP_ARTEFACTS, DSP_END, DSP_GAP, DSP_INFO, DSP_WINDOW, EEG_END, EEG_INFO, EEG_RAW,
 };
@@ -26,6 +27,11 @@ impl ActorKind for DspKind {
             &[DSP_INFO, DSP_WINDOW, DSP_ARTEFACTS, DSP_GAP, DSP_END],
         )
         .may_take(&[EEG_END])
+    }
+
+    fn check_clock(config: &DspConfig, clock: &Clock) -> Result<(), String> {
+        // one window per closed-loop tick
+        clock.check_tick_ms("dsp stride_ms", config.stride_ms)
     }
 
     fn factory(config: DspConfig) -> NodeFactory {

@@ -2,6 +2,7 @@
 
 use crate::actor::RefereeNode;
 use crate::{RefereeConfig, TaskConfig, VelocityFrom};
+use aibmi_proto::Clock;
 use aibmi_proto::keys::{
     ARM_COMMAND, ARM_STATUS, COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, EEG_END, EEG_RAW, TASK_STATE,
     VISION_DETECTIONS,
@@ -39,6 +40,11 @@ impl ActorKind for RefereeKind {
                 Ports::new(&[COPILOT_OUTPUT], &[TASK_STATE]).may_take(&[DSP_END])
             }
         }
+    }
+
+    fn check_clock(config: &RefereeConfig, clock: &Clock) -> Result<(), String> {
+        clock.check_tick_s("referee tick_s", config.tick_s)?;
+        clock.check_raw_rate_hz("referee raw_rate_hz", config.raw_rate_hz)
     }
 
     fn factory(config: RefereeConfig) -> NodeFactory {

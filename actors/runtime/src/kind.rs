@@ -78,6 +78,12 @@ pub trait ActorKind {
     /// The topics an actor so configured takes and publishes.
     fn ports(config: &Self::Config) -> Ports;
 
+    /// Refuses a configuration whose restated tick or raw rate disagrees with the session's clock, naming
+    /// both values. Default: the kind restates neither.
+    fn check_clock(_config: &Self::Config, _clock: &aibmi_proto::Clock) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Builds its node, on start and on every restart.
     fn factory(config: Self::Config) -> NodeFactory;
 

@@ -2,6 +2,7 @@
 
 use crate::source::CameraConfig;
 use crate::{VisionConfig, VisionNode};
+use aibmi_proto::Clock;
 use aibmi_proto::keys::{ARM_STATUS, DSP_END, SIM_WORLD, VISION_DETECTIONS, VISION_FRAME};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
@@ -25,6 +26,10 @@ impl ActorKind for VisionKind {
             CameraConfig::Capture { .. } => &[ARM_STATUS],
         };
         Ports::new(needs, &[VISION_DETECTIONS, VISION_FRAME]).may_take(&[DSP_END])
+    }
+
+    fn check_clock(config: &VisionConfig, clock: &Clock) -> Result<(), String> {
+        clock.check_tick_samples("vision tick_samples", config.tick_samples)
     }
 
     fn factory(config: VisionConfig) -> NodeFactory {

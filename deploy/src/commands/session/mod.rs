@@ -138,14 +138,10 @@ impl SessionArgs {
         if let Some(n) = self.robot_sets {
             plan.robot.sets = n;
         }
-        // the tick is restated by the referee, copilot, arm and vision at their 50 ms defaults
-        let tick_ms = aibmi_referee::RefereeConfig::default().tick_s * 1000.0;
-        if plan.dsp.stride_ms != tick_ms {
-            anyhow::bail!(
-                "the plan's dsp.stride_ms ({} ms) must be the closed-loop tick ({tick_ms} ms): one window per tick",
-                plan.dsp.stride_ms
-            );
-        }
+        // refused here, before the day starts, rather than by the first closed-loop block's manifest
+        aibmi_proto::Clock::default()
+            .check_tick_ms("the plan's dsp.stride_ms", plan.dsp.stride_ms)
+            .map_err(anyhow::Error::msg)?;
         plan.robot.copilot = match self.copilot {
             CopilotArg::None => aibmi_referee::robot::Assist::None,
             CopilotArg::Vision => aibmi_referee::robot::Assist::Vision,
