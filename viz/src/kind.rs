@@ -16,10 +16,6 @@ impl ActorKind for VizKind {
         "the live view in rerun: EEG, cursor, decoded velocities, the arm, blocks and camera";
     type Config = VizConfig;
 
-    fn default_config() -> Option<VizConfig> {
-        None
-    }
-
     fn ports(_: &VizConfig) -> Ports {
         Ports::new(&[], &[]).may_take(&[
             EEG_INFO,

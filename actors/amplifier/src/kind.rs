@@ -15,10 +15,6 @@ impl ActorKind for AmplifierKind {
         "raw EEG from the simulated participant, an EDF/BDF file or an LSL amplifier";
     type Config = AmplifierConfig;
 
-    fn default_config() -> Option<AmplifierConfig> {
-        None
-    }
-
     fn ports(config: &AmplifierConfig) -> Ports {
         // a simulated participant who follows the task watches the screen
         let watches = matches!(

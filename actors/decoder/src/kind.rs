@@ -14,10 +14,6 @@ impl ActorKind for DecoderKind {
         "EEGNet (ONNX) and the Kalman filter: windows in, decoded velocity out";
     type Config = DecoderConfig;
 
-    fn default_config() -> Option<DecoderConfig> {
-        None
-    }
-
     fn ports(_: &DecoderConfig) -> Ports {
         // without a trainer it keeps its parameters; without a referee it decodes open loop
         Ports::new(&[DSP_INFO, DSP_WINDOW], &[DECODER_OUTPUT]).may_take(&[
@@ -40,10 +36,6 @@ impl ActorKind for CldaKind {
     const SUMMARY: &'static str =
         "closed-loop decoder adaptation: new Kalman parameters at trial boundaries";
     type Config = TrainerConfig;
-
-    fn default_config() -> Option<TrainerConfig> {
-        None
-    }
 
     fn ports(_: &TrainerConfig) -> Ports {
         Ports::new(&[DECODER_OUTPUT, TASK_STATE], &[CLDA_PARAMS]).may_take(&[DSP_END])

@@ -13,10 +13,6 @@ impl ActorKind for RecorderKind {
         "every message of the session into an MCAP file, flushed as it goes";
     type Config = RecorderConfig;
 
-    fn default_config() -> Option<RecorderConfig> {
-        None
-    }
-
     fn ports(_: &RecorderConfig) -> Ports {
         Ports::everything(&[])
     }

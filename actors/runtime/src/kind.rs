@@ -72,8 +72,11 @@ pub trait ActorKind {
         + Sync
         + 'static;
 
-    /// The configuration used when a manifest gives none, or `None` when one must be written.
-    fn default_config() -> Option<Self::Config>;
+    /// The configuration used when a manifest gives none, or `None` (the default) when one must be
+    /// written.
+    fn default_config() -> Option<Self::Config> {
+        None
+    }
 
     /// The topics an actor so configured takes and publishes.
     fn ports(config: &Self::Config) -> Ports;
