@@ -1,8 +1,6 @@
 //! `aibmi`: parses the command line, loads the manifest, starts the runtime. Nothing more.
 
 mod commands;
-mod kinds;
-mod manifest;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -344,6 +342,17 @@ enum LslCommand {
     },
 }
 
+/// `aibmi kinds`: the table of actor kinds, or the kinds as JSON.
+fn print_kinds(json: bool) -> anyhow::Result<()> {
+    if json {
+        let text = serde_json::to_string_pretty(&aibmi_study::kinds::json())?;
+        println!("{text}");
+    } else {
+        print!("{}", aibmi_study::kinds::markdown_table());
+    }
+    Ok(())
+}
+
 #[tokio::main(flavor = "multi_thread", worker_threads = 4)]
 async fn main() -> std::process::ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
@@ -360,7 +369,7 @@ async fn main() -> std::process::ExitCode {
             out,
             duration_s,
         } => commands::run::run(&manifest, None, &out, duration_s).await,
-        Command::Kinds { json } => kinds::print(json),
+        Command::Kinds { json } => print_kinds(json),
         Command::Node {
             manifest,
             host,

@@ -5,8 +5,8 @@
 
 use std::path::Path;
 
+use crate::error::{LearnError, Within};
 use aibmi_proto::{AnyMessage, DecoderOutput, EegWindow, TaskState};
-use anyhow::Context;
 
 use crate::baseline::lda::ShrinkageLda;
 
@@ -42,7 +42,7 @@ pub fn target_ticks(
     path: &Path,
     recording: usize,
     dsp: &aibmi_dsp::DspConfig,
-) -> anyhow::Result<Vec<TargetTick>> {
+) -> Result<Vec<TargetTick>, LearnError> {
     let mut windows: std::collections::HashMap<u64, EegWindow> = Default::default();
     let mut outputs: Vec<DecoderOutput> = Vec::new();
     let mut states: Vec<TaskState> = Vec::new();
@@ -60,9 +60,10 @@ pub fn target_ticks(
         AnyMessage::RawChunk(c) => chunks.push(c),
         _ => {}
     })
-    .with_context(|| format!("reading {}", path.display()))?;
+    .within(|| format!("reading {}", path.display()))?;
     if windows.is_empty() {
-        let info = info.with_context(|| format!("{}: no stream info", path.display()))?;
+        let info =
+            info.ok_or_else(|| LearnError::Data(format!("{}: no stream info", path.display())))?;
         let mut chain = aibmi_dsp::Chain::new(dsp, &info.channels, info.rate_hz, true)?;
         chunks.sort_by_key(|c| c.first_sample);
         for c in &chunks {
@@ -80,7 +81,7 @@ pub fn target_ticks(
             continue;
         };
         let (Some(target), Some(window)) = (
-            screen.target.and_then(target_index),
+            screen.target.map(<[f64; 2]>::from).and_then(target_index),
             windows.remove(&o.end_sample),
         ) else {
             continue;

@@ -8,7 +8,10 @@ pub mod copilot;
 pub mod dataset;
 pub mod decodability;
 pub mod eegnet;
+pub mod error;
 pub mod evaluate;
 pub mod metrics;
 pub mod onnx_writer;
 pub mod train_decoder;
+
+pub use error::{LearnError, Within};

@@ -10,7 +10,8 @@ use aibmi_decoder::params::KfParams;
 use aibmi_decoder::state::{Action, CONSTANT, STATE_DIM};
 use aibmi_decoder::stats::SufficientStats;
 use aibmi_dsp::DspConfig;
-use anyhow::Context;
+use aibmi_proto::FileError;
+use aibmi_proto::files::write;
 use nalgebra::DVector;
 use serde::Serialize;
 
@@ -18,6 +19,7 @@ use crate::baseline::{CspLda, baseline_windows};
 use crate::dataset::{LabelMap, LabelledRaw, WindowSet, WindowSpec, extract, raw::load};
 use crate::eegnet::EegNetConfig;
 use crate::eegnet::train::{EpochLog, TrainConfig, TrainReport, train_folds};
+use crate::error::{LearnError, Within};
 use crate::evaluate::{Evaluation, evaluate};
 
 /// The same model in the textbook layer order (for other tools; the decoder serves `model.onnx`).
@@ -137,7 +139,7 @@ pub fn class_names() -> Vec<String> {
         .collect()
 }
 
-fn load_all(specs: &[String], labels: &LabelMap) -> anyhow::Result<Vec<LabelledRaw>> {
+fn load_all(specs: &[String], labels: &LabelMap) -> Result<Vec<LabelledRaw>, LearnError> {
     specs.iter().map(|s| load(s, labels)).collect()
 }
 
@@ -145,16 +147,16 @@ fn windows_of(
     raws: &[LabelledRaw],
     dsp: &DspConfig,
     spec: &WindowSpec,
-) -> anyhow::Result<WindowSet> {
+) -> Result<WindowSet, LearnError> {
     let mut set = WindowSet::default();
     for raw in raws {
-        set.append(extract(raw, dsp, spec).with_context(|| format!("windows of {}", raw.name))?)?;
+        set.append(extract(raw, dsp, spec).within(|| format!("windows of {}", raw.name))?)?;
     }
     Ok(set)
 }
 
 /// Runs the served model (tract) over a window set: (logits, hidden), k and h per window.
-pub fn run_model(model: &Path, set: &WindowSet) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
+pub fn run_model(model: &Path, set: &WindowSet) -> Result<(Vec<f32>, Vec<f32>), LearnError> {
     let mut runner = EegNetRunner::load(model, 64, set.channels.len(), set.samples)?;
     let out = runner.run_all(&set.data)?;
     Ok((
@@ -178,17 +180,20 @@ pub fn seed_kf(set: &WindowSet, hidden: &[f32], kf: &KfConfig, w: f64) -> KfPara
     KfParams::seed(stats, kf, w)
 }
 
-fn to_table<T: Serialize>(v: &T) -> anyhow::Result<toml::Table> {
-    Ok(toml::Table::try_from(v)?)
+fn to_table<T: Serialize>(v: &T) -> Result<toml::Table, LearnError> {
+    toml::Table::try_from(v).map_err(|e| LearnError::Config(format!("a setting as TOML: {e}")))
 }
 
 /// Trains, writes the decoder directory and evaluates.
-pub fn train_decoder(opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
+pub fn train_decoder(opts: &TrainOptions) -> Result<TrainSummary, LearnError> {
     let classes = class_names();
     let raws = load_all(&opts.data, &opts.labels)?;
     let set = windows_of(&raws, &opts.dsp, &opts.window)?;
     if set.is_empty() {
-        anyhow::bail!("no training windows in {:?}", opts.data);
+        return Err(LearnError::Data(format!(
+            "no training windows in {:?}",
+            opts.data
+        )));
     }
     eprintln!(
         "training data: {} windows of {} channels x {} samples from {} trials in {} source(s) ({} skipped: bad channels or settling)",
@@ -207,13 +212,11 @@ pub fn train_decoder(opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
     };
     let report: TrainReport = train_folds(&set, &net, &opts.train, opts.progress)?;
     let chosen = &report.folds[report.chosen];
-    std::fs::create_dir_all(&opts.out)
-        .with_context(|| format!("creating {}", opts.out.display()))?;
+    std::fs::create_dir_all(&opts.out).map_err(|e| FileError::new(&opts.out, &e))?;
     let model_path = opts.out.join(MODEL_FILE);
-    std::fs::write(&model_path, chosen.weights.to_onnx())
-        .with_context(|| format!("writing {}", model_path.display()))?;
-    std::fs::write(
-        opts.out.join(STANDARD_MODEL_FILE),
+    write(&model_path, chosen.weights.to_onnx())?;
+    write(
+        &opts.out.join(STANDARD_MODEL_FILE),
         chosen.weights.to_onnx_standard(),
     )?;
     let (_, hidden) = run_model(&model_path, &set)?;
@@ -265,8 +268,10 @@ pub fn train_decoder(opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
         baseline_holdout: holdout.and_then(|h| h.1),
     };
     let mut training = toml::Table::new();
-    training.insert("data".into(), toml::Value::try_from(&opts.data)?);
-    training.insert("holdout".into(), toml::Value::try_from(&opts.holdout)?);
+    let paths =
+        |v: &[String]| toml::Value::Array(v.iter().cloned().map(toml::Value::String).collect());
+    training.insert("data".into(), paths(&opts.data));
+    training.insert("holdout".into(), paths(&opts.holdout));
     training.insert("windows".into(), toml::Value::Integer(set.len() as i64));
     training.insert("trials".into(), toml::Value::Integer(set.n_trials() as i64));
     training.insert(
@@ -311,10 +316,9 @@ pub fn train_decoder(opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
         params,
     };
     dir.save_to(&opts.out)?;
-    std::fs::write(
-        opts.out.join("training.json"),
-        serde_json::to_string_pretty(&summary)?,
-    )?;
+    let summary_json = serde_json::to_string_pretty(&summary)
+        .map_err(|e| LearnError::Model(format!("the training summary as JSON: {e}")))?;
+    write(&opts.out.join("training.json"), summary_json)?;
     for f in &report.folds {
         let csv: String = f
             .confusion
@@ -328,8 +332,8 @@ pub fn train_decoder(opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
                     + "\n"
             })
             .collect();
-        std::fs::write(
-            opts.out.join(format!("confusion_fold{}.csv", f.fold + 1)),
+        write(
+            &opts.out.join(format!("confusion_fold{}.csv", f.fold + 1)),
             format!("{}\n{csv}", classes.join(",")),
         )?;
     }

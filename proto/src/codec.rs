@@ -51,7 +51,7 @@ pub enum DecodeError {
     Trailing(usize),
     /// The body decoded but breaks the message's invariants.
     #[error("invalid message: {0}")]
-    Invalid(String),
+    Invalid(crate::InvalidMessage),
 }
 
 impl DecodeError {

@@ -235,6 +235,11 @@ pub fn topic_by_suffix(suffix: &str) -> Option<Topic> {
     })
 }
 
+/// A session name that cannot be one chunk of a key expression.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("session name {0:?} is not a single key chunk (no /, *, $, ?, # or blanks)")]
+pub struct BadSessionName(pub String);
+
 /// Key expressions of one session (`aibmi/<session>/...`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SessionKeys {
@@ -243,12 +248,10 @@ pub struct SessionKeys {
 
 impl SessionKeys {
     /// Keys for the named session. The name must be a single key chunk: no `/`, `*`, `$`, `?`, `#` or blanks.
-    pub fn new(session: &str) -> Result<SessionKeys, String> {
+    pub fn new(session: &str) -> Result<SessionKeys, BadSessionName> {
         let bad = |c: char| "/*$?#".contains(c) || c.is_whitespace();
         if session.is_empty() || session.chars().any(bad) {
-            return Err(format!(
-                "session name {session:?} is not a single key chunk"
-            ));
+            return Err(BadSessionName(session.to_owned()));
         }
         Ok(SessionKeys {
             session: session.to_owned(),

@@ -11,15 +11,19 @@
 pub mod clock;
 pub mod codec;
 pub mod envelope;
+pub mod files;
+pub mod frames;
 pub mod keys;
 pub mod messages;
 pub mod montage;
 pub mod schema;
 
-pub use clock::Clock;
+pub use clock::{Clock, ClockMismatch};
 pub use codec::{DecodeError, EncodeError, decode, decode_any, decode_header, encode, stamp};
 pub use envelope::{Envelope, Header, Kind, PROTOCOL_VERSION};
-pub use keys::{Qos, SessionKeys, Topic};
+pub use files::{FileError, io_in_words};
+pub use frames::{Pixels, Screen, Table};
+pub use keys::{BadSessionName, Qos, SessionKeys, Topic};
 pub use messages::*;
 
 /// A message type that can travel on the wire: its kind tag and its structural checks.
@@ -29,7 +33,18 @@ pub trait Message: serde::Serialize + serde::de::DeserializeOwned + Send + 'stat
 
     /// Checks the invariants a well-formed message of this type holds (array lengths agree with the
     /// declared shape, indices are in range). Called by [`decode`]; a failure is a rejection, not a panic.
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         Ok(())
+    }
+}
+
+/// Why a decoded message breaks its type's invariants, in words.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidMessage(pub String);
+
+impl From<&str> for InvalidMessage {
+    fn from(reason: &str) -> Self {
+        InvalidMessage(reason.to_owned())
     }
 }

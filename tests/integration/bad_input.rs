@@ -5,7 +5,7 @@ use crate::support::inspect;
 use aibmi_amplifier::{AmplifierConfig, AmplifierKind, SourceConfig, Speed};
 use aibmi_dsp::{DspConfig, DspKind};
 use aibmi_proto::keys::ALL_TOPICS;
-use aibmi_proto::{EndOfStream, Header, Kind, PROTOCOL_VERSION, SessionKeys, encode};
+use aibmi_proto::{Clock, EndOfStream, Header, Kind, PROTOCOL_VERSION, SessionKeys, encode};
 use aibmi_recorder::{RecorderConfig, RecorderKind};
 use aibmi_runtime::{
     ActorKind, RestartPolicy, ZenohConfig, open_session, publish_raw, run_nodes, wait_until_alive,
@@ -62,7 +62,7 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
             follow_task: false,
             block: 0,
         },
-        chunk_ms: 50.0,
+        chunk_ms: None,
         speed: Speed::Fast,
         wait_for: vec!["dsp".into(), "recorder".into(), "tester".into()],
     };
@@ -74,9 +74,16 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
     ];
     let run = {
         let (session, keys) = (session.clone(), keys.clone());
-        tokio::spawn(
-            async move { run_nodes(&session, &keys, specs, RestartPolicy::default()).await },
-        )
+        tokio::spawn(async move {
+            run_nodes(
+                &session,
+                &keys,
+                Clock::default(),
+                specs,
+                RestartPolicy::default(),
+            )
+            .await
+        })
     };
     wait_until_alive(
         &session,

@@ -39,8 +39,8 @@ impl Script {
             logits: vec![0.0; 4],
             hidden: vec![0.0; 16],
             state: [0.0; 7],
-            cursor: self.cursor,
-            velocity: velocity(self.k),
+            cursor: self.cursor.into(),
+            velocity: velocity(self.k).into(),
             params_version: 0,
             bad_channels: vec![],
             latency_ns: 0,
@@ -83,8 +83,8 @@ impl Node for Script {
             end_sample: c.end_sample,
             task: aibmi_proto::task_kind::CENTER_OUT,
             trial: ((self.k - 1) / TRIAL) as u32,
-            cursor: self.cursor,
-            target: Some([0.7, 0.0]),
+            cursor: self.cursor.into(),
+            target: Some([0.7, 0.0].into()),
             target_diameter: 0.2,
             avoid: Vec::new(),
             prompted: None,
@@ -139,7 +139,7 @@ fn check(config: &CopilotConfig, log: &[(DecoderOutput, CopilotOutput)]) {
         TICKS,
         "one copilot output per decoder output"
     );
-    let mut assist = config.build().unwrap();
+    let mut assist = config.build(&aibmi_proto::Clock::default()).unwrap();
     for (k, (d, c)) in log.iter().enumerate() {
         let starts = (k as u64).is_multiple_of(TRIAL);
         assert_eq!(c.reset, starts, "tick {}: reset flag", k + 1);
@@ -148,8 +148,8 @@ fn check(config: &CopilotConfig, log: &[(DecoderOutput, CopilotOutput)]) {
         }
         let want = assist
             .step(Observation {
-                cursor: d.cursor,
-                decoded: d.velocity,
+                cursor: *d.cursor,
+                decoded: *d.velocity,
             })
             .unwrap();
         assert_eq!(c.velocity, want.velocity, "tick {}", k + 1);

@@ -113,8 +113,8 @@ impl Node for ScriptedTask {
                     end_sample: o.end_sample,
                     task: aibmi_proto::task_kind::CENTER_OUT,
                     trial: (self.k / TRIAL) as u32,
-                    cursor: if trial_end { [0.0, 0.0] } else { c },
-                    target: Some([0.5, 0.35]),
+                    cursor: (if trial_end { [0.0, 0.0] } else { c }).into(),
+                    target: Some([0.5, 0.35].into()),
                     target_diameter: 0.6,
                     avoid: Vec::new(),
                     prompted: None,
@@ -224,7 +224,7 @@ fn decoder_and_trainer_resume_with_the_newest_parameters_after_a_restart() {
     assert_eq!(first.params_version, 3);
     let v3 = from_message(&log.params[2]).unwrap();
     let mut kf = KalmanFilter::new(&v3, &dir.manifest.kf).unwrap();
-    kf.set_position(first.cursor);
+    kf.set_position(*first.cursor);
     let y = DVector::from_iterator(
         first.hidden.len(),
         first.hidden.iter().map(|v| f64::from(*v)),

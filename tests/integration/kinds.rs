@@ -14,7 +14,7 @@ use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_decoder::{CldaKind, DecoderKind};
 use aibmi_dsp::{DspConfig, DspKind};
 use aibmi_proto::keys::{ALL_TOPICS, CONTROL_FAULT, CONTROL_STOP};
-use aibmi_proto::{SessionKeys, Topic};
+use aibmi_proto::{Clock, SessionKeys, Topic};
 use aibmi_recorder::{RecorderConfig, RecorderKind};
 use aibmi_referee::robot::RobotTaskConfig;
 use aibmi_referee::{
@@ -41,10 +41,16 @@ fn subscriptions_of(session_name: &str, spec: NodeSpec) -> BTreeSet<&'static str
     let taken = rt.block_on(async {
         let session = open_session(&ZenohConfig::default()).await.unwrap();
         let (s, k) = (session.clone(), keys.clone());
-        let _run =
-            tokio::spawn(
-                async move { run_nodes(&s, &k, vec![spec], RestartPolicy::default()).await },
-            );
+        let _run = tokio::spawn(async move {
+            run_nodes(
+                &s,
+                &k,
+                Clock::default(),
+                vec![spec],
+                RestartPolicy::default(),
+            )
+            .await
+        });
         wait_until_alive(
             &session,
             &keys,
@@ -72,7 +78,7 @@ fn expected(inputs: Inputs) -> BTreeSet<&'static str> {
     topics.iter().map(|t| t.suffix).collect()
 }
 
-fn check<K: ActorKind>(case: &str, config: K::Config) -> &'static str {
+fn check<K: ActorKind + 'static>(case: &str, config: K::Config) -> &'static str {
     let declared = K::ports(&config);
     let got = subscriptions_of(&format!("kinds-{case}"), K::spec(K::NAME, config, None));
     assert_eq!(
@@ -99,7 +105,7 @@ fn every_kind_subscribes_to_exactly_what_its_registration_declares() {
             follow_task,
             block: 0,
         },
-        chunk_ms: 50.0,
+        chunk_ms: None,
         speed: Speed::Realtime,
         wait_for: Vec::new(),
     };

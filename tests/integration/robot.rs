@@ -7,7 +7,7 @@ use aibmi_arm::layout::Layout;
 use aibmi_arm::sim::{SimConfig, SimPanda};
 use aibmi_arm::{ArmDriver, EnvelopeConfig, Polygon};
 use aibmi_proto::{ArmAction, Detections, TaskState};
-use aibmi_referee::robot::{Assist, RobotKind, RobotTask, RobotTaskConfig, RobotTrial};
+use aibmi_referee::robot::{RobotCopilot, RobotKind, RobotTask, RobotTaskConfig, RobotTrial};
 use aibmi_vision::actor::{boxes, scene_of, tracked};
 use aibmi_vision::{
     CalibrationConfig, CameraModel, ColourShapeConfig, ColourShapeDetector, Detector, Hand,
@@ -57,9 +57,9 @@ pub fn run_block_with(
     let mut state = task.initial(950);
     for k in 1..60_000u64 {
         let end = 950 + 50 * k;
-        let cmd = task.command(end, pilot(&state, k));
+        let cmd = task.command(end, pilot(&state, k).into());
         if let ArmAction::Reset { crosses: c, .. } = &cmd.action {
-            crosses = c.clone();
+            crosses = c.iter().map(|&c| c.into()).collect();
         }
         let status = apply(&mut arm, &cmd, end as f64 / 1000.0, 0.05).unwrap();
         let w = world(arm.backend(), &crosses, end);
@@ -104,14 +104,14 @@ fn a_steady_participant_completes_paired_trials_with_the_copilot_and_by_hover() 
             t.trial, t.copilot, t.prompts, t.success, t.duration_s, t.counts
         );
     }
-    let ok = |a: Assist| {
+    let ok = |a: RobotCopilot| {
         trials
             .iter()
             .filter(|t| t.copilot == a.name() && t.success)
             .count()
     };
-    assert_eq!(ok(Assist::Vision), 4);
-    assert_eq!(ok(Assist::None), 4);
+    assert_eq!(ok(RobotCopilot::Vision), 4);
+    assert_eq!(ok(RobotCopilot::None), 4);
     for t in &trials {
         assert_eq!(
             (t.counts.correct_picks, t.counts.correct_places),
@@ -167,43 +167,43 @@ fn a_noisy_participant_ends_every_paired_trial() {
         assert!(t.moving_s <= 2.0 * cfg.budget_s + 0.1, "{t:?}");
         assert_eq!(t.ended, if t.success { "placed" } else { "budget" });
     }
-    let ok = |a: Assist| {
+    let ok = |a: RobotCopilot| {
         trials
             .iter()
             .filter(|t| t.copilot == a.name() && t.success)
             .count()
     };
     assert_eq!(
-        ok(Assist::Vision),
+        ok(RobotCopilot::Vision),
         4,
         "the copilot forgives a wandering hand"
     );
     // hovering still is hard with it: stray picks and drops, and slower trials
-    let errors = |a: Assist| -> u32 {
+    let errors = |a: RobotCopilot| -> u32 {
         trials
             .iter()
             .filter(|t| t.copilot == a.name())
             .map(|t| t.counts.error_picks + t.counts.error_places)
             .sum()
     };
-    let time = |a: Assist| -> f64 {
+    let time = |a: RobotCopilot| -> f64 {
         trials
             .iter()
             .filter(|t| t.copilot == a.name())
             .map(|t| t.duration_s)
             .sum()
     };
-    assert_eq!(errors(Assist::Vision), 0);
+    assert_eq!(errors(RobotCopilot::Vision), 0);
     assert!(
-        errors(Assist::None) >= 4,
+        errors(RobotCopilot::None) >= 4,
         "{} hover errors",
-        errors(Assist::None)
+        errors(RobotCopilot::None)
     );
     assert!(
-        time(Assist::None) > 1.5 * time(Assist::Vision),
+        time(RobotCopilot::None) > 1.5 * time(RobotCopilot::Vision),
         "hover {:.1} s vs vision {:.1} s",
-        time(Assist::None),
-        time(Assist::Vision)
+        time(RobotCopilot::None),
+        time(RobotCopilot::Vision)
     );
 }
 
@@ -218,7 +218,7 @@ fn revisit_the_placed_cube(hold_ticks: u32) -> RobotTrial {
     let (mut prev, mut changes) = (None::<[f64; 2]>, 0);
     let (mut placed_at, mut away, mut held) = (None::<[f64; 2]>, false, 0);
     let mut pilot = |s: &TaskState, _k: u64| {
-        let Some(t) = s.target else {
+        let Some(t) = s.target.map(<[f64; 2]>::from) else {
             return [0.0, 0.0];
         };
         if prev.is_some_and(|p| dist(p, t) > 0.1) {
@@ -231,16 +231,16 @@ fn revisit_the_placed_cube(hold_ticks: u32) -> RobotTrial {
         prev = Some(t);
         match placed_at {
             Some(p) if held < hold_ticks => {
-                away |= dist(s.cursor, p) > 0.25;
+                away |= dist(*s.cursor, p) > 0.25;
                 if !away {
                     return steer(s, 0.3);
                 }
-                if dist(s.cursor, p) < 0.05 {
+                if dist(*s.cursor, p) < 0.05 {
                     held += 1;
                 }
                 steer(
                     &TaskState {
-                        target: Some(p),
+                        target: Some(p.into()),
                         ..s.clone()
                     },
                     0.3,
@@ -273,8 +273,9 @@ fn steer_clear(s: &TaskState, speed: f64, clearance: f64) -> [f64; 2] {
         return [0.0, 0.0];
     };
     let r = s.target_diameter / 2.0;
-    let aim = aibmi_amplifier::sim::steer::aim(s.cursor, t, &s.avoid, clearance * r);
-    if aim == t {
+    let avoid: Vec<[f64; 2]> = s.avoid.iter().map(|&a| a.into()).collect();
+    let aim = aibmi_amplifier::sim::steer::aim(*s.cursor, *t, &avoid, clearance * r);
+    if aim == *t {
         return steer(s, speed);
     }
     let d = [aim[0] - s.cursor[0], aim[1] - s.cursor[1]];

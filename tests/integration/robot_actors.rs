@@ -50,7 +50,7 @@ impl Node for Pilot {
             hidden: vec![0.0; 16],
             state: [0.0; 7],
             cursor: s.cursor,
-            velocity: steer(s, 0.3),
+            velocity: steer(s, 0.3).into(),
             params_version: 0,
             bad_channels: vec![],
             latency_ns: 0,

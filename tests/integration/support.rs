@@ -122,7 +122,14 @@ pub fn run_in_process(
         .block_on(async {
             let session = open_session(&ZenohConfig::default()).await.unwrap();
             let run = tokio::spawn(async move {
-                run_nodes(&session, &keys, specs, RestartPolicy::default()).await
+                run_nodes(
+                    &session,
+                    &keys,
+                    aibmi_proto::Clock::default(),
+                    specs,
+                    RestartPolicy::default(),
+                )
+                .await
             });
             tokio::time::timeout(timeout, run).await
         })

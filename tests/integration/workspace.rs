@@ -38,6 +38,22 @@ fn only_the_runtime_depends_on_zenoh_and_ractor() {
 }
 
 #[test]
+fn only_the_binary_uses_anyhow() {
+    for (dir, manifest) in members() {
+        let deps = manifest
+            .get("dependencies")
+            .and_then(|d| d.as_table())
+            .cloned()
+            .unwrap_or_default();
+        assert_eq!(
+            deps.contains_key("anyhow"),
+            dir == "deploy",
+            "{dir} and anyhow"
+        );
+    }
+}
+
+#[test]
 fn packages_are_named_after_their_folder() {
     for (dir, manifest) in members() {
         let name = manifest["package"]["name"].as_str().unwrap().to_string();

@@ -34,7 +34,7 @@ pub use actor::VizNode;
 pub use config::VizConfig;
 pub use kind::VizKind;
 pub use logger::VizLogger;
-pub use target::RerunTarget;
+pub use target::{RerunTarget, VizError};
 
 /// rerun's application id for every AI-BMI recording.
 pub const APP_ID: &str = "aibmi";

@@ -64,7 +64,7 @@ impl RobotFeed {
             let obj = SceneObject {
                 label: name(o.class, o.colour),
                 colour: rgb(o.colour),
-                position: o.position,
+                position: *o.position,
                 size_m: if o.class == 0 { CUBE_M } else { CROSS_M },
             };
             if o.class == 0 {
@@ -90,8 +90,8 @@ impl RobotFeed {
             .map(|b| Detection2D {
                 label: name(b.class, b.colour),
                 colour: rgb(b.colour),
-                centre_px: b.centre,
-                size_px: b.size,
+                centre_px: *b.centre,
+                size_px: *b.size,
             })
             .collect();
         Some(self.scaled())

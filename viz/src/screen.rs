@@ -45,6 +45,8 @@ fn task_name(task: u8) -> &'static str {
         task_kind::OPEN_LOOP => "open loop",
         task_kind::DECORRELATED => "decorrelated",
         task_kind::CENTER_OUT => "center-out",
+        task_kind::ROBOT_PAIRED => "robot, paired pick-and-place",
+        task_kind::ROBOT_SEQUENCE => "robot, sequence pick-and-place",
         _ => "unknown task",
     }
 }
@@ -141,14 +143,15 @@ impl ScreenTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use aibmi_proto::Screen;
 
     fn state(end: u64, trial: u32, cursor: [f64; 2], target: Option<[f64; 2]>) -> TaskState {
         TaskState {
             end_sample: end,
             task: task_kind::CENTER_OUT,
             trial,
-            cursor,
-            target,
+            cursor: cursor.into(),
+            target: target.map(Screen),
             target_diameter: 0.6,
             avoid: Vec::new(),
             prompted: None,

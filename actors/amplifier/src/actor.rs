@@ -6,10 +6,10 @@ use crate::edf::EdfSource;
 use crate::lsl::LslSource;
 use crate::sim::Profile;
 use crate::sim_source::SimSource;
-use crate::source::{ReadOutcome, Source};
+use crate::source::{ReadOutcome, Source, SourceError};
 use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW};
 use aibmi_proto::{AnyMessage, EndOfStream, RawChunk};
-use aibmi_runtime::{Checkpoint, Flow, Node, NodeContext, NodeError, Outbox, Received};
+use aibmi_runtime::{BuildError, Checkpoint, Flow, Node, NodeContext, NodeError, Outbox, Received};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 const LIVE_POLL: Duration = Duration::from_millis(2);
 
 /// Builds the configured source.
-pub fn open_source(config: &SourceConfig) -> Result<Box<dyn Source>, String> {
+pub fn open_source(config: &SourceConfig) -> Result<Box<dyn Source>, SourceError> {
     Ok(match config {
         SourceConfig::Sim {
             profile,
@@ -36,15 +36,16 @@ pub fn open_source(config: &SourceConfig) -> Result<Box<dyn Source>, String> {
             };
             Box::new(source.with_block(*block))
         }
-        SourceConfig::Edf { path } => Box::new(EdfSource::open(path).map_err(|e| e.to_string())?),
+        SourceConfig::Edf { path } => Box::new(EdfSource::open(path)?),
         SourceConfig::Lsl {
             name,
             library,
             resolve_timeout_s,
-        } => Box::new(
-            LslSource::open(name, library.as_deref(), *resolve_timeout_s)
-                .map_err(|e| e.to_string())?,
-        ),
+        } => Box::new(LslSource::open(
+            name,
+            library.as_deref(),
+            *resolve_timeout_s,
+        )?),
     })
 }
 
@@ -69,10 +70,11 @@ impl AmplifierNode {
         ctx: &NodeContext,
         config: AmplifierConfig,
         resume_at: Option<u64>,
-    ) -> Result<AmplifierNode, String> {
+    ) -> Result<AmplifierNode, SourceError> {
         let mut source = open_source(&config.source)?;
         let rate = source.info().rate_hz;
-        let chunk_frames = ((config.chunk_ms * rate / 1000.0).round() as usize).max(1);
+        let chunk_ms = config.chunk_ms.unwrap_or_else(|| ctx.clock.tick_ms());
+        let chunk_frames = ((chunk_ms * rate / 1000.0).round() as usize).max(1);
         let mut next_sample = 0;
         if let Some(at) = resume_at {
             if source.is_live() {
@@ -83,7 +85,7 @@ impl AmplifierNode {
             while next_sample < at {
                 scratch.clear();
                 let want = ((at - next_sample) as usize).min(chunk_frames * 20);
-                match source.read(want, &mut scratch).map_err(|e| e.to_string())? {
+                match source.read(want, &mut scratch)? {
                     ReadOutcome::Frames(n) => next_sample += n as u64,
                     ReadOutcome::Pending | ReadOutcome::End => break,
                 }
@@ -106,7 +108,9 @@ impl AmplifierNode {
     pub fn factory(config: AmplifierConfig) -> aibmi_runtime::NodeFactory {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
             let resume = cp.and_then(|c| c.downcast_ref::<u64>().copied());
-            Ok(Box::new(AmplifierNode::new(ctx, config.clone(), resume)?) as Box<dyn Node>)
+            let node = AmplifierNode::new(ctx, config.clone(), resume)
+                .map_err(|e| BuildError(e.to_string()))?;
+            Ok(Box::new(node) as Box<dyn Node>)
         })
     }
 }

@@ -83,9 +83,10 @@ fn default_resolve() -> f64 {
 pub struct AmplifierConfig {
     /// The source.
     pub source: SourceConfig,
-    /// Samples per published chunk, in ms of signal (default 50: one closed-loop tick).
-    #[serde(default = "default_chunk")]
-    pub chunk_ms: f64,
+    /// Samples per published chunk, in ms of signal (default: one tick of the session clock). A simulated
+    /// participant in lock-step with the task must chunk by the tick; a value that differs is refused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chunk_ms: Option<f64>,
     /// Streaming speed for replayable sources (default fast).
     #[serde(default = "default_speed")]
     pub speed: Speed,
@@ -95,9 +96,6 @@ pub struct AmplifierConfig {
     pub wait_for: Vec<String>,
 }
 
-fn default_chunk() -> f64 {
-    50.0
-}
 fn default_speed() -> Speed {
     Speed::Fast
 }

@@ -66,13 +66,10 @@ fn in_words(e: &EDFError) -> String {
     use std::io::ErrorKind;
     match e {
         EDFError::FileReadError(io) | EDFError::FileWriteError(io) => match io.kind() {
-            ErrorKind::NotFound => "no such file".into(),
-            ErrorKind::PermissionDenied => "permission denied".into(),
-            ErrorKind::IsADirectory => "a directory, not a file".into(),
             ErrorKind::UnexpectedEof => {
                 "the file ends before its header or last data record does (truncated?)".into()
             }
-            _ => io.to_string(),
+            _ => aibmi_proto::io_in_words(io),
         },
         EDFError::ReadWhileRecording => {
             "the header's record count is -1: the recorder never closed the file".into()

@@ -2,8 +2,8 @@
 
 use crate::actor::AmplifierNode;
 use crate::config::{AmplifierConfig, SourceConfig};
-use aibmi_proto::Clock;
 use aibmi_proto::keys::{EEG_END, EEG_INFO, EEG_RAW, TASK_STATE};
+use aibmi_proto::{Clock, ClockMismatch};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
 /// A source of raw EEG: the simulated participant, an EDF/BDF file or an LSL amplifier.
@@ -28,13 +28,20 @@ impl ActorKind for AmplifierKind {
         Ports::new(needs, &[EEG_RAW, EEG_INFO, EEG_END])
     }
 
-    fn check_clock(config: &AmplifierConfig, clock: &Clock) -> Result<(), String> {
+    fn check_clock(config: &AmplifierConfig, clock: &Clock) -> Result<(), ClockMismatch> {
+        // the simulated participant's amplifier runs at one rate: the clock must be its
+        if matches!(config.source, SourceConfig::Sim { .. }) {
+            clock.check_raw_rate_hz("the simulated amplifier's rate", crate::sim::SIM_RATE_HZ)?;
+        }
         // a participant in lock-step with the task streams one tick per chunk; other sources chunk as
         // their device or file does
         match config.source {
             SourceConfig::Sim {
                 follow_task: true, ..
-            } => clock.check_tick_ms("amplifier chunk_ms", config.chunk_ms),
+            } => match config.chunk_ms {
+                Some(ms) => clock.check_tick_ms("amplifier chunk_ms", ms),
+                None => Ok(()),
+            },
             _ => Ok(()),
         }
     }

@@ -23,6 +23,9 @@ pub enum SourceError {
     /// Reading failed.
     #[error("read failed: {0}")]
     Read(String),
+    /// The simulated participant's profile could not be had.
+    #[error(transparent)]
+    Profile(#[from] crate::sim::ProfileError),
 }
 
 /// A stream of raw multichannel samples.

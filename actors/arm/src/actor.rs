@@ -6,11 +6,13 @@
 use std::sync::Arc;
 
 use aibmi_proto::keys::{ARM_STATUS, SIM_WORLD};
-use aibmi_proto::{AnyMessage, ArmAction, ArmCommand, ArmStatus, SimWorld, WorldObject};
-use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::{AnyMessage, ArmAction, ArmCommand, ArmStatus, Clock, SimWorld, WorldObject};
+use aibmi_runtime::{
+    BuildError, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
 
 use crate::config::{ArmConfig, BackendKind};
-use crate::driver::{ArmBackend, ArmDriver, Gripper};
+use crate::driver::{ArmBackend, ArmDriver, ArmError, Gripper};
 use crate::envelope::Limit;
 use crate::layout::Layout;
 use crate::sim::SimPanda;
@@ -34,9 +36,9 @@ pub struct ArmNode {
 }
 
 impl ArmNode {
-    /// An arm node for `config`: the simulated Panda over the paired task's table, or a real arm
+    /// An arm node for `config` on `clock`: the simulated Panda over the paired task's table, or a real arm
     /// (connected now: a robot that does not answer fails here, clearly).
-    pub fn new(name: &str, config: &ArmConfig) -> Result<ArmNode, String> {
+    pub fn new(name: &str, config: &ArmConfig, clock: &Clock) -> Result<ArmNode, BuildError> {
         let layout = Layout::paired();
         let arm = match config.backend {
             BackendKind::Sim => {
@@ -45,15 +47,15 @@ impl ArmNode {
             }
             BackendKind::Franka => Arm::Real(ArmDriver::new(
                 config.envelope.clone(),
-                crate::real::connect(config)?,
+                crate::real::connect(config).map_err(|e| BuildError(e.to_string()))?,
             )),
         };
         Ok(ArmNode {
             name: name.to_owned(),
             arm,
             crosses: layout.crosses,
-            rate: config.sample_rate_hz,
-            tick_s: config.tick_s,
+            rate: clock.raw_rate_hz,
+            tick_s: clock.tick_s(),
         })
     }
 
@@ -61,7 +63,7 @@ impl ArmNode {
     /// (the referee's next reset puts its table back); a real one reconnects where it stands.
     pub fn factory(config: ArmConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
-            Ok(Box::new(ArmNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+            Ok(Box::new(ArmNode::new(&ctx.name, &config, &ctx.clock)?) as Box<dyn Node>)
         })
     }
 
@@ -84,7 +86,7 @@ pub fn world(sim: &SimPanda, crosses: &[[f64; 2]], end_sample: u64) -> SimWorld 
             .map(|(&p, c)| WorldObject {
                 class: 1,
                 colour: c,
-                position: p,
+                position: p.into(),
                 lift: 0.0,
             });
         let cubes = sim
@@ -95,7 +97,7 @@ pub fn world(sim: &SimPanda, crosses: &[[f64; 2]], end_sample: u64) -> SimWorld 
             .map(|(i, (&p, c))| WorldObject {
                 class: 0,
                 colour: c,
-                position: p,
+                position: p.into(),
                 lift: if sim.held() == Some(i) {
                     sim.lift()
                 } else {
@@ -118,25 +120,28 @@ pub fn apply<B: ArmBackend>(
     c: &ArmCommand,
     now_s: f64,
     dt: f64,
-) -> Result<ArmStatus, String> {
+) -> Result<ArmStatus, ArmError> {
     let mut refused = None;
     let mut limits = 0u8;
     let action = match &c.action {
         ArmAction::None => Ok(()),
-        ArmAction::Pick(at) => d.pick(*at),
-        ArmAction::Place(at) => d.place(*at),
-        ArmAction::Reset { home, cubes, .. } => d.reset(*home, cubes),
+        ArmAction::Pick(at) => d.pick(**at),
+        ArmAction::Place(at) => d.place(**at),
+        ArmAction::Reset { home, cubes, .. } => {
+            let cubes: Vec<[f64; 2]> = cubes.iter().map(|&c| c.into()).collect();
+            d.reset(*home, &cubes)
+        }
     };
     if let Err(e) = action {
         refused = Some(e.to_string());
     }
-    if d.command(now_s, c.velocity).is_err() {
+    if d.command(now_s, *c.velocity).is_err() {
         limits |= bit(Limit::NotFinite);
     }
     if c.eligible.iter().flatten().all(|v| v.is_finite()) {
-        d.set_eligible(c.eligible.clone());
+        d.set_eligible(c.eligible.iter().map(|&e| e.into()).collect());
     }
-    let limited = d.tick(now_s, dt).map_err(|e| e.to_string())?;
+    let limited = d.tick(now_s, dt)?;
     for l in &limited.limits {
         limits |= bit(*l);
     }
@@ -144,7 +149,7 @@ pub fn apply<B: ArmBackend>(
     Ok(ArmStatus {
         end_sample: c.end_sample,
         position: state.position,
-        velocity: limited.velocity,
+        velocity: limited.velocity.into(),
         gripper_closed: state.gripper == Gripper::Closed,
         holding: state.holding,
         busy: d.busy(),
@@ -170,7 +175,7 @@ impl Node for ArmNode {
             other => return Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
         };
         if let ArmAction::Reset { crosses, .. } = &c.action {
-            self.crosses = crosses.clone();
+            self.crosses = crosses.iter().map(|&c| c.into()).collect();
         }
         let now_s = c.end_sample as f64 / self.rate;
         let status = match &mut self.arm {

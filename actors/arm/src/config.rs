@@ -26,10 +26,13 @@ pub struct ArmConfig {
     pub envelope: EnvelopeConfig,
     /// The simulated Panda.
     pub sim: SimConfig,
-    /// The amplifier's sample rate (Hz): the session clock in the commands' sample indices.
-    pub sample_rate_hz: f64,
-    /// One command moves the arm this long (s): the closed-loop tick.
-    pub tick_s: f64,
+    /// The amplifier's sample rate (Hz), when restated: the arm reads the commands' sample indices on
+    /// the session clock, and a value that differs from it is refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sample_rate_hz: Option<f64>,
+    /// One command moves the arm one tick of the session clock; restated here (s), it must agree.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tick_s: Option<f64>,
     /// The real arm's connection (read when `backend = "franka"`).
     pub franka: Option<toml::Table>,
 }
@@ -40,8 +43,8 @@ impl Default for ArmConfig {
             backend: BackendKind::Sim,
             envelope: EnvelopeConfig::default(),
             sim: SimConfig::default(),
-            sample_rate_hz: 1000.0,
-            tick_s: 0.05,
+            sample_rate_hz: None,
+            tick_s: None,
             franka: None,
         }
     }

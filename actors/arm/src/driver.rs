@@ -40,6 +40,9 @@ pub enum ArmError {
     /// A pick or place spot that is not finite.
     #[error("a {0} at a non-finite position")]
     NotFinite(&'static str),
+    /// A real arm could not be connected (its configuration, the network, the robot's answer).
+    #[error("cannot connect the arm: {0}")]
+    Connect(String),
 }
 
 /// An arm the driver can run. Implementations get only enveloped commands.

@@ -1,8 +1,8 @@
 //! The `arm` actor kind.
 
 use crate::{ArmConfig, ArmNode};
-use aibmi_proto::Clock;
 use aibmi_proto::keys::{ARM_COMMAND, ARM_STATUS, DSP_END, SIM_WORLD};
+use aibmi_proto::{Clock, ClockMismatch};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
 /// The arm driver: commands in, the arm's state out, inside the safety envelope whatever it is sent.
@@ -22,9 +22,14 @@ impl ActorKind for ArmKind {
         Ports::new(&[ARM_COMMAND], &[ARM_STATUS, SIM_WORLD]).may_take(&[DSP_END])
     }
 
-    fn check_clock(config: &ArmConfig, clock: &Clock) -> Result<(), String> {
-        clock.check_tick_s("arm tick_s", config.tick_s)?;
-        clock.check_raw_rate_hz("arm sample_rate_hz", config.sample_rate_hz)
+    fn check_clock(config: &ArmConfig, clock: &Clock) -> Result<(), ClockMismatch> {
+        if let Some(tick_s) = config.tick_s {
+            clock.check_tick_s("arm tick_s", tick_s)?;
+        }
+        if let Some(hz) = config.sample_rate_hz {
+            clock.check_raw_rate_hz("arm sample_rate_hz", hz)?;
+        }
+        Ok(())
     }
 
     fn factory(config: ArmConfig) -> NodeFactory {

@@ -6,8 +6,10 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use aibmi_proto::keys::COPILOT_OUTPUT;
-use aibmi_proto::{AnyMessage, CopilotOutput, DecoderOutput};
-use aibmi_runtime::{Flow, LockStep, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::{AnyMessage, Clock, CopilotOutput, DecoderOutput};
+use aibmi_runtime::{
+    BuildError, Flow, LockStep, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
 
 use crate::assist::Assist;
 use crate::config::CopilotConfig;
@@ -24,9 +26,13 @@ pub struct CopilotNode {
 }
 
 impl CopilotNode {
-    /// A copilot node for `config` (the model is loaded now: a bad file fails here, clearly).
-    pub fn new(name: &str, config: &CopilotConfig) -> Result<CopilotNode, String> {
-        let assist = config.build().map_err(|e| format!("{name}: {e}"))?;
+    /// A copilot node for `config` on `clock` (the model is loaded now: a bad file fails here, clearly).
+    pub fn new(
+        name: &str,
+        config: &CopilotConfig,
+        clock: &Clock,
+    ) -> Result<CopilotNode, BuildError> {
+        let assist = config.build(clock).map_err(|e| format!("{name}: {e}"))?;
         tracing::info!(actor = %name, copilot = %assist.name(), "copilot ready");
         Ok(CopilotNode {
             name: name.to_owned(),
@@ -40,7 +46,7 @@ impl CopilotNode {
     /// Factory for the runtime. A restarted copilot starts with a fresh LSTM state.
     pub fn factory(config: CopilotConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
-            Ok(Box::new(CopilotNode::new(&ctx.name, &config)?) as Box<dyn Node>)
+            Ok(Box::new(CopilotNode::new(&ctx.name, &config, &ctx.clock)?) as Box<dyn Node>)
         })
     }
 
@@ -52,18 +58,18 @@ impl CopilotNode {
             }
             let started = Instant::now();
             let obs = Observation {
-                cursor: o.cursor,
-                decoded: o.velocity,
+                cursor: *o.cursor,
+                decoded: *o.velocity,
             };
-            let (copilot, velocity, charges) = match self.assist.step(obs) {
-                Ok(a) => (a.copilot, a.velocity, a.charges),
+            let (field_velocity, velocity, charges) = match self.assist.step(obs) {
+                Ok(a) => (a.field_velocity, a.velocity, a.charges),
                 Err(e) => {
                     // the loop goes on with the decoded velocity alone; the failure is logged
                     self.failures += 1;
                     if self.failures.is_power_of_two() {
                         tracing::warn!(actor = %self.name, count = self.failures, "copilot failed, decoded velocity used: {e}");
                     }
-                    ([0.0, 0.0], o.velocity, Vec::new())
+                    ([0.0, 0.0], *o.velocity, Vec::new())
                 }
             };
             // no copilot, or a failed one: no charges on any goal
@@ -76,9 +82,9 @@ impl CopilotNode {
                 end_sample: o.end_sample,
                 cursor: o.cursor,
                 decoded: o.velocity,
-                copilot,
-                velocity,
-                goals: self.assist.goals().to_vec(),
+                field_velocity: field_velocity.into(),
+                velocity: velocity.into(),
+                goals: self.assist.goals().iter().map(|&g| g.into()).collect(),
                 charges,
                 reset,
                 latency_ns: started.elapsed().as_nanos() as u64,

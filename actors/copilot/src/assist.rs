@@ -15,7 +15,7 @@ pub struct Assisted {
     /// The charges on the goals (empty without a copilot).
     pub charges: Vec<f64>,
     /// The field's velocity v_CP (a.u./s).
-    pub copilot: Vec2,
+    pub field_velocity: Vec2,
     /// The velocity to apply (a.u./s): the blend, or the decoded velocity without a copilot.
     pub velocity: Vec2,
 }
@@ -93,7 +93,7 @@ impl Assist {
             return Ok(Assisted {
                 actions: Vec::new(),
                 charges: Vec::new(),
-                copilot: [0.0, 0.0],
+                field_velocity: [0.0, 0.0],
                 velocity: obs.decoded,
             });
         };
@@ -132,7 +132,7 @@ pub fn from_actions(
     Ok(Assisted {
         actions,
         charges,
-        copilot: v_cp,
+        field_velocity: v_cp,
         velocity,
     })
 }
@@ -188,7 +188,7 @@ mod tests {
         let out = out.unwrap();
         // goal 8 is (0.7, 0): the field points along +x and the blend is faster than 0.6 x decoded
         assert!(
-            out.copilot[0] > 0.5 && out.copilot[1].abs() < 0.05,
+            out.field_velocity[0] > 0.5 && out.field_velocity[1].abs() < 0.05,
             "{out:?}"
         );
         assert!(out.velocity[0] > 0.3, "{out:?}");

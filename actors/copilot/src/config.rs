@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use aibmi_proto::Clock;
 use serde::{Deserialize, Serialize};
 
 use crate::assist::Assist;
@@ -41,8 +42,10 @@ pub struct CopilotConfig {
     pub charge: ChargeConfig,
     /// The blend.
     pub blend: Blend,
-    /// Closed-loop tick (s).
-    pub tick_s: f64,
+    /// Closed-loop tick (s), when restated: the copilot ticks on the session clock, and a value that
+    /// differs from it is refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tick_s: Option<f64>,
     /// Lock-step: a decoder output is handled only once the referee answered the previous one, so each
     /// tick sees the trial boundaries exactly (simulation). Off for live sessions.
     pub lockstep: bool,
@@ -55,7 +58,7 @@ impl Default for CopilotConfig {
             radius: 0.7,
             charge: ChargeConfig::default(),
             blend: Blend::default(),
-            tick_s: 0.05,
+            tick_s: None,
             lockstep: false,
         }
     }
@@ -79,14 +82,14 @@ impl CopilotConfig {
         })
     }
 
-    /// The whole tick path: copilot, goals, field and blend.
-    pub fn build(&self) -> Result<Assist, CopilotError> {
+    /// The whole tick path on `clock`'s tick: copilot, goals, field and blend.
+    pub fn build(&self, clock: &Clock) -> Result<Assist, CopilotError> {
         Assist::new(
             self.copilot()?,
             center_out(self.radius),
             self.charge.clone(),
             self.blend.clone(),
-            self.tick_s,
+            clock.tick_s(),
         )
     }
 }
@@ -108,7 +111,7 @@ mod tests {
             })
         );
         assert_eq!(c.radius, 0.7);
-        assert_eq!(c.build().unwrap().name(), "bayes");
+        assert_eq!(c.build(&Clock::default()).unwrap().name(), "bayes");
         let told: CopilotConfig = toml_like(
             r#"{"copilot": {"kind": "bayes", "prior": {"kind": "center_out_and_back", "weight": 40.0, "start_radius": 0.1}}}"#,
         );
@@ -121,7 +124,7 @@ mod tests {
         );
         let missing: CopilotConfig =
             toml_like(r#"{"copilot": {"kind": "onnx", "path": "/nonexistent.onnx"}}"#);
-        let e = missing.build().unwrap_err().to_string();
+        let e = missing.build(&Clock::default()).unwrap_err().to_string();
         assert!(e.contains("/nonexistent.onnx"), "{e}");
     }
 

@@ -2,8 +2,8 @@
 
 use crate::CopilotConfig;
 use crate::actor::CopilotNode;
-use aibmi_proto::Clock;
 use aibmi_proto::keys::{COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, TASK_STATE};
+use aibmi_proto::{Clock, ClockMismatch};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
 /// The cursor copilot: the decoded velocity in, the blended velocity out.
@@ -23,8 +23,11 @@ impl ActorKind for CopilotKind {
         Ports::new(&[DECODER_OUTPUT], &[COPILOT_OUTPUT]).may_take(&[TASK_STATE, DSP_END])
     }
 
-    fn check_clock(config: &CopilotConfig, clock: &Clock) -> Result<(), String> {
-        clock.check_tick_s("copilot tick_s", config.tick_s)
+    fn check_clock(config: &CopilotConfig, clock: &Clock) -> Result<(), ClockMismatch> {
+        match config.tick_s {
+            Some(tick_s) => clock.check_tick_s("copilot tick_s", tick_s),
+            None => Ok(()),
+        }
     }
 
     fn factory(config: CopilotConfig) -> NodeFactory {

@@ -9,7 +9,8 @@ use std::time::Instant;
 use aibmi_proto::keys::DECODER_OUTPUT;
 use aibmi_proto::{AnyMessage, DecoderOutput, EegWindow};
 use aibmi_runtime::{
-    Checkpoint, Flow, LockStep, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    BuildError, Checkpoint, Flow, LockStep, Node, NodeContext, NodeError, NodeFactory, Outbox,
+    Received,
 };
 use serde::{Deserialize, Serialize};
 
@@ -68,18 +69,18 @@ pub struct DecoderNode {
 
 impl DecoderNode {
     /// Loads the decoder directory and compiles the model (batch 1).
-    pub fn open(name: &str, config: &DecoderConfig) -> Result<DecoderNode, String> {
+    pub fn open(name: &str, config: &DecoderConfig) -> Result<DecoderNode, BuildError> {
         let dir = DecoderDir::load(&config.decoder_dir).map_err(|e| e.to_string())?;
         let m = &dir.manifest;
         let runner = EegNetRunner::load(&dir.model_path(), 1, m.channels.len(), m.samples)
             .map_err(|e| e.to_string())?;
         if runner.n_hidden() != m.hidden {
-            return Err(format!(
+            return Err(BuildError(format!(
                 "{}: model hidden state {} but manifest says {}",
                 config.decoder_dir.display(),
                 runner.n_hidden(),
                 m.hidden
-            ));
+            )));
         }
         let kf = KalmanFilter::new(&dir.params, &m.kf).map_err(|e| e.to_string())?;
         Ok(DecoderNode {
@@ -189,8 +190,8 @@ impl DecoderNode {
             logits: net.logits,
             hidden: net.hidden,
             state: s,
-            cursor: self.cursor,
-            velocity: self.step.velocity(),
+            cursor: self.cursor.into(),
+            velocity: self.step.velocity().into(),
             params_version: self.version,
             bad_channels: net.bad,
             latency_ns: (net.compute + started.elapsed()).as_nanos() as u64,
@@ -259,7 +260,7 @@ impl Node for DecoderNode {
                 Ok(Flow::Wait)
             }
             AnyMessage::TaskState(t) => {
-                self.cursor = t.cursor;
+                self.cursor = *t.cursor;
                 if self.gate.answered(t.end_sample) && t.sync {
                     self.syncs_seen += 1;
                 }

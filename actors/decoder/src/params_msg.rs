@@ -31,7 +31,7 @@ pub fn to_message(params: &KfParams, version: u64) -> DecoderParams {
 
 /// The parameters a message carries (shapes checked).
 pub fn from_message(m: &DecoderParams) -> Result<KfParams, DecoderError> {
-    aibmi_proto::Message::validate(m).map_err(DecoderError::Shape)?;
+    aibmi_proto::Message::validate(m).map_err(|e| DecoderError::Shape(e.0))?;
     let n = m.n_obs as usize;
     let params = KfParams {
         stats: SufficientStats {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use aibmi_proto::keys::CLDA_PARAMS;
 use aibmi_proto::{AnyMessage, DecoderOutput, TaskState};
 use aibmi_runtime::{
-    Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    BuildError, Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
 };
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
@@ -65,7 +65,7 @@ pub struct TrainerNode {
 
 impl TrainerNode {
     /// Loads the starting decoder state.
-    pub fn open(name: &str, config: &TrainerConfig) -> Result<TrainerNode, String> {
+    pub fn open(name: &str, config: &TrainerConfig) -> Result<TrainerNode, BuildError> {
         let dir = DecoderDir::load(&config.decoder_dir).map_err(|e| e.to_string())?;
         let clda = Clda::new(dir.params.clone(), &dir.manifest.kf, &config.clda);
         Ok(TrainerNode {
@@ -132,7 +132,7 @@ impl TrainerNode {
             let samples = match s.prompted {
                 Some(a) => prompted(Action::from_output_index(a as usize).unwrap_or(Action::Left)),
                 None => match s.target {
-                    Some(t) => toward_target(o.cursor, t, &self.config.clda),
+                    Some(t) => toward_target(*o.cursor, *t, &self.config.clda),
                     None => return Ok(()),
                 },
             };

@@ -70,7 +70,8 @@ pub struct DspConfig {
     pub resample: ResampleMethod,
     /// Window length, ms (default 1000).
     pub window_ms: f64,
-    /// Window stride (the closed-loop tick), ms (default 50).
+    /// Window stride, ms (default: the default session clock's tick, 50 ms). One window is one
+    /// closed-loop tick, so a session refuses a stride that differs from its clock's tick.
     pub stride_ms: f64,
     /// Channels dropped before decoding, by 10-10 label (default EOG, Fp1, Fpz, Fp2, M1, M2); channels of
     /// kind EOG or trigger are always dropped.
@@ -119,7 +120,7 @@ impl Default for DspConfig {
             window_rate_hz: 100.0,
             resample: ResampleMethod::Polyphase,
             window_ms: 1000.0,
-            stride_ms: 50.0,
+            stride_ms: aibmi_proto::Clock::default().tick_ms(),
             drop_channels: ["EOG", "Fp1", "Fpz", "Fp2", "M1", "M2"]
                 .map(String::from)
                 .to_vec(),

@@ -2,10 +2,10 @@
 
 use crate::DspConfig;
 use crate::actor::DspNode;
-use aibmi_proto::Clock;
 use aibmi_proto::keys::{
     DSP_ARTEFACTS, DSP_END, DSP_GAP, DSP_INFO, DSP_WINDOW, EEG_END, EEG_INFO, EEG_RAW,
 };
+use aibmi_proto::{Clock, ClockMismatch};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
 /// The preprocessing of SPEC section 2: raw chunks in, decoder windows out.
@@ -29,7 +29,7 @@ impl ActorKind for DspKind {
         .may_take(&[EEG_END])
     }
 
-    fn check_clock(config: &DspConfig, clock: &Clock) -> Result<(), String> {
+    fn check_clock(config: &DspConfig, clock: &Clock) -> Result<(), ClockMismatch> {
         // one window per closed-loop tick
         clock.check_tick_ms("dsp stride_ms", config.stride_ms)
     }

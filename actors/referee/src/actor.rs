@@ -6,8 +6,10 @@
 use std::sync::Arc;
 
 use aibmi_proto::keys::TASK_STATE;
-use aibmi_proto::{AnyMessage, TaskState};
-use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::{AnyMessage, Clock, TaskState};
+use aibmi_runtime::{
+    BuildError, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
 
 use crate::center_out::CenterOut;
 use crate::config::{RefereeConfig, TaskConfig};
@@ -17,34 +19,34 @@ use crate::robot_actor::RobotRefereeNode;
 use crate::task::{Adaptation, Task, Tick};
 use crate::trial_file::TrialFile;
 
-/// Builds the cursor task of `config` (the robot tasks run in [`crate::robot_actor`]).
-pub fn build_task(config: &RefereeConfig) -> Result<Box<dyn Task>, String> {
+/// Builds the cursor task of `config` on `clock` (the robot tasks run in [`crate::robot_actor`]).
+pub fn build_task(config: &RefereeConfig, clock: &Clock) -> Result<Box<dyn Task>, BuildError> {
     let adaptation = Adaptation {
         enabled: config.adapt,
         after_s: config.adapt_after_s,
     };
-    let tick_samples = (config.tick_s * config.raw_rate_hz).round() as u64;
+    let (tick_s, tick_samples) = (clock.tick_s(), clock.tick_samples);
     Ok(match &config.task {
-        TaskConfig::OpenLoop(c) => Box::new(OpenLoop::new(c, config.raw_rate_hz, config.seed)),
+        TaskConfig::OpenLoop(c) => Box::new(OpenLoop::new(c, clock.raw_rate_hz, config.seed)),
         TaskConfig::Decorrelated(c) => Box::new(Decorrelated::new(
             c,
             adaptation,
-            config.tick_s,
+            tick_s,
             tick_samples,
             config.seed,
         )),
         TaskConfig::CenterOut(c) => Box::new(CenterOut::new(
             c,
             adaptation,
-            config.tick_s,
+            tick_s,
             tick_samples,
             config.seed,
         )),
         TaskConfig::RobotPaired(_) | TaskConfig::RobotSequence(_) => {
-            return Err(format!(
+            return Err(BuildError(format!(
                 "{} is a robot task: RobotRefereeNode runs it",
                 config.task.name()
-            ));
+            )));
         }
     })
 }
@@ -62,14 +64,19 @@ pub struct RefereeNode {
 }
 
 impl RefereeNode {
-    /// A referee for `config` in life `part` (0 first, +1 per restart); its trial file is created now
-    /// ([`TrialFile::create`]).
-    pub fn new(name: &str, config: &RefereeConfig, part: u32) -> Result<RefereeNode, String> {
+    /// A referee for `config` on `clock` in life `part` (0 first, +1 per restart); its trial file is
+    /// created now ([`TrialFile::create`]).
+    pub fn new(
+        name: &str,
+        config: &RefereeConfig,
+        clock: &Clock,
+        part: u32,
+    ) -> Result<RefereeNode, BuildError> {
         let file = TrialFile::create(config.trials_path.as_deref(), part)?;
         Ok(RefereeNode {
             name: name.to_string(),
             open_loop: matches!(config.task, TaskConfig::OpenLoop(_)),
-            task: build_task(config)?,
+            task: build_task(config, clock)?,
             config: config.clone(),
             file,
             last_tick: 0,
@@ -91,12 +98,12 @@ impl RefereeNode {
     pub fn factory(config: RefereeConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
             if config.task.is_robot() {
-                let node = RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?
+                let node = RobotRefereeNode::new(&ctx.name, &config, &ctx.clock, ctx.epoch)?
                     .resuming_at(ctx.last_sample);
                 return Ok(Box::new(node) as Box<dyn Node>);
             }
-            let node =
-                RefereeNode::new(&ctx.name, &config, ctx.epoch)?.resuming_at(ctx.last_sample);
+            let node = RefereeNode::new(&ctx.name, &config, &ctx.clock, ctx.epoch)?
+                .resuming_at(ctx.last_sample);
             Ok(Box::new(node) as Box<dyn Node>)
         })
     }
@@ -104,7 +111,7 @@ impl RefereeNode {
     fn write_new_records(&mut self) -> Result<(), NodeError> {
         self.file
             .append(self.task.records())
-            .map_err(NodeError::Fatal)
+            .map_err(|e| NodeError::Fatal(e.to_string()))
     }
 
     fn tick(&mut self, tick: Tick, out: &mut Outbox) -> Result<TaskState, NodeError> {
@@ -192,10 +199,10 @@ impl Node for RefereeNode {
                 Ok(Flow::Wait)
             }
             AnyMessage::DecoderOutput(o) if !self.open_loop => {
-                self.closed_loop_tick(o.end_sample, o.velocity, out)
+                self.closed_loop_tick(o.end_sample, *o.velocity, out)
             }
             AnyMessage::CopilotOutput(o) if !self.open_loop => {
-                self.closed_loop_tick(o.end_sample, o.velocity, out)
+                self.closed_loop_tick(o.end_sample, *o.velocity, out)
             }
             AnyMessage::EndOfStream(_) => Ok(Flow::Done),
             other => Err(NodeError::Rejected(format!("unexpected message {other:?}"))),

@@ -146,10 +146,13 @@ pub struct RefereeConfig {
     pub adapt: bool,
     /// Seconds into each trial before the adaptation may use a tick (SPEC 5: 1 s).
     pub adapt_after_s: f64,
-    /// Closed-loop tick (s); one decoder output is one tick.
-    pub tick_s: f64,
-    /// Raw samples per second (the session clock).
-    pub raw_rate_hz: f64,
+    /// Closed-loop tick (s), when restated: the referee ticks on the session clock, and a value that
+    /// differs from it is refused. One decoder output is one tick.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tick_s: Option<f64>,
+    /// Raw samples per second, when restated (as `tick_s`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub raw_rate_hz: Option<f64>,
     /// Raw samples before the decoder's first window (its length): the first screen is stamped one tick
     /// before it, so a participant watching with a delay sees it until the first decoded tick.
     pub warmup_samples: u64,
@@ -180,8 +183,8 @@ impl Default for RefereeConfig {
             seed: 1,
             adapt: false,
             adapt_after_s: 1.0,
-            tick_s: 0.05,
-            raw_rate_hz: 1000.0,
+            tick_s: None,
+            raw_rate_hz: None,
             warmup_samples: 1000,
             trials_path: None,
             wait_for: Vec::new(),

@@ -199,7 +199,7 @@ mod tests {
     fn the_prompted_action_moves_toward_the_box_only_in_the_last_five_seconds() {
         let mut t = task(true);
         let first = t.initial(1000);
-        let target = first.target.unwrap();
+        let target = *first.target.unwrap();
         let prompt = first.prompted.unwrap() as usize;
         // decode exactly the prompted action at full speed, 0.5 a.u./s
         let v = ACTION_DIRECTIONS[prompt].map(|x| x * 0.5);
@@ -215,7 +215,7 @@ mod tests {
         // frozen for the first 2 s (40 ticks)
         assert_eq!(states[39].cursor, [0.0, 0.0]);
         // then along the segment toward the box: 0.5 a.u./s for 5 s would be 2.5 a.u., clamped at 0.8
-        let moved = states[60].cursor;
+        let moved = *states[60].cursor;
         let d0 = crate::geometry::distance([0.0, 0.0], target);
         let d1 = crate::geometry::distance(moved, target);
         assert!(d1 < d0 - 0.4, "moved toward the box: {d0} -> {d1}");

@@ -2,11 +2,11 @@
 
 use crate::actor::RefereeNode;
 use crate::{RefereeConfig, TaskConfig, VelocityFrom};
-use aibmi_proto::Clock;
 use aibmi_proto::keys::{
     ARM_COMMAND, ARM_STATUS, COPILOT_OUTPUT, DECODER_OUTPUT, DSP_END, EEG_END, EEG_RAW, TASK_STATE,
     VISION_DETECTIONS,
 };
+use aibmi_proto::{Clock, ClockMismatch};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
 /// The task referee: runs the block's task, moves the cursor or commands the arm, writes the trials.
@@ -42,9 +42,14 @@ impl ActorKind for RefereeKind {
         }
     }
 
-    fn check_clock(config: &RefereeConfig, clock: &Clock) -> Result<(), String> {
-        clock.check_tick_s("referee tick_s", config.tick_s)?;
-        clock.check_raw_rate_hz("referee raw_rate_hz", config.raw_rate_hz)
+    fn check_clock(config: &RefereeConfig, clock: &Clock) -> Result<(), ClockMismatch> {
+        if let Some(tick_s) = config.tick_s {
+            clock.check_tick_s("referee tick_s", tick_s)?;
+        }
+        if let Some(hz) = config.raw_rate_hz {
+            clock.check_raw_rate_hz("referee raw_rate_hz", hz)?;
+        }
+        Ok(())
     }
 
     fn factory(config: RefereeConfig) -> NodeFactory {

@@ -7,8 +7,10 @@
 use std::sync::Arc;
 
 use aibmi_proto::keys::{ARM_COMMAND, TASK_STATE};
-use aibmi_proto::{AnyMessage, ArmStatus};
-use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_proto::{AnyMessage, ArmStatus, Clock};
+use aibmi_runtime::{
+    BuildError, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
 
 use crate::config::{RefereeConfig, TaskConfig};
 use crate::robot::{RobotKind, RobotTask};
@@ -24,20 +26,28 @@ pub struct RobotRefereeNode {
     arm: Option<ArmStatus>,
     /// A restarted referee's first screen answers this tick.
     resume_at: Option<u64>,
+    /// Raw samples per tick (the session clock's).
+    tick_samples: u64,
 }
 
 impl RobotRefereeNode {
-    /// A robot referee for `config` (a robot task) in life `part`; its trial file is created now
-    /// ([`TrialFile::create`]).
-    pub fn new(name: &str, config: &RefereeConfig, part: u32) -> Result<RobotRefereeNode, String> {
+    /// A robot referee for `config` (a robot task) on `clock` in life `part`; its trial file is created
+    /// now ([`TrialFile::create`]).
+    pub fn new(
+        name: &str,
+        config: &RefereeConfig,
+        clock: &Clock,
+        part: u32,
+    ) -> Result<RobotRefereeNode, BuildError> {
         let (kind, task) = match &config.task {
             TaskConfig::RobotPaired(c) => (RobotKind::Paired, c),
             TaskConfig::RobotSequence(c) => (RobotKind::Sequence, c),
-            other => return Err(format!("{} is not a robot task", other.name())),
+            other => return Err(BuildError(format!("{} is not a robot task", other.name()))),
         };
         Ok(RobotRefereeNode {
             name: name.to_owned(),
-            task: RobotTask::new(kind, task, config.tick_s, config.raw_rate_hz, config.seed),
+            task: RobotTask::new(kind, task, clock.tick_s(), clock.raw_rate_hz, config.seed),
+            tick_samples: clock.tick_samples,
             file: TrialFile::create(config.trials_path.as_deref(), part)?,
             config: config.clone(),
             last_tick: 0,
@@ -57,8 +67,8 @@ impl RobotRefereeNode {
     /// its own.
     pub fn factory(config: RefereeConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
-            let node =
-                RobotRefereeNode::new(&ctx.name, &config, ctx.epoch)?.resuming_at(ctx.last_sample);
+            let node = RobotRefereeNode::new(&ctx.name, &config, &ctx.clock, ctx.epoch)?
+                .resuming_at(ctx.last_sample);
             Ok(Box::new(node) as Box<dyn Node>)
         })
     }
@@ -70,7 +80,7 @@ impl Node for RobotRefereeNode {
     }
 
     fn start(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
-        let tick_samples = (self.config.tick_s * self.config.raw_rate_hz).round() as u64;
+        let tick_samples = self.tick_samples;
         let at = match self.resume_at {
             Some(last) => {
                 self.last_tick = last;
@@ -111,7 +121,7 @@ impl Node for RobotRefereeNode {
                 if state.trial_end || state.done {
                     self.file
                         .append(self.task.records())
-                        .map_err(NodeError::Fatal)?;
+                        .map_err(|e| NodeError::Fatal(e.to_string()))?;
                 }
                 if state.done {
                     tracing::info!(actor = %self.name, trials = self.task.records().len(), "robot block finished");
@@ -126,6 +136,6 @@ impl Node for RobotRefereeNode {
     fn finish(&mut self, _out: &mut Outbox) -> Result<(), NodeError> {
         self.file
             .append(self.task.records())
-            .map_err(NodeError::Fatal)
+            .map_err(|e| NodeError::Fatal(e.to_string()))
     }
 }

@@ -2,15 +2,16 @@
 //! loses none.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use aibmi_proto::FileError;
 use aibmi_runtime::part_path;
 use serde::Serialize;
 
 /// An open trial file (or none: records are kept in memory only).
 #[derive(Debug, Default)]
 pub struct TrialFile {
-    file: Option<std::fs::File>,
+    file: Option<(std::fs::File, PathBuf)>,
     written: usize,
 }
 
@@ -18,13 +19,14 @@ impl TrialFile {
     /// Creates the file of life `part` (0 first, +1 per restart) at `path` (part 0) or beside it
     /// (`NAME.partN.jsonl`, [`part_path`]), with its directory. A restarted referee starts its block
     /// over in a file of its own: the trials an earlier life finished stay where they were written.
-    pub fn create(path: Option<&Path>, part: u32) -> Result<TrialFile, String> {
+    pub fn create(path: Option<&Path>, part: u32) -> Result<TrialFile, FileError> {
         let file = match path.map(|p| part_path(p, part)) {
             Some(p) => {
                 if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                    std::fs::create_dir_all(dir).map_err(|e| FileError::new(dir, &e))?;
                 }
-                Some(std::fs::File::create(&p).map_err(|e| format!("{}: {e}", p.display()))?)
+                let file = std::fs::File::create(&p).map_err(|e| FileError::new(&p, &e))?;
+                Some((file, p))
             }
             None => None,
         };
@@ -32,13 +34,16 @@ impl TrialFile {
     }
 
     /// Appends the records past the ones already written.
-    pub fn append<T: Serialize>(&mut self, records: &[T]) -> Result<(), String> {
-        if let Some(f) = self.file.as_mut() {
+    pub fn append<T: Serialize>(&mut self, records: &[T]) -> Result<(), FileError> {
+        if let Some((f, path)) = self.file.as_mut() {
             for r in records.get(self.written..).unwrap_or_default() {
-                let line = serde_json::to_string(r).map_err(|e| e.to_string())?;
-                writeln!(f, "{line}").map_err(|e| format!("trial file: {e}"))?;
+                let line = serde_json::to_string(r).map_err(|e| FileError {
+                    path: path.display().to_string(),
+                    reason: format!("a trial record as JSON: {e}"),
+                })?;
+                writeln!(f, "{line}").map_err(|e| FileError::new(path, &e))?;
             }
-            f.flush().map_err(|e| format!("trial file: {e}"))?;
+            f.flush().map_err(|e| FileError::new(path, &e))?;
         }
         self.written = records.len();
         Ok(())

@@ -82,20 +82,34 @@ pub trait ActorKind {
     fn ports(config: &Self::Config) -> Ports;
 
     /// Refuses a configuration whose restated tick or raw rate disagrees with the session's clock, naming
-    /// both values. Default: the kind restates neither.
-    fn check_clock(_config: &Self::Config, _clock: &aibmi_proto::Clock) -> Result<(), String> {
+    /// both values. The manifest loader calls it, and so does every node's factory with the clock of its
+    /// context. Default: the kind restates neither.
+    fn check_clock(
+        _config: &Self::Config,
+        _clock: &aibmi_proto::Clock,
+    ) -> Result<(), aibmi_proto::ClockMismatch> {
         Ok(())
     }
 
-    /// Builds its node, on start and on every restart.
+    /// Builds its node, on start and on every restart. The node takes the tick and the raw rate from its
+    /// context's clock, never from the configuration.
     fn factory(config: Self::Config) -> NodeFactory;
 
-    /// How to run one actor of this kind.
-    fn spec(name: &str, config: Self::Config, fault_at_sample: Option<u64>) -> NodeSpec {
+    /// How to run one actor of this kind: its factory refuses a clock the configuration disagrees with.
+    fn spec(name: &str, config: Self::Config, fault_at_sample: Option<u64>) -> NodeSpec
+    where
+        Self: 'static,
+    {
+        let ports = Self::ports(&config);
+        let build = Self::factory(config.clone());
+        let factory: NodeFactory = std::sync::Arc::new(move |ctx, checkpoint| {
+            Self::check_clock(&config, &ctx.clock)?;
+            build(ctx, checkpoint)
+        });
         NodeSpec {
             name: name.to_owned(),
-            ports: Self::ports(&config),
-            factory: Self::factory(config),
+            ports,
+            factory,
             fault_at_sample,
         }
     }

@@ -17,6 +17,7 @@
 #![deny(missing_docs)]
 
 mod end_watch;
+mod error;
 mod kind;
 mod liveliness;
 mod lockstep;
@@ -28,6 +29,7 @@ mod session;
 mod supervisor;
 
 pub use end_watch::EndWatch;
+pub use error::{BuildError, RuntimeError};
 pub use kind::{ActorKind, Ports};
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
 pub use lockstep::LockStep;
@@ -45,12 +47,12 @@ pub use zenoh::Session;
 pub type Subscription = zenoh::pubsub::Subscriber<()>;
 
 /// Publishes raw bytes on a key (tests, tools). Reliable, blocking.
-pub async fn publish_raw(session: &Session, key: &str, bytes: Vec<u8>) -> Result<(), String> {
+pub async fn publish_raw(session: &Session, key: &str, bytes: Vec<u8>) -> Result<(), RuntimeError> {
     session
         .put(key, bytes)
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .await
-        .map_err(|e| e.to_string())
+        .map_err(|e| RuntimeError::Zenoh(e.to_string()))
 }
 
 /// Subscribes to a key expression and forwards `(key, bytes)` of every sample into a channel (tests, tools).
@@ -58,7 +60,7 @@ pub async fn publish_raw(session: &Session, key: &str, bytes: Vec<u8>) -> Result
 pub async fn subscribe_raw(
     session: &Session,
     key_expr: &str,
-) -> Result<(Subscription, flume::Receiver<(String, Vec<u8>)>), String> {
+) -> Result<(Subscription, flume::Receiver<(String, Vec<u8>)>), RuntimeError> {
     let (tx, rx) = flume::unbounded();
     let sub = session
         .declare_subscriber(key_expr.to_owned())
@@ -69,7 +71,7 @@ pub async fn subscribe_raw(
             ));
         })
         .await
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| RuntimeError::Zenoh(e.to_string()))?;
     Ok((sub, rx))
 }
 
@@ -79,14 +81,17 @@ pub async fn subscribe_raw(
 pub async fn subscribed_topics(
     session: &Session,
     keys: &aibmi_proto::SessionKeys,
-) -> Result<Vec<aibmi_proto::Topic>, String> {
+) -> Result<Vec<aibmi_proto::Topic>, RuntimeError> {
     let mut taken = Vec::new();
     for topic in aibmi_proto::keys::ALL_TOPICS {
         let probe = session
             .declare_publisher(keys.topic_of(&topic, "probe"))
             .await
-            .map_err(|e| e.to_string())?;
-        let status = probe.matching_status().await.map_err(|e| e.to_string())?;
+            .map_err(|e| RuntimeError::Zenoh(e.to_string()))?;
+        let status = probe
+            .matching_status()
+            .await
+            .map_err(|e| RuntimeError::Zenoh(e.to_string()))?;
         if status.matching() {
             taken.push(topic);
         }

@@ -100,6 +100,8 @@ pub struct NodeContext {
     pub name: String,
     /// Session name.
     pub session: String,
+    /// The session clock (raw sample rate, tick): the one value of the tick every node reads.
+    pub clock: aibmi_proto::Clock,
     /// 0 on first start, +1 per restart.
     pub epoch: u32,
     /// After a restart: the sample index of the last message the previous life began to handle
@@ -155,8 +157,11 @@ pub trait Node: Send + 'static {
 }
 
 /// Builds a node for one life: the context and the checkpoint of the previous life, if any.
-pub type NodeFactory =
-    Arc<dyn Fn(&NodeContext, Option<Checkpoint>) -> Result<Box<dyn Node>, String> + Send + Sync>;
+pub type NodeFactory = Arc<
+    dyn Fn(&NodeContext, Option<Checkpoint>) -> Result<Box<dyn Node>, crate::BuildError>
+        + Send
+        + Sync,
+>;
 
 /// How to run one actor.
 #[derive(Clone)]

@@ -46,6 +46,7 @@ pub(crate) struct NodeArgs {
     pub spec: NodeSpec,
     pub session: zenoh::Session,
     pub keys: SessionKeys,
+    pub clock: aibmi_proto::Clock,
     pub epoch: u32,
     pub shared: Arc<Mutex<ChildShared>>,
 }
@@ -318,6 +319,7 @@ impl Actor for NodeActor {
             spec,
             session,
             keys,
+            clock,
             epoch,
             shared,
         } = args;
@@ -328,6 +330,7 @@ impl Actor for NodeActor {
         let context = NodeContext {
             name: spec.name.clone(),
             session: keys.session().to_owned(),
+            clock,
             epoch,
             last_sample: if epoch > 0 { last_sample } else { None },
         };

@@ -1,5 +1,6 @@
 //! Opening a Zenoh session as a peer, with the project's defaults (loopback, no multicast scouting).
 
+use crate::RuntimeError;
 use serde::{Deserialize, Serialize};
 
 /// Where a process's Zenoh peer listens and whom it connects to.
@@ -18,11 +19,13 @@ fn json_list(v: &[String]) -> String {
 
 /// Opens a peer session: multicast scouting off (peers are configured, never discovered on the LAN), only
 /// the configured endpoints. Must run inside a multi-threaded Tokio runtime.
-pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, String> {
+pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, RuntimeError> {
     let mut c = zenoh::Config::default();
     let set = |c: &mut zenoh::Config, k: &str, v: &str| {
-        c.insert_json5(k, v)
-            .map_err(|e| format!("zenoh config {k}: {e}"))
+        c.insert_json5(k, v).map_err(|e| RuntimeError::ZenohConfig {
+            key: k.to_owned(),
+            reason: e.to_string(),
+        })
     };
     set(&mut c, "mode", "\"peer\"")?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
@@ -37,5 +40,5 @@ pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, String
     )?;
     zenoh::open(c)
         .await
-        .map_err(|e| format!("cannot open zenoh session: {e}"))
+        .map_err(|e| RuntimeError::Open(e.to_string()))
 }

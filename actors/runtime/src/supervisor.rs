@@ -1,10 +1,11 @@
 //! The supervisor: starts every node of a process, restarts failed ones with backoff, gives up (and
 //! escalates) when one fails too often, and reports when all have finished.
 
+use crate::RuntimeError;
 use crate::node::NodeSpec;
 use crate::node_actor::{ChildShared, NodeActor, NodeArgs};
 use aibmi_proto::keys::STATUS_ACTORS;
-use aibmi_proto::{ActorEvent, ActorEventKind, Header, Kind, SessionKeys, encode};
+use aibmi_proto::{ActorEvent, ActorEventKind, Clock, Header, Kind, SessionKeys, encode};
 use ractor::{Actor, ActorId, ActorProcessingErr, ActorRef, SupervisionEvent};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, VecDeque};
@@ -67,6 +68,7 @@ struct SupervisorState {
     by_id: HashMap<ActorId, String>,
     session: zenoh::Session,
     keys: SessionKeys,
+    clock: Clock,
     policy: RestartPolicy,
     done: Option<tokio::sync::oneshot::Sender<RunReport>>,
     gave_up: Option<String>,
@@ -76,6 +78,7 @@ struct SupervisorArgs {
     specs: Vec<NodeSpec>,
     session: zenoh::Session,
     keys: SessionKeys,
+    clock: Clock,
     policy: RestartPolicy,
     done: tokio::sync::oneshot::Sender<RunReport>,
 }
@@ -118,6 +121,7 @@ impl SupervisorState {
             spec: child.spec.clone(),
             session: self.session.clone(),
             keys: self.keys.clone(),
+            clock: self.clock,
             epoch: child.epoch,
             shared: child.shared.clone(),
         };
@@ -160,6 +164,7 @@ impl Actor for Supervisor {
             by_id: HashMap::new(),
             session: args.session,
             keys: args.keys,
+            clock: args.clock,
             policy: args.policy,
             done: Some(args.done),
             gave_up: None,
@@ -268,13 +273,14 @@ impl Actor for Supervisor {
 }
 
 /// Runs the nodes under one supervisor until every one has finished (or one failed too often), on an
-/// open session. Returns when the run is over.
+/// open session, every node told the session's `clock`. Returns when the run is over.
 pub async fn run_nodes(
     session: &zenoh::Session,
     keys: &SessionKeys,
+    clock: Clock,
     specs: Vec<NodeSpec>,
     policy: RestartPolicy,
-) -> Result<RunReport, String> {
+) -> Result<RunReport, RuntimeError> {
     if specs.is_empty() {
         return Ok(RunReport {
             restarts: Vec::new(),
@@ -286,15 +292,16 @@ pub async fn run_nodes(
         specs,
         session: session.clone(),
         keys: keys.clone(),
+        clock,
         policy,
         done,
     };
     let (supervisor, handle) = Actor::spawn(None, Supervisor, args)
         .await
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| RuntimeError::Supervisor(e.to_string()))?;
     let report = finished
         .await
-        .map_err(|_| "supervisor ended without a report".to_string());
+        .map_err(|_| RuntimeError::Supervisor("it ended without a report".into()));
     supervisor.stop(None);
     let _ = handle.await;
     report

@@ -3,7 +3,8 @@
 
 use aibmi_proto::keys::{CONTROL_FAULT, EEG_END, EEG_RAW};
 use aibmi_proto::{
-    AnyMessage, EndOfStream, FaultInjection, Header, Message, RawChunk, SessionKeys, Topic, encode,
+    AnyMessage, Clock, EndOfStream, FaultInjection, Header, Message, RawChunk, SessionKeys, Topic,
+    encode,
 };
 use aibmi_runtime::{
     Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Ports, Received,
@@ -91,7 +92,7 @@ fn counter(
     (factory, lives)
 }
 
-type Run = tokio::task::JoinHandle<Result<RunReport, String>>;
+type Run = tokio::task::JoinHandle<Result<RunReport, aibmi_runtime::RuntimeError>>;
 
 /// Opens an in-process session and runs one node named `name` under a supervisor; returns once it is alive.
 async fn start(
@@ -110,7 +111,7 @@ async fn start(
     }];
     let run = {
         let (s, k) = (session.clone(), keys.clone());
-        tokio::spawn(async move { run_nodes(&s, &k, specs, policy).await })
+        tokio::spawn(async move { run_nodes(&s, &k, Clock::default(), specs, policy).await })
     };
     wait_until_alive(&session, &keys, &[name.into()], Duration::from_secs(10))
         .await
@@ -232,7 +233,7 @@ async fn run_ender(session_name: &str, publishes: &[Topic]) -> RunReport {
     };
     let run = {
         let (s, k) = (session.clone(), keys.clone());
-        tokio::spawn(async move { run_nodes(&s, &k, specs, policy).await })
+        tokio::spawn(async move { run_nodes(&s, &k, Clock::default(), specs, policy).await })
     };
     wait_until_alive(&session, &keys, &["ender".into()], Duration::from_secs(10))
         .await

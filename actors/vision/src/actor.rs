@@ -13,9 +13,12 @@ use opencv::prelude::*;
 
 use aibmi_proto::keys::{VISION_DETECTIONS, VISION_FRAME};
 use aibmi_proto::{
-    AnyMessage, ArmStatus, CameraFrame, DetectionBox, Detections, SimWorld, TrackedObject,
+    AnyMessage, ArmStatus, CameraFrame, DetectionBox, Detections, Pixels, SimWorld, Table,
+    TrackedObject,
 };
-use aibmi_runtime::{Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received};
+use aibmi_runtime::{
+    BuildError, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+};
 use aibmi_table::Polygon;
 
 use crate::calib::{CalibrationConfig, Homography};
@@ -41,20 +44,27 @@ pub struct VisionNode {
     boxes: Vec<DetectionBox>,
     detect_ms: f32,
     frames: u64,
+    /// Raw samples per closed-loop tick (the session clock's).
+    tick_samples: u64,
 }
 
 impl VisionNode {
-    /// A vision node for `cfg` (the camera is opened and the calibration read now).
-    pub fn new(name: &str, cfg: &VisionConfig) -> Result<VisionNode, String> {
+    /// A vision node for `cfg`, ticking every `tick_samples` raw samples (the camera is opened and the
+    /// calibration read now).
+    pub fn new(
+        name: &str,
+        cfg: &VisionConfig,
+        tick_samples: u64,
+    ) -> Result<VisionNode, BuildError> {
         let err = |e: VisionError| format!("{name}: {e}");
         let source = FrameSource::open(&cfg.camera).map_err(err)?;
         let calibration = match (&cfg.calibration, source.planned_model()) {
             (Some(path), _) => CalibrationConfig::load(path).map_err(err)?,
             (None, Some(model)) => CalibrationConfig::for_camera(&model),
             (None, None) => {
-                return Err(format!(
+                return Err(BuildError(format!(
                     "{name}: a real camera needs a calibration file (calibration = \"C.toml\")"
-                ));
+                )));
             }
         };
         let detector = cfg.detector.build().map_err(err)?;
@@ -68,6 +78,7 @@ impl VisionNode {
             tracker: Tracker::new(cfg.track),
             workspace: Polygon::spec(),
             truth: None,
+            tick_samples: tick_samples.max(1),
             boxes: Vec::new(),
             detect_ms: 0.0,
             frames: 0,
@@ -78,7 +89,10 @@ impl VisionNode {
     /// frame.
     pub fn factory(cfg: VisionConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, _| {
-            Ok(Box::new(VisionNode::new(&ctx.name, &cfg)?) as Box<dyn Node>)
+            Ok(
+                Box::new(VisionNode::new(&ctx.name, &cfg, ctx.clock.tick_samples)?)
+                    as Box<dyn Node>,
+            )
         })
     }
 
@@ -106,7 +120,7 @@ impl VisionNode {
     }
 
     fn tick(&mut self, s: &ArmStatus, out: &mut Outbox) {
-        let tick = s.end_sample / self.cfg.tick_samples.max(1);
+        let tick = s.end_sample / self.tick_samples;
         let due = tick.is_multiple_of(self.cfg.frame_every_ticks.max(1));
         let dets = if due {
             match self.frame(s.end_sample, out) {
@@ -151,10 +165,10 @@ pub fn tracked(tracker: &Tracker) -> Vec<TrackedObject> {
         .map(|t| TrackedObject {
             class: class_index(t.class),
             colour: colour_index(t.colour),
-            position: t.position,
+            position: t.position.into(),
             seen: t.seen,
             held: t.held,
-            origin: t.origin,
+            origin: t.origin.map(Table),
             on: t.on.map(|i| i as u8),
         })
         .collect()
@@ -166,8 +180,8 @@ pub fn boxes(dets: &[Detection]) -> Vec<DetectionBox> {
         .map(|d| DetectionBox {
             class: class_index(d.class),
             colour: colour_index(d.colour),
-            centre: [d.pixel[0] as f32, d.pixel[1] as f32],
-            size: [d.size_px[0] as f32, d.size_px[1] as f32],
+            centre: Pixels::new(d.pixel[0] as f32, d.pixel[1] as f32),
+            size: Pixels::new(d.size_px[0] as f32, d.size_px[1] as f32),
         })
         .collect()
 }
@@ -214,7 +228,7 @@ pub fn scene_of(w: &SimWorld) -> Scene {
                     Class::Cross
                 },
                 colour: Colour::ALL[o.colour as usize % Colour::ALL.len()],
-                position: o.position,
+                position: *o.position,
                 yaw: 0.0,
                 lift: o.lift,
             })

@@ -27,8 +27,10 @@ pub struct VisionConfig {
     pub frame_every_ticks: u64,
     /// Every this many detected frames, one goes to the viewer (JPEG, at half size).
     pub preview_every_frames: u64,
-    /// Samples per closed-loop tick (50 at 1000 Hz).
-    pub tick_samples: u64,
+    /// Samples per closed-loop tick, when restated: vision ticks on the session clock, and a value that
+    /// differs from it is refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tick_samples: Option<u64>,
 }
 
 impl Default for VisionConfig {
@@ -40,7 +42,7 @@ impl Default for VisionConfig {
             track: TrackConfig::default(),
             frame_every_ticks: 3,
             preview_every_frames: 10,
-            tick_samples: 50,
+            tick_samples: None,
         }
     }
 }

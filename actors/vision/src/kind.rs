@@ -2,8 +2,8 @@
 
 use crate::source::CameraConfig;
 use crate::{VisionConfig, VisionNode};
-use aibmi_proto::Clock;
 use aibmi_proto::keys::{ARM_STATUS, DSP_END, SIM_WORLD, VISION_DETECTIONS, VISION_FRAME};
+use aibmi_proto::{Clock, ClockMismatch};
 use aibmi_runtime::{ActorKind, NodeFactory, Ports};
 
 /// The camera and the detector: blocks and crosses on the table, tracked as the arm moves them.
@@ -28,8 +28,11 @@ impl ActorKind for VisionKind {
         Ports::new(needs, &[VISION_DETECTIONS, VISION_FRAME]).may_take(&[DSP_END])
     }
 
-    fn check_clock(config: &VisionConfig, clock: &Clock) -> Result<(), String> {
-        clock.check_tick_samples("vision tick_samples", config.tick_samples)
+    fn check_clock(config: &VisionConfig, clock: &Clock) -> Result<(), ClockMismatch> {
+        match config.tick_samples {
+            Some(samples) => clock.check_tick_samples("vision tick_samples", samples),
+            None => Ok(()),
+        }
     }
 
     fn factory(config: VisionConfig) -> NodeFactory {

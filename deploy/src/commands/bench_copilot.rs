@@ -22,7 +22,9 @@ pub fn copilot(copilots: &[CopilotArg], ticks: usize) -> Result<()> {
             copilot: c.choice()?,
             ..aibmi_copilot::CopilotConfig::default()
         };
-        let mut assist = config.build().map_err(anyhow::Error::msg)?;
+        let mut assist = config
+            .build(&aibmi_proto::Clock::default())
+            .map_err(anyhow::Error::msg)?;
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let obs: Vec<Observation> = (0..256)
             .map(|_| Observation {

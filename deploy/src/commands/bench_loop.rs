@@ -10,7 +10,7 @@ use anyhow::Result;
 
 use aibmi_viz::RerunTarget;
 
-use super::session::block::{BlockSpec, SessionContext, block_rrd, run_block};
+use aibmi_study::block::{BlockSpec, SessionContext, block_rrd, run_block};
 
 /// Runs `blocks` center-out blocks of `radial_trials` with `decoder` and prints the rate of each; with
 /// `view`, runs them again with the rerun view saved to a `.rrd` and prints the cost as a ratio.
@@ -37,6 +37,7 @@ pub async fn run(
         dsp: Default::default(),
         arm: Default::default(),
         vision: Default::default(),
+        clock: Default::default(),
     };
     let mut rates = Vec::new();
     for with_view in [false, true].into_iter().take(if view { 2 } else { 1 }) {

@@ -12,7 +12,7 @@ use aibmi_referee::{BlockMetrics, TrialRecord};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
-use super::session::EvaluatedBlock;
+use aibmi_study::session::EvaluatedBlock;
 
 /// Where the project's trained PPO policy lives in the repository.
 pub const SHIPPED_PPO: &str = "models/copilot/ppo.onnx";
@@ -256,7 +256,7 @@ pub fn surrogate_block(
             p.reset();
         }
     }
-    let mut m = BlockMetrics::from_records("center_out", env.records(), 1000.0);
+    let mut m = BlockMetrics::from_records("center_out", env.records(), cfg.clock.raw_rate_hz);
     m.copilot = copilot.label();
     Ok((m, env.records().to_vec()))
 }
@@ -383,7 +383,14 @@ async fn sim_eeg_blocks(
             out.display()
         );
     }
-    super::session::copilot_blocks(&opts.profile, seed, &out, copilots, &task_config(opts)).await
+    Ok(aibmi_study::session::copilot_blocks(
+        &opts.profile,
+        seed,
+        &out,
+        copilots,
+        &task_config(opts),
+    )
+    .await?)
 }
 
 /// Each copilot's blocks over all the seeds taken as one.
@@ -393,7 +400,11 @@ fn pooled(per_seed: &[(u64, Vec<EvaluatedBlock>)]) -> Vec<BlockMetrics> {
         .map(|i| {
             let blocks: Vec<&[TrialRecord]> =
                 per_seed.iter().map(|(_, b)| b[i].1.as_slice()).collect();
-            let mut m = BlockMetrics::from_blocks("center_out", &blocks, 1000.0);
+            let mut m = BlockMetrics::from_blocks(
+                "center_out",
+                &blocks,
+                aibmi_proto::Clock::default().raw_rate_hz,
+            );
             m.copilot = per_seed[0].1[i].0.copilot.clone();
             m
         })

@@ -36,9 +36,10 @@ pub struct KfRunArgs {
     /// Half-life of the statistics (s); "inf" for none. Default 2000.
     #[arg(long)]
     pub half_life: Option<String>,
-    /// Tick length (s); sets lambda. A and W come from the parameter files.
-    #[arg(long, default_value_t = 0.05)]
-    pub dt: f64,
+    /// Tick length (s); sets lambda. A and W come from the parameter files. Default: the session
+    /// clock's tick.
+    #[arg(long)]
+    pub dt: Option<f64>,
     /// Skip adaptation for this long after each trial start (SPEC 5's session rule is 1 s).
     #[arg(long, default_value_t = 0.0)]
     pub adapt_delay: f64,
@@ -55,7 +56,9 @@ pub fn run(args: &KfRunArgs) -> Result<()> {
     } else {
         (KfParams::load(&args.params)?, KfConfig::default())
     };
-    kf.dt = args.dt;
+    kf.dt = args
+        .dt
+        .unwrap_or_else(|| aibmi_proto::Clock::default().tick_s());
     let half_life_s = match args.half_life.as_deref() {
         None => Some(2000.0),
         Some("inf") | Some("infinite") => None,

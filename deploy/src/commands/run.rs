@@ -1,9 +1,9 @@
 //! `aibmi run` and `aibmi node`: start a manifest's actors (all, or one host's) and wait until they finish.
 
-use crate::manifest::{ActorConfig, Manifest};
 use aibmi_amplifier::SourceConfig;
 use aibmi_proto::SessionKeys;
 use aibmi_runtime::{open_session, run_nodes};
+use aibmi_study::{ActorConfig, Manifest};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::Path;
@@ -18,7 +18,7 @@ fn expected_samples(manifest: &Manifest, names: &[String]) -> Option<u64> {
                 follow_task: false,
                 duration_s,
                 ..
-            } => Some((duration_s * 1000.0) as u64),
+            } => Some((duration_s * manifest.file.clock.raw_rate_hz) as u64),
             _ => None,
         },
         _ => None,
@@ -115,9 +115,15 @@ pub async fn run(
     let started = std::time::Instant::now();
     tracing::info!(session = %keys.session(), actors = ?names, "starting");
     let stopper = tokio::spawn(stop_on_ctrl_c(session.clone(), keys.clone()));
-    let report = run_nodes(&session, &keys, specs, manifest.file.supervision.clone())
-        .await
-        .map_err(anyhow::Error::msg)?;
+    let report = run_nodes(
+        &session,
+        &keys,
+        manifest.file.clock,
+        specs,
+        manifest.file.supervision.clone(),
+    )
+    .await
+    .map_err(anyhow::Error::msg)?;
     stopper.abort();
     let wall = started.elapsed().as_secs_f64();
     drop(_progress);

@@ -156,7 +156,7 @@ pub fn run(args: &TrainCopilotArgs) -> Result<()> {
             .participants
             .iter()
             .map(LoadedParticipant::load)
-            .collect::<Result<Vec<_>>>()?;
+            .collect::<Result<Vec<_>, _>>()?;
         Some(evaluate_participants(
             &outcome.best,
             &cfg.env,

@@ -69,7 +69,7 @@ pub fn baseline_windows(
     raws: &[LabelledRaw],
     session: &DspConfig,
     spec: &WindowSpec,
-) -> anyhow::Result<WindowSet> {
+) -> Result<WindowSet, crate::LearnError> {
     let dsp = baseline_dsp(session);
     let mut set = WindowSet::default();
     for raw in raws {

@@ -24,8 +24,10 @@ use aibmi_dsp::{Chain, DspConfig};
 use aibmi_proto::TaskState;
 use serde::{Deserialize, Serialize};
 
+use crate::error::{LearnError, Within};
+
 /// The raw rate of the simulated amplifier (Hz).
-const RAW_HZ: f64 = 1000.0;
+const RAW_HZ: f64 = aibmi_amplifier::sim::SIM_RATE_HZ;
 /// The session's line frequency (Hz).
 const LINE_HZ: f64 = 60.0;
 
@@ -64,20 +66,20 @@ pub struct LoadedParticipant {
 
 impl LoadedParticipant {
     /// Reads the decoder of `spec` and resolves its profile.
-    pub fn load(spec: &EegParticipant) -> anyhow::Result<Arc<LoadedParticipant>> {
-        let profile = Profile::resolve(&spec.profile).map_err(anyhow::Error::msg)?;
-        let decoder = DecoderDir::load(&spec.decoder)
-            .map_err(|e| anyhow::anyhow!("participant {}: {e}", spec.profile))?;
-        let bytes = std::fs::read(decoder.model_path())
-            .map_err(|e| anyhow::anyhow!("{}: {e}", decoder.model_path().display()))?;
+    pub fn load(spec: &EegParticipant) -> Result<Arc<LoadedParticipant>, LearnError> {
+        let profile = Profile::resolve(&spec.profile)?;
+        let decoder =
+            DecoderDir::load(&spec.decoder).within(|| format!("participant {}", spec.profile))?;
+        let model_path = decoder.model_path();
+        let bytes =
+            std::fs::read(&model_path).map_err(|e| aibmi_proto::FileError::new(&model_path, &e))?;
         let m = &decoder.manifest;
         let model = EegNetPlan::from_bytes(&bytes, 1, m.channels.len(), m.samples)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", decoder.model_path().display()))?;
+            .within(|| model_path.display().to_string())?;
         // the decoder's own DSP settings (what its windows were made with)
-        let dsp: DspConfig =
-            decoder.manifest.dsp.clone().try_into().map_err(|e| {
-                anyhow::anyhow!("{}: its DSP settings: {e}", decoder.path.display())
-            })?;
+        let dsp: DspConfig = decoder.manifest.dsp.clone().try_into().map_err(|e| {
+            LearnError::Config(format!("{}: its DSP settings: {e}", decoder.path.display()))
+        })?;
         Ok(Arc::new(LoadedParticipant {
             spec: spec.clone(),
             profile,

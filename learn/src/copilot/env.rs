@@ -15,6 +15,7 @@
 use aibmi_copilot::candidates::{Vec2, center_out};
 use aibmi_copilot::charge::ChargeConfig;
 use aibmi_copilot::{Blend, CopilotError, Observation, from_actions};
+use aibmi_proto::Clock;
 use aibmi_referee::center_out::CenterOut;
 use aibmi_referee::task::{Adaptation, Task, Tick};
 use aibmi_referee::{CenterOutConfig, TrialRecord};
@@ -39,8 +40,8 @@ pub struct EnvConfig {
     pub charge: ChargeConfig,
     /// The blend.
     pub blend: Blend,
-    /// Tick (s).
-    pub tick_s: f64,
+    /// The clock the environment ticks on (a session's: `[env.clock]` as a manifest's `[clock]`).
+    pub clock: Clock,
     /// Reward per a.u. of distance gained (`None`: 1 / radius).
     pub reward_per_au: Option<f64>,
     /// Added to the reward of a tick that acquires the target. SPEC 8's reward has none (0): the
@@ -67,7 +68,7 @@ impl Default for EnvConfig {
             user: SurrogateConfig::default(),
             charge: ChargeConfig::default(),
             blend: Blend::default(),
-            tick_s: 0.05,
+            clock: Clock::default(),
             reward_per_au: None,
             success_bonus: 0.0,
         }
@@ -160,7 +161,7 @@ impl std::fmt::Debug for CursorEnv {
 impl CursorEnv {
     /// A block of `cfg`, reproducible from `seed` (target order and the user's noise).
     pub fn new(cfg: EnvConfig, seed: u64) -> CursorEnv {
-        let user = User::Surrogate(SurrogateUser::new(cfg.user.clone(), cfg.tick_s));
+        let user = User::Surrogate(SurrogateUser::new(cfg.user.clone(), cfg.clock.tick_s()));
         let mut env = CursorEnv::with_user(cfg, seed, user, 0);
         if let User::Surrogate(u) = &mut env.user {
             u.reset(&mut env.rng);
@@ -180,7 +181,7 @@ impl CursorEnv {
         // the longest the block can last, and a margin for the first window
         let duration_s = 2.0 * cfg.task.radial_trials as f64 * cfg.task.timeout_s + 60.0;
         let eeg = EegUser::new(p, block, duration_s)?;
-        let tick_samples = (cfg.tick_s * 1000.0).round() as u64;
+        let tick_samples = cfg.clock.tick_samples;
         if eeg.tick_samples() != tick_samples {
             return Err(EegUserError::Pipeline(format!(
                 "the decoder's DSP makes a window every {} samples, the environment ticks every {tick_samples}",
@@ -200,12 +201,18 @@ impl CursorEnv {
     }
 
     fn with_user(cfg: EnvConfig, seed: u64, user: User, first_sample: u64) -> CursorEnv {
-        let tick_samples = (cfg.tick_s * 1000.0).round() as u64;
+        let tick_samples = cfg.clock.tick_samples;
         let adaptation = Adaptation {
             enabled: false,
             after_s: 1.0,
         };
-        let task = CenterOut::new(&cfg.task, adaptation, cfg.tick_s, tick_samples, seed);
+        let task = CenterOut::new(
+            &cfg.task,
+            adaptation,
+            cfg.clock.tick_s(),
+            tick_samples,
+            seed,
+        );
         let first = task.initial(first_sample);
         let k = cfg.reward_per_au.unwrap_or(1.0 / cfg.task.radius.max(1e-9));
         CursorEnv {
@@ -214,8 +221,8 @@ impl CursorEnv {
             rng: rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x5EED_C0DE),
             tick_samples,
             sample: first_sample,
-            cursor: first.cursor,
-            target: first.target,
+            cursor: *first.cursor,
+            target: first.target.map(<[f64; 2]>::from),
             decoded: [0.0, 0.0],
             k,
             task,
@@ -289,7 +296,7 @@ impl CursorEnv {
                     &self.cfg.charge,
                     &self.cfg.blend,
                     obs,
-                    self.cfg.tick_s,
+                    self.cfg.clock.tick_s(),
                 )?
                 .velocity
             }
@@ -308,12 +315,12 @@ impl CursorEnv {
             .records()
             .get(trials_before)
             .and_then(|r| r.distance.last().copied())
-            .map_or_else(|| dist(state.cursor, target), f64::from);
+            .map_or_else(|| dist(*state.cursor, target), f64::from);
         let success = state.trial_end && self.task.records().last().is_some_and(|r| r.success);
         let bonus = if success { self.cfg.success_bonus } else { 0.0 };
         let reward = self.k * (d_before - moved) + bonus;
-        self.cursor = state.cursor;
-        self.target = state.target;
+        self.cursor = *state.cursor;
+        self.target = state.target.map(<[f64; 2]>::from);
         match &mut self.user {
             User::Surrogate(u) if state.trial_end => u.reset(&mut self.rng),
             User::Surrogate(_) => {}

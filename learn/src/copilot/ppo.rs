@@ -362,7 +362,7 @@ pub fn evaluate_participants(
 pub fn train(
     cfg: &PpoConfig,
     mut on_progress: impl FnMut(usize, Option<&LogRow>),
-) -> anyhow::Result<PpoOutcome> {
+) -> Result<PpoOutcome, crate::LearnError> {
     let started = Instant::now();
     let inner = Device::default();
     let device = Device::default().autodiff();
@@ -373,7 +373,7 @@ pub fn train(
         .participants
         .iter()
         .map(LoadedParticipant::load)
-        .collect::<anyhow::Result<Vec<_>>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
     let shares: Vec<u32> = participants.iter().map(|p| p.spec.share).collect();
     let slots = mixed_slots(envs, &shares, cfg.participant_fraction);
     let mut pool = EnvPool::new(
@@ -481,7 +481,7 @@ pub fn train(
                 }
                 let a = teacher
                     .act(pool.envs()[e].observation())
-                    .map_err(|err| anyhow::anyhow!("the teacher: {err}"))?;
+                    .map_err(|err| crate::LearnError::Model(format!("the teacher: {err}")))?;
                 ro.teacher.extend(a.iter().map(|v| *v as f32));
             }
             ro.obs.extend_from_slice(&obs);

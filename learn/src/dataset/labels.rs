@@ -76,8 +76,8 @@ impl LabelMap {
     }
 
     /// Parses a TOML label map (`[[rule]]` tables with `files`, `annotation`, `class`).
-    pub fn from_toml(text: &str) -> Result<LabelMap, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+    pub fn from_toml(text: &str) -> Result<LabelMap, crate::LearnError> {
+        toml::from_str(text).map_err(|e| crate::LearnError::Config(format!("label map: {e}")))
     }
 
     /// The class of `annotation` in file `file_name`, if any rule maps it.

@@ -3,13 +3,13 @@
 
 use std::path::Path;
 
+use crate::error::{LearnError, Within};
 use aibmi_amplifier::edf::read_edf;
 use aibmi_amplifier::sim::Profile;
 use aibmi_amplifier::sim_source::SimSource;
 use aibmi_amplifier::source::{ReadOutcome, Source};
 use aibmi_decoder::state::Action;
 use aibmi_proto::{AnyMessage, ChannelKind, StreamInfo, TaskState};
-use anyhow::{Context, bail};
 
 use super::labels::LabelMap;
 
@@ -131,7 +131,7 @@ pub fn trials_from_targets(states: &[TaskState]) -> Vec<Trial> {
         let key = s.and_then(|s| {
             s.target
                 .filter(|t| t[0].hypot(t[1]) > 1e-6 && !s.done)
-                .map(|t| (s.trial, t))
+                .map(|t| (s.trial, *t))
         });
         match (current, key) {
             (Some((_, trial, _)), Some((t2, _))) if trial == t2 => {}
@@ -159,8 +159,8 @@ fn trigger_index(info: &StreamInfo) -> Option<usize> {
 }
 
 /// An EDF+ file with trials from its annotations through `labels`.
-pub fn from_edf(path: &Path, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
-    let rec = read_edf(path).with_context(|| format!("reading {}", path.display()))?;
+pub fn from_edf(path: &Path, labels: &LabelMap) -> Result<LabelledRaw, LearnError> {
+    let rec = read_edf(path)?;
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
@@ -177,7 +177,7 @@ pub fn from_edf(path: &Path, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
         })
         .collect();
     if trials.is_empty() {
-        bail!(
+        return Err(LearnError::Data(format!(
             "{name}: no annotation maps to a class (annotations: {:?})",
             {
                 let mut t: Vec<&str> = rec.annotations.iter().map(|a| a.text.as_str()).collect();
@@ -185,7 +185,7 @@ pub fn from_edf(path: &Path, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
                 t.dedup();
                 t
             }
-        );
+        )));
     }
     Ok(LabelledRaw {
         name,
@@ -196,13 +196,13 @@ pub fn from_edf(path: &Path, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
 }
 
 /// A recording (MCAP) of a session: its raw stream and trials from the trigger channel.
-pub fn from_recording(path: &Path) -> anyhow::Result<LabelledRaw> {
+pub fn from_recording(path: &Path) -> Result<LabelledRaw, LearnError> {
     from_recording_labelled(path, false)
 }
 
 /// A recording whose trials are labelled by their radial target's direction ([`trials_from_targets`])
 /// when `by_target`, else as [`from_recording`] does.
-pub fn from_recording_labelled(path: &Path, by_target: bool) -> anyhow::Result<LabelledRaw> {
+pub fn from_recording_labelled(path: &Path, by_target: bool) -> Result<LabelledRaw, LearnError> {
     let mut info: Option<StreamInfo> = None;
     let mut frames = Vec::new();
     let mut next: Option<u64> = None;
@@ -218,8 +218,10 @@ pub fn from_recording_labelled(path: &Path, by_target: bool) -> anyhow::Result<L
         }
         _ => {}
     })
-    .with_context(|| format!("reading {}", path.display()))?;
-    let info = info.with_context(|| format!("{}: no eeg/info in the recording", path.display()))?;
+    .within(|| format!("reading {}", path.display()))?;
+    let info = info.ok_or_else(|| {
+        LearnError::Data(format!("{}: no eeg/info in the recording", path.display()))
+    })?;
     // the referee's prompts when it was recorded, the trigger channel otherwise
     let n_frames = (frames.len() / info.channels.len().max(1)) as u64;
     let labelled = if by_target {
@@ -229,11 +231,11 @@ pub fn from_recording_labelled(path: &Path, by_target: bool) -> anyhow::Result<L
     };
     let mut trials: Vec<Trial> = labelled.into_iter().filter(|t| t.end <= n_frames).collect();
     if trials.is_empty() {
-        let trigger = trigger_index(&info).with_context(|| {
-            format!(
+        let trigger = trigger_index(&info).ok_or_else(|| {
+            LearnError::Data(format!(
                 "{}: no task prompts and no trigger channel to label trials",
                 path.display()
-            )
+            ))
         })?;
         trials = trials_from_trigger(&frames, info.channels.len(), trigger);
     }
@@ -246,8 +248,13 @@ pub fn from_recording_labelled(path: &Path, by_target: bool) -> anyhow::Result<L
 }
 
 /// `minutes` of the simulated participant doing the open-loop task (20 s trials, 2 s rest).
-pub fn from_sim(profile: &str, seed: u64, day: u32, minutes: f64) -> anyhow::Result<LabelledRaw> {
-    let p = Profile::resolve(profile).map_err(anyhow::Error::msg)?;
+pub fn from_sim(
+    profile: &str,
+    seed: u64,
+    day: u32,
+    minutes: f64,
+) -> Result<LabelledRaw, LearnError> {
+    let p = Profile::resolve(profile)?;
     let mut src = SimSource::new(p, seed, day, 60.0, minutes * 60.0);
     let info = src.info().clone();
     let mut frames = Vec::new();
@@ -257,7 +264,8 @@ pub fn from_sim(profile: &str, seed: u64, day: u32, minutes: f64) -> anyhow::Res
             ReadOutcome::Frames(_) | ReadOutcome::Pending => {}
         }
     }
-    let trigger = trigger_index(&info).context("the simulated stream has no trigger channel")?;
+    let trigger = trigger_index(&info)
+        .ok_or_else(|| LearnError::Data("the simulated stream has no trigger channel".into()))?;
     let trials = trials_from_trigger(&frames, info.channels.len(), trigger);
     Ok(LabelledRaw {
         name: format!("sim:{profile}:seed{seed}:day{day}"),
@@ -269,7 +277,7 @@ pub fn from_sim(profile: &str, seed: u64, day: u32, minutes: f64) -> anyhow::Res
 
 /// Any of the above by argument: `sim:PROFILE[:SEED[:MINUTES]]`, a `.mcap` recording, `targets:REC.mcap`
 /// (a center-out recording labelled by target direction), or an EDF file.
-pub fn load(spec: &str, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
+pub fn load(spec: &str, labels: &LabelMap) -> Result<LabelledRaw, LearnError> {
     if let Some(path) = spec.strip_prefix("targets:") {
         return from_recording_labelled(Path::new(path), true);
     }
@@ -280,13 +288,13 @@ pub fn load(spec: &str, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
             .next()
             .map(str::parse)
             .transpose()
-            .context("sim seed")?
+            .map_err(|e| LearnError::Config(format!("{spec}: sim seed: {e}")))?
             .unwrap_or(1);
         let minutes = parts
             .next()
             .map(str::parse)
             .transpose()
-            .context("sim minutes")?
+            .map_err(|e| LearnError::Config(format!("{spec}: sim minutes: {e}")))?
             .unwrap_or(20.0);
         return from_sim(profile, seed, 0, minutes);
     }
@@ -299,9 +307,9 @@ pub fn load(spec: &str, labels: &LabelMap) -> anyhow::Result<LabelledRaw> {
     {
         Some("mcap") => from_recording(path),
         Some("edf") | Some("bdf") => from_edf(path, labels),
-        _ => bail!(
+        _ => Err(LearnError::Config(format!(
             "{spec}: expected an .edf/.bdf file, an .mcap recording or sim:PROFILE[:SEED[:MINUTES]]"
-        ),
+        ))),
     }
 }
 
@@ -337,7 +345,7 @@ mod tests {
             end_sample: end,
             task: aibmi_proto::task_kind::DECORRELATED,
             trial,
-            cursor: [0.0, 0.0],
+            cursor: Default::default(),
             target: None,
             target_diameter: 0.0,
             avoid: Vec::new(),
@@ -388,7 +396,7 @@ mod tests {
     fn center_out_trials_are_labelled_by_their_target_direction() {
         let co = |end: u64, trial: u32, target: [f64; 2]| TaskState {
             task: aibmi_proto::task_kind::CENTER_OUT,
-            target: Some(target),
+            target: Some(target.into()),
             ..screen(end, trial, None, false)
         };
         let states = vec![

@@ -5,6 +5,7 @@ use aibmi_dsp::{Chain, DspConfig};
 use serde::{Deserialize, Serialize};
 
 use super::raw::LabelledRaw;
+use crate::error::LearnError;
 
 /// Which windows of a trial are used.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -76,20 +77,20 @@ impl WindowSet {
     }
 
     /// Appends another set with the same channels and shape (trial ids and sources renumbered).
-    pub fn append(&mut self, other: WindowSet) -> anyhow::Result<()> {
+    pub fn append(&mut self, other: WindowSet) -> Result<(), LearnError> {
         if self.channels.is_empty() {
             *self = other;
             return Ok(());
         }
         if other.channels != self.channels || other.samples != self.samples {
-            anyhow::bail!(
+            return Err(LearnError::Data(format!(
                 "{:?} has {} channels x {} samples, earlier data {} x {} (channels must match by label)",
                 other.source_names,
                 other.channels.len(),
                 other.samples,
                 self.channels.len(),
                 self.samples
-            );
+            )));
         }
         let (t0, s0) = (self.n_trials(), self.source_names.len());
         self.data.extend(other.data);
@@ -103,7 +104,11 @@ impl WindowSet {
 }
 
 /// Runs `raw` through the DSP chain (decoding channels) and keeps the windows inside its trials.
-pub fn extract(raw: &LabelledRaw, dsp: &DspConfig, spec: &WindowSpec) -> anyhow::Result<WindowSet> {
+pub fn extract(
+    raw: &LabelledRaw,
+    dsp: &DspConfig,
+    spec: &WindowSpec,
+) -> Result<WindowSet, LearnError> {
     let rate = raw.info.rate_hz;
     let mut chain = Chain::new(dsp, &raw.info.channels, rate, true)?;
     let n_ch = raw.info.channels.len();

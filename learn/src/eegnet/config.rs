@@ -87,21 +87,23 @@ impl EegNetConfig {
     }
 
     /// Checks that the shapes work out.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::LearnError> {
         if self.kernel_1.is_multiple_of(2) {
-            return Err(format!(
+            return Err(crate::LearnError::Config(format!(
                 "kernel_1 = {} must be odd for same padding",
                 self.kernel_1
-            ));
+            )));
         }
         if self.hidden() == 0 {
-            return Err(format!(
+            return Err(crate::LearnError::Config(format!(
                 "{} samples are too few: the hidden state would be empty (need T / {} >= {} + {} - 1)",
                 self.samples, self.pool_1, self.kernel_3, self.pool_2
-            ));
+            )));
         }
         if self.channels == 0 || self.classes < 2 {
-            return Err("need at least one channel and two classes".into());
+            return Err(crate::LearnError::Config(
+                "need at least one channel and two classes".into(),
+            ));
         }
         Ok(())
     }

@@ -389,10 +389,10 @@ pub fn train_folds(
     cfg: &EegNetConfig,
     tcfg: &TrainConfig,
     show: bool,
-) -> anyhow::Result<TrainReport> {
-    cfg.validate().map_err(anyhow::Error::msg)?;
+) -> Result<TrainReport, crate::LearnError> {
+    cfg.validate()?;
     if set.is_empty() {
-        anyhow::bail!("no training windows");
+        return Err(crate::LearnError::Data("no training windows".into()));
     }
     let started = std::time::Instant::now();
     let n_trials = set.n_trials();
@@ -462,10 +462,10 @@ pub fn train_folds(
         .collect();
     for job in &jobs {
         if job.val.is_empty() || job.train.is_empty() {
-            anyhow::bail!(
+            return Err(crate::LearnError::Data(format!(
                 "fold {} has no validation or no training windows ({n_trials} trials for {k} folds)",
                 job.fold + 1
-            );
+            )));
         }
     }
     // a queue of folds served by `parallel_folds` threads

@@ -1,6 +1,6 @@
 //! What the cursor copilot publishes each tick.
 
-use crate::{Kind, Message};
+use crate::{InvalidMessage, Kind, Message, Screen};
 use serde::{Deserialize, Serialize};
 
 /// One copilot tick (SPEC 8): the decoded velocity it saw, the charges it put on the candidate goals,
@@ -10,16 +10,16 @@ use serde::{Deserialize, Serialize};
 pub struct CopilotOutput {
     /// Raw sample index of the decoder output it answers (the tick's clock).
     pub end_sample: u64,
-    /// The cursor it assumed (a.u.): the decoder's.
-    pub cursor: [f64; 2],
-    /// The decoder's velocity (a.u./s).
-    pub decoded: [f64; 2],
-    /// The charge field's velocity v_CP (a.u./s).
-    pub copilot: [f64; 2],
-    /// The velocity that moves the cursor this tick (a.u./s).
-    pub velocity: [f64; 2],
-    /// The candidate goals, in action order (a.u.).
-    pub goals: Vec<[f64; 2]>,
+    /// The cursor it assumed: the decoder's.
+    pub cursor: Screen,
+    /// The decoder's velocity.
+    pub decoded: Screen,
+    /// The charge field's velocity v_CP.
+    pub field_velocity: Screen,
+    /// The velocity that moves the cursor this tick.
+    pub velocity: Screen,
+    /// The candidate goals, in action order.
+    pub goals: Vec<Screen>,
     /// The charge on each goal.
     pub charges: Vec<f64>,
     /// The LSTM (or posterior) was reset at this tick: a trial started.
@@ -30,8 +30,14 @@ pub struct CopilotOutput {
 
 impl Message for CopilotOutput {
     const KIND: Kind = Kind::CopilotOutput;
-    fn validate(&self) -> Result<(), String> {
-        let vectors = [self.cursor, self.decoded, self.copilot, self.velocity];
+    fn validate(&self) -> Result<(), InvalidMessage> {
+        let vectors = [
+            self.cursor,
+            self.decoded,
+            self.field_velocity,
+            self.velocity,
+        ]
+        .map(<[f64; 2]>::from);
         if vectors
             .iter()
             .flatten()
@@ -42,11 +48,11 @@ impl Message for CopilotOutput {
             return Err("non-finite copilot output".into());
         }
         if self.charges.len() != self.goals.len() {
-            return Err(format!(
+            return Err(InvalidMessage(format!(
                 "{} charges for {} goals",
                 self.charges.len(),
                 self.goals.len()
-            ));
+            )));
         }
         Ok(())
     }

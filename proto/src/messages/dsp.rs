@@ -1,6 +1,6 @@
 //! Preprocessed EEG as the DSP actor publishes it.
 
-use crate::{Kind, Message};
+use crate::{InvalidMessage, Kind, Message};
 use serde::{Deserialize, Serialize};
 
 /// Describes the decoder windows: the channels kept and their rate. Published before the first window and
@@ -22,7 +22,7 @@ pub struct DspInfo {
 
 impl Message for DspInfo {
     const KIND: Kind = Kind::DspInfo;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         if !(self.rate_hz > 0.0 && self.raw_rate_hz > 0.0) {
             return Err("non-positive rate".into());
         }
@@ -52,18 +52,18 @@ pub struct EegWindow {
 
 impl Message for EegWindow {
     const KIND: Kind = Kind::EegWindow;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         let expected = self.n_channels as usize * self.n_samples as usize;
         if self.samples.len() != expected {
-            return Err(format!(
+            return Err(InvalidMessage(format!(
                 "{} values for a {}x{} window",
                 self.samples.len(),
                 self.n_channels,
                 self.n_samples
-            ));
+            )));
         }
         if let Some(bad) = self.bad_channels.iter().find(|&&c| c >= self.n_channels) {
-            return Err(format!("bad channel {bad} out of range"));
+            return Err(InvalidMessage(format!("bad channel {bad} out of range")));
         }
         Ok(())
     }
@@ -113,7 +113,7 @@ pub struct StreamGap {
 
 impl Message for StreamGap {
     const KIND: Kind = Kind::StreamGap;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         if self.to_sample < self.from_sample {
             return Err("gap ends before it starts".into());
         }

@@ -1,6 +1,6 @@
 //! Raw EEG as the amplifier publishes it.
 
-use crate::{Kind, Message};
+use crate::{InvalidMessage, Kind, Message};
 use serde::{Deserialize, Serialize};
 
 /// What a channel measures.
@@ -41,12 +41,15 @@ pub struct StreamInfo {
 
 impl Message for StreamInfo {
     const KIND: Kind = Kind::StreamInfo;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
-            return Err(format!("rate {} Hz is not a positive number", self.rate_hz));
+            return Err(InvalidMessage(format!(
+                "rate {} Hz is not a positive number",
+                self.rate_hz
+            )));
         }
         if self.channels.is_empty() || self.channels.len() > u16::MAX as usize {
-            return Err(format!("{} channels", self.channels.len()));
+            return Err(InvalidMessage(format!("{} channels", self.channels.len())));
         }
         Ok(())
     }
@@ -84,16 +87,16 @@ impl RawChunk {
 
 impl Message for RawChunk {
     const KIND: Kind = Kind::RawChunk;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         if self.n_channels == 0 {
             return Err("chunk with 0 channels".into());
         }
         if !self.samples.len().is_multiple_of(self.n_channels as usize) {
-            return Err(format!(
+            return Err(InvalidMessage(format!(
                 "{} samples are not a whole number of {}-channel frames",
                 self.samples.len(),
                 self.n_channels
-            ));
+            )));
         }
         Ok(())
     }

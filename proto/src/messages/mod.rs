@@ -6,16 +6,18 @@ mod decoder;
 mod dsp;
 mod eeg;
 mod robot;
+mod task;
 
 pub use control::{ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport};
 pub use copilot::CopilotOutput;
-pub use decoder::{DecoderOutput, DecoderParams, TaskState, task_kind};
+pub use decoder::{DecoderOutput, DecoderParams};
 pub use dsp::{Artefacts, DspInfo, EegWindow, GapReason, StreamGap};
 pub use eeg::{ChannelInfo, ChannelKind, RawChunk, StreamInfo};
 pub use robot::{
     ArmAction, ArmCommand, ArmStatus, CLASSES, COLOURS, CameraFrame, DetectionBox, Detections,
     SimWorld, TrackedObject, WorldObject,
 };
+pub use task::{TaskState, task_kind};
 
 use serde::{Deserialize, Serialize};
 

@@ -2,7 +2,7 @@
 //! reports, the simulation's truth for the rendered camera, and what vision sees. Positions are metres
 //! in the robot base frame; colours and classes are indices into [`COLOURS`] and [`CLASSES`].
 
-use crate::{Kind, Message};
+use crate::{InvalidMessage, Kind, Message, Pixels, Table};
 use serde::{Deserialize, Serialize};
 
 /// Colour names, by index (the `colour` fields).
@@ -16,18 +16,18 @@ pub enum ArmAction {
     /// Nothing: just the velocity.
     None,
     /// Fly to this spot and pick (lower, close, rise).
-    Pick([f64; 2]),
+    Pick(Table),
     /// Fly to this spot and place (lower, open, rise).
-    Place([f64; 2]),
+    Place(Table),
     /// Go to the reset position; a simulated table also puts its cubes here (a real one is reset by
     /// the operator).
     Reset {
         /// End-effector reset position.
         home: [f64; 3],
         /// The cubes' positions, in colour order of the layout.
-        cubes: Vec<[f64; 2]>,
+        cubes: Vec<Table>,
         /// The crosses' positions.
-        crosses: Vec<[f64; 2]>,
+        crosses: Vec<Table>,
     },
 }
 
@@ -36,12 +36,12 @@ pub enum ArmAction {
 pub struct ArmCommand {
     /// Raw sample index of the tick.
     pub end_sample: u64,
-    /// 2-D endpoint velocity (m/s): the driver limits it whatever it is.
-    pub velocity: [f64; 2],
+    /// 2-D endpoint velocity: the driver limits it whatever it is.
+    pub velocity: Table,
     /// A pick, place or reset to start this tick.
     pub action: ArmAction,
-    /// The objects the z law lowers the hand toward (m).
-    pub eligible: Vec<[f64; 2]>,
+    /// The objects the z law lowers the hand toward.
+    pub eligible: Vec<Table>,
 }
 
 impl Message for ArmCommand {
@@ -57,8 +57,8 @@ pub struct ArmStatus {
     pub end_sample: u64,
     /// End-effector position (m).
     pub position: [f64; 3],
-    /// The velocity the envelope let through (m/s).
-    pub velocity: [f64; 2],
+    /// The velocity the envelope let through.
+    pub velocity: Table,
     /// The gripper is closed.
     pub gripper_closed: bool,
     /// The gripper holds a block (it closed on one).
@@ -73,7 +73,7 @@ pub struct ArmStatus {
 
 impl Message for ArmStatus {
     const KIND: Kind = Kind::ArmStatus;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         finite(self.position.iter().chain(&self.velocity), "arm status")
     }
 }
@@ -85,8 +85,8 @@ pub struct WorldObject {
     pub class: u8,
     /// Index into [`COLOURS`].
     pub colour: u8,
-    /// Centre (m).
-    pub position: [f64; 2],
+    /// Centre.
+    pub position: Table,
     /// Height of its bottom above the table (m): more than 0 while carried.
     pub lift: f64,
 }
@@ -106,7 +106,7 @@ pub struct SimWorld {
 
 impl Message for SimWorld {
     const KIND: Kind = Kind::SimWorld;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         check_objects(self.objects.iter().map(|o| (o.class, o.colour)))?;
         let xs = self
             .objects
@@ -126,14 +126,14 @@ pub struct TrackedObject {
     pub class: u8,
     /// Index into [`COLOURS`].
     pub colour: u8,
-    /// Where it is (m): last seen, or in the hand while held.
-    pub position: [f64; 2],
+    /// Where it is: last seen, or in the hand while held.
+    pub position: Table,
     /// It was detected in the newest frame.
     pub seen: bool,
     /// A cube in the gripper.
     pub held: bool,
-    /// Where a held cube was picked from (m).
-    pub origin: Option<[f64; 2]>,
+    /// Where a held cube was picked from.
+    pub origin: Option<Table>,
     /// For a cube: the index (in this list) of the cross it lies on; for a cross: of the cube on it.
     pub on: Option<u8>,
 }
@@ -162,15 +162,15 @@ pub struct DetectionBox {
     pub class: u8,
     /// Index into [`COLOURS`].
     pub colour: u8,
-    /// Centre (px).
-    pub centre: [f32; 2],
-    /// Width and height (px).
-    pub size: [f32; 2],
+    /// Centre.
+    pub centre: Pixels,
+    /// Width and height.
+    pub size: Pixels,
 }
 
 impl Message for Detections {
     const KIND: Kind = Kind::Detections;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         check_objects(self.objects.iter().map(|o| (o.class, o.colour)))?;
         check_objects(self.boxes.iter().map(|o| (o.class, o.colour)))?;
         let n = self.objects.len();
@@ -205,7 +205,7 @@ pub struct CameraFrame {
 
 impl Message for CameraFrame {
     const KIND: Kind = Kind::CameraFrame;
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), InvalidMessage> {
         if self.jpeg.len() < 4 || self.jpeg[..2] != [0xff, 0xd8] {
             return Err("camera frame is not a JPEG".into());
         }
@@ -213,18 +213,20 @@ impl Message for CameraFrame {
     }
 }
 
-fn check_objects(ids: impl Iterator<Item = (u8, u8)>) -> Result<(), String> {
+fn check_objects(ids: impl Iterator<Item = (u8, u8)>) -> Result<(), InvalidMessage> {
     for (class, colour) in ids {
         if class as usize >= CLASSES.len() || colour as usize >= COLOURS.len() {
-            return Err(format!("unknown class {class} or colour {colour}"));
+            return Err(InvalidMessage(format!(
+                "unknown class {class} or colour {colour}"
+            )));
         }
     }
     Ok(())
 }
 
-fn finite<'a>(mut xs: impl Iterator<Item = &'a f64>, what: &str) -> Result<(), String> {
+fn finite<'a>(mut xs: impl Iterator<Item = &'a f64>, what: &str) -> Result<(), InvalidMessage> {
     if xs.any(|v| !v.is_finite()) {
-        return Err(format!("non-finite {what}"));
+        return Err(InvalidMessage(format!("non-finite {what}")));
     }
     Ok(())
 }

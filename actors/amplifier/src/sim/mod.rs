@@ -9,5 +9,5 @@ pub mod task_user;
 
 pub use intent::{CursorPolicy, Intent, MotorClass, OpenLoopSchedule};
 pub use participant::{SIM_RATE_HZ, SimParticipant};
-pub use profile::Profile;
+pub use profile::{Profile, ProfileError};
 pub use task_user::{Fixations, Seen, TaskUser};

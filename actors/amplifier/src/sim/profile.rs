@@ -128,41 +128,80 @@ impl Profile {
     /// A named profile, or a profile file: TOML with `base = "healthy" | "low-snr"` (default healthy)
     /// and any of the fields to override, e.g. `base = "low-snr"` and `erd_depth = 0.45`. Unknown keys
     /// and wrong types are errors that name the file.
-    pub fn resolve(spec: &str) -> Result<Profile, String> {
+    pub fn resolve(spec: &str) -> Result<Profile, ProfileError> {
         if let Some(p) = Profile::named(spec) {
             return Ok(p);
         }
         if !spec.ends_with(".toml") {
-            return Err(format!(
-                "unknown profile {spec:?} (healthy, low-snr, or a profile file FILE.toml)"
-            ));
+            return Err(ProfileError::Unknown(spec.to_owned()));
         }
-        let text = std::fs::read_to_string(spec)
-            .map_err(|e| format!("reading profile file {spec}: {e}"))?;
-        Profile::from_overrides(&text).map_err(|e| format!("profile file {spec}: {e}"))
+        let text = std::fs::read_to_string(spec).map_err(|e| ProfileError::Read {
+            path: spec.to_owned(),
+            reason: aibmi_proto::io_in_words(&e),
+        })?;
+        Profile::from_overrides(&text).map_err(|e| ProfileError::File {
+            path: spec.to_owned(),
+            reason: Box::new(e),
+        })
     }
 
     /// A profile from the text of a profile file (see [`Profile::resolve`]).
-    pub fn from_overrides(text: &str) -> Result<Profile, String> {
-        let mut table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+    pub fn from_overrides(text: &str) -> Result<Profile, ProfileError> {
+        let toml_error = |e: &dyn std::fmt::Display| ProfileError::Toml(e.to_string());
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| toml_error(&e))?;
         let base = match table.remove("base") {
             None => "healthy".to_string(),
             Some(toml::Value::String(s)) => s,
-            Some(other) => return Err(format!("base must be a profile name, not {other}")),
+            Some(other) => return Err(ProfileError::BaseNotAName(other.to_string())),
         };
-        let base = Profile::named(&base)
-            .ok_or_else(|| format!("unknown base profile {base:?} (healthy, low-snr)"))?;
-        let mut merged = toml::Table::try_from(&base).map_err(|e| e.to_string())?;
+        let base = Profile::named(&base).ok_or(ProfileError::UnknownBase(base))?;
+        let mut merged = toml::Table::try_from(&base).map_err(|e| toml_error(&e))?;
         for (key, value) in table {
             if !merged.contains_key(&key) {
-                return Err(format!("unknown profile field {key:?}"));
+                return Err(ProfileError::UnknownField(key));
             }
             merged.insert(key, value);
         }
         merged
             .try_into()
-            .map_err(|e: toml::de::Error| e.to_string())
+            .map_err(|e: toml::de::Error| toml_error(&e))
     }
+}
+
+/// Why a profile could not be had.
+#[derive(Debug, thiserror::Error)]
+pub enum ProfileError {
+    /// Neither a profile's name nor a `.toml` file.
+    #[error("unknown profile {0:?} (healthy, low-snr, or a profile file FILE.toml)")]
+    Unknown(String),
+    /// The profile file cannot be read.
+    #[error("reading profile file {path}: {reason}")]
+    Read {
+        /// The file.
+        path: String,
+        /// What is wrong, in words.
+        reason: String,
+    },
+    /// The profile file's content is wrong.
+    #[error("profile file {path}: {reason}")]
+    File {
+        /// The file.
+        path: String,
+        /// What is wrong in it.
+        reason: Box<ProfileError>,
+    },
+    /// Not TOML, or a field of the wrong type.
+    #[error("{0}")]
+    Toml(String),
+    /// `base` is not a string.
+    #[error("base must be a profile name, not {0}")]
+    BaseNotAName(String),
+    /// `base` names no profile.
+    #[error("unknown base profile {0:?} (healthy, low-snr)")]
+    UnknownBase(String),
+    /// A key that is no field of a profile.
+    #[error("unknown profile field {0:?}")]
+    UnknownField(String),
 }
 
 #[cfg(test)]
@@ -177,17 +216,21 @@ mod tests {
         assert_eq!(p.name, "mine");
         assert_eq!(p.error_rate, Profile::low_snr().error_rate);
         assert_eq!(Profile::from_overrides("").unwrap(), Profile::healthy());
-        let e = Profile::from_overrides("erd_dept = 0.4").unwrap_err();
+        let e = Profile::from_overrides("erd_dept = 0.4")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("erd_dept"), "{e}");
         assert!(Profile::from_overrides("erd_depth = \"deep\"").is_err());
         assert!(
             Profile::from_overrides("base = \"tired\"")
                 .unwrap_err()
+                .to_string()
                 .contains("tired")
         );
         assert!(
             Profile::resolve("nobody")
                 .unwrap_err()
+                .to_string()
                 .contains("profile file")
         );
     }

@@ -156,8 +156,8 @@ impl TaskUser {
         }
         let on_cursor = self.fixations.on_cursor(sample);
         let gaze = match s.target {
-            Some(_) if on_cursor && s.task != task_kind::OPEN_LOOP => s.cursor,
-            Some(t) => t,
+            Some(_) if on_cursor && s.task != task_kind::OPEN_LOOP => *s.cursor,
+            Some(t) => *t,
             None => [0.0, 0.0],
         };
         let class = match s.task {
@@ -171,8 +171,9 @@ impl TaskUser {
                         MotorClass::Rest
                     } else {
                         let clearance = self.clearance * s.target_diameter / 2.0;
-                        let aim = steer::aim(s.cursor, t, &s.avoid, clearance);
-                        self.policy.step(rng, sample, s.cursor, aim)
+                        let avoid: Vec<[f64; 2]> = s.avoid.iter().map(|a| **a).collect();
+                        let aim = steer::aim(*s.cursor, *t, &avoid, clearance);
+                        self.policy.step(rng, sample, *s.cursor, aim)
                     }
                 }
                 None => MotorClass::Rest,
@@ -192,6 +193,7 @@ impl TaskUser {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use aibmi_proto::Screen;
     use rand::SeedableRng;
 
     fn state(end: u64, cursor: [f64; 2], done: bool) -> TaskState {
@@ -199,8 +201,8 @@ mod tests {
             end_sample: end,
             task: task_kind::CENTER_OUT,
             trial: 0,
-            cursor,
-            target: Some([0.7, 0.0]),
+            cursor: cursor.into(),
+            target: Some(Screen::new(0.7, 0.0)),
             target_diameter: 0.6,
             avoid: Vec::new(),
             prompted: None,
@@ -307,7 +309,7 @@ mod tests {
         let mut s = state(0, [0.0, 0.0], false);
         s.task = task_kind::DECORRELATED;
         s.prompted = Some(2);
-        s.target = Some([0.0, -0.8]);
+        s.target = Some(Screen::new(0.0, -0.8));
         u.observe(&s);
         for t in 0..300 {
             match u.act(&mut rng, t) {
@@ -326,7 +328,7 @@ mod tests {
         let mut s = state(0, [0.25, 0.0], false);
         s.task = task_kind::ROBOT_SEQUENCE;
         s.target_diameter = 0.15;
-        s.avoid = vec![[0.35, 0.0]];
+        s.avoid = vec![Screen::new(0.35, 0.0)];
         let class = |u: TaskUser, rng: &mut rand_chacha::ChaCha8Rng| first_class(u, &s, rng);
         let straight = TaskUser::new(350, 0.0, 1000, Fixations::default());
         assert_eq!(class(straight.clone(), &mut rng), MotorClass::RightHand);

@@ -7,7 +7,7 @@ use super::view::ViewConfig;
 /// What starts a pick or place.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum Assist {
+pub enum RobotCopilot {
     /// Hover: stay within 6 cm of the running average position for 4 s.
     None,
     /// The vision copilot: enter 2.54 cm of a detected object.
@@ -15,12 +15,12 @@ pub enum Assist {
     Vision,
 }
 
-impl Assist {
+impl RobotCopilot {
     /// Its name in records and metrics (`none`, `vision`).
     pub fn name(self) -> &'static str {
         match self {
-            Assist::None => "none",
-            Assist::Vision => "vision",
+            RobotCopilot::None => "none",
+            RobotCopilot::Vision => "vision",
         }
     }
 }
@@ -33,7 +33,7 @@ pub struct RobotTaskConfig {
     /// flip; all hover when `copilot = "none"`). Sequence task: trials (each a sequence of 4 blocks).
     pub sets: usize,
     /// The copilot of this block.
-    pub copilot: Assist,
+    pub copilot: RobotCopilot,
     /// Moving time to reach each goal (s): to grasp, then to place (SPEC 6: 40 s).
     pub budget_s: f64,
     /// No new pick or place for this long after one ended (s).
@@ -64,7 +64,7 @@ impl Default for RobotTaskConfig {
     fn default() -> Self {
         RobotTaskConfig {
             sets: 1,
-            copilot: Assist::Vision,
+            copilot: RobotCopilot::Vision,
             budget_s: 40.0,
             cooldown_s: 5.0,
             hover_radius_m: 0.06,

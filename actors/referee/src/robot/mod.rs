@@ -18,6 +18,6 @@ pub mod task;
 pub mod trigger;
 pub mod view;
 
-pub use config::{Assist, RobotTaskConfig};
+pub use config::{RobotCopilot, RobotTaskConfig};
 pub use record::{RobotMetrics, RobotTrial};
 pub use task::{RobotKind, RobotTask};

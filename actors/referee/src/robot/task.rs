@@ -18,11 +18,13 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use aibmi_proto::{ArmAction, ArmCommand, ArmStatus, COLOURS, Detections, TaskState, task_kind};
+use aibmi_proto::{
+    ArmAction, ArmCommand, ArmStatus, COLOURS, Detections, Screen, Table, TaskState, task_kind,
+};
 use aibmi_table::Polygon;
 use aibmi_table::layout::{HOME, Layout};
 
-use super::config::{Assist, RobotTaskConfig};
+use super::config::{RobotCopilot, RobotTaskConfig};
 use super::record::{Counts, RobotTrial};
 use super::seen::Seen;
 use super::trigger::{Hover, nearest_within};
@@ -66,7 +68,7 @@ impl RobotKind {
 /// One trial's plan.
 #[derive(Debug, Clone, PartialEq)]
 struct Plan {
-    assist: Assist,
+    assist: RobotCopilot,
     layout: Layout,
     /// (cube colour, cross colour), in the order to place them.
     pairs: Vec<(u8, u8)>,
@@ -193,11 +195,11 @@ impl RobotTask {
         self.screen(end_sample, [HOME[0], HOME[1]], false)
     }
 
-    /// The first half of a tick: the arm's command for the decoded `velocity` (a.u./s).
-    pub fn command(&mut self, end_sample: u64, velocity: [f64; 2]) -> ArmCommand {
+    /// The first half of a tick: the arm's command for the decoded `velocity`.
+    pub fn command(&mut self, end_sample: u64, velocity: Screen) -> ArmCommand {
         let mut cmd = ArmCommand {
             end_sample,
-            velocity: [0.0, 0.0],
+            velocity: Table::default(),
             action: ArmAction::None,
             eligible: Vec::new(),
         };
@@ -209,8 +211,8 @@ impl RobotTask {
                     let layout = &self.plans[self.trial].layout;
                     cmd.action = ArmAction::Reset {
                         home: HOME,
-                        cubes: layout.cubes.clone(),
-                        crosses: layout.crosses.clone(),
+                        cubes: layout.cubes.iter().map(|&c| c.into()).collect(),
+                        crosses: layout.crosses.iter().map(|&c| c.into()).collect(),
                     };
                     self.phase = Phase::Resetting {
                         until_s: until_s.max(now),
@@ -221,7 +223,7 @@ impl RobotTask {
             Phase::Running => {
                 let busy = self.pending.is_some() || self.arm.as_ref().is_some_and(|a| a.busy);
                 let candidates = self.candidates();
-                cmd.eligible = candidates.clone();
+                cmd.eligible = candidates.iter().map(|&c| c.into()).collect();
                 if busy {
                     return cmd;
                 }
@@ -245,21 +247,23 @@ impl RobotTask {
                     .filter(|c| !held_back.iter().any(|d| dist(*d, *c) < 1e-3))
                     .collect();
                 let at = match self.plans[self.trial].assist {
-                    Assist::Vision => nearest_within(ee, &armed, r),
-                    Assist::None => self.hover_ready,
+                    RobotCopilot::Vision => nearest_within(ee, &armed, r),
+                    RobotCopilot::None => self.hover_ready,
                 };
                 if let Some(at) = at {
                     let held = self.seen.held();
                     cmd.action = if held.is_none() {
-                        ArmAction::Pick(at)
+                        ArmAction::Pick(at.into())
                     } else {
-                        ArmAction::Place(at)
+                        ArmAction::Place(at.into())
                     };
-                    cmd.velocity = [0.0, 0.0];
+                    cmd.velocity = Table::default();
                     self.pending = Some(Pending {
                         pick: held.is_none(),
                         held_before: held,
-                        origin: held.and_then(|c| self.seen.cube(c)).and_then(|o| o.origin),
+                        origin: held
+                            .and_then(|c| self.seen.cube(c))
+                            .and_then(|o| o.origin.map(<[f64; 2]>::from)),
                         saw_busy: false,
                     });
                     self.hover.clear();
@@ -448,7 +452,7 @@ impl RobotTask {
             self.settled_dwell = None;
             return Vec::new();
         }
-        let settled: Vec<[f64; 2]> = self.seen.settled_cubes().map(|o| o.position).collect();
+        let settled: Vec<[f64; 2]> = self.seen.settled_cubes().map(|o| *o.position).collect();
         let r = self.cfg.copilot_radius_m;
         let near = nearest_within(ee, &settled, r);
         self.settled_dwell = match (near, self.settled_dwell) {
@@ -468,10 +472,14 @@ impl RobotTask {
     /// cube's origin with a full one.
     fn candidates(&self) -> Vec<[f64; 2]> {
         match self.seen.held() {
-            None => self.seen.free_cubes().map(|o| o.position).collect(),
+            None => self.seen.free_cubes().map(|o| *o.position).collect(),
             Some(c) => {
-                let mut v: Vec<[f64; 2]> = self.seen.free_crosses().map(|o| o.position).collect();
-                v.extend(self.seen.cube(c).and_then(|o| o.origin));
+                let mut v: Vec<[f64; 2]> = self.seen.free_crosses().map(|o| *o.position).collect();
+                v.extend(
+                    self.seen
+                        .cube(c)
+                        .and_then(|o| o.origin.map(<[f64; 2]>::from)),
+                );
                 v
             }
         }
@@ -480,12 +488,12 @@ impl RobotTask {
     /// Where the vision copilot would act if the hand came within its reach, other than the goal
     /// (table, m): the candidates, less the placed cubes (picked only after a dwell). Nothing by hover.
     fn to_avoid(&self) -> Vec<[f64; 2]> {
-        if self.phase != Phase::Running || self.plans[self.trial].assist != Assist::Vision {
+        if self.phase != Phase::Running || self.plans[self.trial].assist != RobotCopilot::Vision {
             return Vec::new();
         }
         let goal = self.goal();
         let settled: Vec<[f64; 2]> = match self.seen.held() {
-            None => self.seen.settled_cubes().map(|o| o.position).collect(),
+            None => self.seen.settled_cubes().map(|o| *o.position).collect(),
             Some(_) => Vec::new(),
         };
         let same = |a: [f64; 2], b: [f64; 2]| dist(a, b) < 1e-3;
@@ -513,13 +521,16 @@ impl RobotTask {
             Some(c) if c == cube => self
                 .seen
                 .cross(cross)
-                .map(|o| o.position)
+                .map(|o| *o.position)
                 .or_else(|| layout_of(&CROSS_COLOURS, &plan.layout.crosses, cross)),
-            Some(c) => self.seen.cube(c).and_then(|o| o.origin),
+            Some(c) => self
+                .seen
+                .cube(c)
+                .and_then(|o| o.origin.map(<[f64; 2]>::from)),
             None => self
                 .seen
                 .cube(cube)
-                .map(|o| o.position)
+                .map(|o| *o.position)
                 .or_else(|| layout_of(&CUBE_COLOURS, &plan.layout.cubes, cube)),
         }
     }
@@ -530,13 +541,13 @@ impl RobotTask {
             end_sample,
             task: self.kind.task_kind(),
             trial: self.trial as u32,
-            cursor: view.screen(ee),
-            target: self.goal().map(|g| view.screen(g)),
+            cursor: view.screen(Table(ee)),
+            target: self.goal().map(|g| view.screen(Table(g))),
             target_diameter: 2.0 * self.cfg.copilot_radius_m / view.m_per_au,
             avoid: self
                 .to_avoid()
                 .into_iter()
-                .map(|p| view.screen(p))
+                .map(|p| view.screen(Table(p)))
                 .collect(),
             prompted: None,
             rest: self.phase != Phase::Running,
@@ -558,9 +569,9 @@ fn paired_plans(rng: &mut ChaCha8Rng, cfg: &RobotTaskConfig) -> Vec<Plan> {
         let mut pairs: Vec<(u8, u8)> = CUBE_COLOURS.iter().copied().zip(crosses).collect();
         pairs.shuffle(rng);
         let halves = match (cfg.copilot, rng.gen_bool(0.5)) {
-            (Assist::None, _) => [Assist::None, Assist::None],
-            (Assist::Vision, true) => [Assist::Vision, Assist::None],
-            (Assist::Vision, false) => [Assist::None, Assist::Vision],
+            (RobotCopilot::None, _) => [RobotCopilot::None, RobotCopilot::None],
+            (RobotCopilot::Vision, true) => [RobotCopilot::Vision, RobotCopilot::None],
+            (RobotCopilot::Vision, false) => [RobotCopilot::None, RobotCopilot::Vision],
         };
         for assist in halves {
             for &p in &pairs {

@@ -2,6 +2,7 @@
 //! rotated (the table's +x up, or to the left) and the velocity mapping rotates with it, so "up" on the
 //! screen always moves the arm up the screen.
 
+use aibmi_proto::{Screen, Table};
 use serde::{Deserialize, Serialize};
 
 /// Which way the table's +x (away from the robot) points on the screen.
@@ -44,19 +45,19 @@ impl Default for ViewConfig {
 }
 
 impl ViewConfig {
-    /// A table point's screen position (a.u.).
-    pub fn screen(&self, p: [f64; 2]) -> [f64; 2] {
+    /// A table point's screen position: the one way a table point becomes a screen point.
+    pub fn screen(&self, p: Table) -> Screen {
         let d = [
             (p[0] - self.centre[0]) / self.m_per_au,
             (p[1] - self.centre[1]) / self.m_per_au,
         ];
-        self.rotate(d)
+        Screen(self.rotate(d))
     }
 
-    /// A decoded screen velocity (a.u./s) as a table velocity (m/s).
-    pub fn velocity(&self, v: [f64; 2]) -> [f64; 2] {
-        let d = self.unrotate(v);
-        [d[0] * self.gain_m_per_au, d[1] * self.gain_m_per_au]
+    /// A decoded screen velocity as a table velocity: the one way a screen velocity becomes an arm's.
+    pub fn velocity(&self, v: Screen) -> Table {
+        let d = self.unrotate(*v);
+        Table([d[0] * self.gain_m_per_au, d[1] * self.gain_m_per_au])
     }
 
     /// Table direction -> screen direction.
@@ -87,10 +88,10 @@ mod tests {
                 rotation,
                 ..ViewConfig::default()
             };
-            let p = [0.5, 0.1];
+            let p = Table::new(0.5, 0.1);
             for dir in [[0.0, 1.0], [1.0, 0.0], [-0.6, 0.8]] {
-                let m = v.velocity(dir);
-                let q = [p[0] + m[0], p[1] + m[1]];
+                let m = v.velocity(Screen(dir));
+                let q = Table::new(p[0] + m[0], p[1] + m[1]);
                 let (a, b) = (v.screen(p), v.screen(q));
                 assert!(
                     (b[0] - a[0] - dir[0]).abs() < 1e-12 && (b[1] - a[1] - dir[1]).abs() < 1e-12
@@ -99,12 +100,12 @@ mod tests {
         }
         let up = ViewConfig::default();
         // away from the robot is up, the robot's left is left
-        assert_eq!(up.velocity([0.0, 1.0]), [0.35, 0.0]);
-        assert_eq!(up.velocity([-1.0, 0.0]), [0.0, 0.35]);
+        assert_eq!(up.velocity(Screen::new(0.0, 1.0)), Table::new(0.35, 0.0));
+        assert_eq!(up.velocity(Screen::new(-1.0, 0.0)), Table::new(0.0, 0.35));
         let left = ViewConfig {
             rotation: Rotation::Left,
             ..up
         };
-        assert_eq!(left.velocity([-1.0, 0.0]), [0.35, 0.0]);
+        assert_eq!(left.velocity(Screen::new(-1.0, 0.0)), Table::new(0.35, 0.0));
     }
 }

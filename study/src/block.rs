@@ -3,14 +3,15 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::error::{Result, StudyError};
 use aibmi_amplifier::{AmplifierConfig, SourceConfig, Speed};
 use aibmi_arm::ArmConfig;
 use aibmi_decoder::CldaConfig;
 use aibmi_decoder::actor::DecoderConfig;
 use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_dsp::DspConfig;
-use aibmi_proto::SessionKeys;
 use aibmi_proto::keys::{DSP_END, DSP_WINDOW, EEG_END, VISION_FRAME};
+use aibmi_proto::{Clock, SessionKeys};
 use aibmi_recorder::RecorderConfig;
 use aibmi_referee::robot::RobotTrial;
 use aibmi_referee::{RefereeConfig, TaskConfig, TrialRecord, VelocityFrom};
@@ -18,7 +19,6 @@ use aibmi_runtime::{RestartPolicy, Session, run_nodes};
 use aibmi_vision::VisionConfig;
 use aibmi_vision::source::CameraConfig;
 use aibmi_viz::{RerunTarget, VizConfig};
-use anyhow::{Context, Result, bail};
 
 use crate::manifest::{ActorConfig, Manifest, ManifestFile};
 
@@ -47,6 +47,8 @@ pub struct SessionContext {
     pub arm: ArmConfig,
     /// The robot blocks' camera and detector.
     pub vision: VisionConfig,
+    /// The clock every block runs on.
+    pub clock: Clock,
 }
 
 /// The folder of a block's files, relative to the session's output directory.
@@ -72,7 +74,7 @@ pub fn block_manifest(ctx: &SessionContext, spec: &BlockSpec) -> PathBuf {
 /// An input path as the block's manifest holds it: absolute, so that the block runs again from any
 /// working directory.
 fn input_path(path: &Path) -> Result<PathBuf> {
-    std::path::absolute(path).with_context(|| format!("the absolute path of {}", path.display()))
+    std::path::absolute(path).map_err(|e| aibmi_proto::FileError::new(path, &e).into())
 }
 
 /// One block to run.
@@ -112,11 +114,13 @@ pub struct BlockResult {
 }
 
 fn read_records<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text = aibmi_proto::files::read_text(path)?;
     text.lines()
         .filter(|l| !l.trim().is_empty())
-        .map(|l| serde_json::from_str(l).with_context(|| format!("a trial in {}", path.display())))
+        .map(|l| {
+            serde_json::from_str(l)
+                .map_err(|e| StudyError::Format(format!("a trial in {}: {e}", path.display())))
+        })
         .collect()
 }
 
@@ -130,11 +134,11 @@ fn manifest_seed(seed: u64) -> u64 {
 /// absolute.
 pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(String, ActorConfig)>> {
     if ctx.seed > i64::MAX as u64 {
-        bail!(
+        return Err(StudyError::Options(format!(
             "seed {} is above {}, the largest a block's manifest holds",
             ctx.seed,
             i64::MAX
-        );
+        )));
     }
     let dir = day_dir(spec);
     let open_loop = matches!(spec.task, TaskConfig::OpenLoop(_));
@@ -175,7 +179,10 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
     ));
     if !open_loop {
         let Some(decoder) = &spec.decoder else {
-            bail!("block {}: a closed-loop block needs a decoder", spec.name);
+            return Err(StudyError::Options(format!(
+                "block {}: a closed-loop block needs a decoder",
+                spec.name
+            )));
         };
         let decoder = input_path(decoder)?;
         actors.push(("dsp".into(), ActorConfig::Dsp(ctx.dsp.clone())));
@@ -268,7 +275,7 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
                 follow_task: true,
                 block: spec.block,
             },
-            chunk_ms: ctx.dsp.stride_ms,
+            chunk_ms: None,
             speed: ctx.speed,
             wait_for,
         }),
@@ -281,15 +288,15 @@ pub fn block_actors(ctx: &SessionContext, spec: &BlockSpec) -> Result<Vec<(Strin
 pub fn block_manifest_loaded(ctx: &SessionContext, spec: &BlockSpec) -> Result<Manifest> {
     let actors = block_actors(ctx, spec)?;
     let path = block_manifest(ctx, spec);
-    ManifestFile::of(&format!("s{}-{}", ctx.seed, spec.name), &actors)?.write(&path)?;
+    ManifestFile::of(&format!("s{}-{}", ctx.seed, spec.name), ctx.clock, &actors)?.write(&path)?;
     let mut manifest = Manifest::load(&path)?;
     // what the file says must be what the session meant to run, or a re-run would differ
     for (name, config) in &actors {
         if format!("{config:?}") != format!("{:?}", manifest.actors[name]) {
-            bail!(
+            return Err(StudyError::Manifest(format!(
                 "{}: actor {name} does not read back as written",
                 path.display()
-            );
+            )));
         }
     }
     manifest.place_outputs(&ctx.out);
@@ -303,15 +310,17 @@ pub async fn run_block(
     spec: &BlockSpec,
 ) -> Result<BlockResult> {
     let manifest = block_manifest_loaded(ctx, spec)?;
-    let keys = SessionKeys::new(&manifest.file.session).map_err(anyhow::Error::msg)?;
+    let keys = SessionKeys::new(&manifest.file.session)?;
     let names: Vec<String> = manifest.actors.keys().cloned().collect();
     let specs = manifest.specs(&names);
     let started = std::time::Instant::now();
-    let report = run_nodes(session, &keys, specs, RestartPolicy::default())
-        .await
-        .map_err(anyhow::Error::msg)?;
+    let clock = manifest.file.clock;
+    let report = run_nodes(session, &keys, clock, specs, RestartPolicy::default()).await?;
     if let Some(actor) = report.gave_up {
-        bail!("block {}: actor {actor} failed too often", spec.name);
+        return Err(StudyError::Block(format!(
+            "block {}: actor {actor} failed too often",
+            spec.name
+        )));
     }
     let wall_s = started.elapsed().as_secs_f64();
     let trials_path = manifest
@@ -339,7 +348,7 @@ pub async fn run_block(
     };
     let span = |a: Option<(u64, u64)>, b: Option<(u64, u64)>| {
         a.zip(b)
-            .map_or(0.0, |((s, _), (_, e))| (e - s) as f64 / 1000.0)
+            .map_or(0.0, |((s, _), (_, e))| (e - s) as f64 / clock.raw_rate_hz)
     };
     let simulated_s = if spec.task.is_robot() {
         span(

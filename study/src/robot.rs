@@ -7,14 +7,14 @@
 
 use std::path::PathBuf;
 
+use crate::error::{Result, StudyError};
 use aibmi_referee::TaskConfig;
-use aibmi_referee::robot::{Assist, RobotMetrics, RobotTaskConfig, RobotTrial};
-use anyhow::{Context, Result};
+use aibmi_referee::robot::{RobotCopilot, RobotMetrics, RobotTaskConfig, RobotTrial};
 use serde::Serialize;
 
-use super::Runner;
-use super::block::{BlockSpec, run_block};
-use super::report::{SessionBlock, TrainingRecord};
+use crate::block::{BlockSpec, run_block};
+use crate::report::{SessionBlock, TrainingRecord};
+use crate::session::Runner;
 
 /// Which robot task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,7 +58,7 @@ pub struct RobotSessionMetrics {
 
 /// Runs day 1's decoder blocks (unless `decoder` is given) and then the robot block; returns the
 /// metrics.
-pub(super) async fn robot_day(
+pub(crate) async fn robot_day(
     r: &mut Runner<'_>,
     kind: RobotTaskKind,
     task: RobotTaskConfig,
@@ -67,11 +67,12 @@ pub(super) async fn robot_day(
     let blocks = r.plan.adaptation_blocks;
     let adapted = match decoder {
         Some(dir) => {
-            anyhow::ensure!(
-                dir.join("decoder.toml").is_file(),
-                "{} is not a decoder directory (no decoder.toml)",
-                dir.display()
-            );
+            if !dir.join("decoder.toml").is_file() {
+                return Err(StudyError::Options(format!(
+                    "{} is not a decoder directory (no decoder.toml)",
+                    dir.display()
+                )));
+            }
             dir
         }
         None => {
@@ -101,19 +102,21 @@ pub(super) async fn robot_day(
         .set_message(format!("{name} (copilot {})", task.copilot.name()));
     let result = run_block(r.session, &r.ctx, &spec)
         .await
-        .with_context(|| format!("block {name}"))?;
+        .map_err(|e| StudyError::within(format!("block {name}"), e))?;
     if let Some(aibmi_viz::RerunTarget::Save { path }) = &r.ctx.rerun {
-        aibmi_viz::rrd::append(&super::block::block_rrd(&r.ctx, &spec), path, false)
-            .with_context(|| format!("the view of block {name}"))?;
+        aibmi_viz::rrd::append(&crate::block::block_rrd(&r.ctx, &spec), path, false)
+            .map_err(|e| StudyError::within(format!("the view of block {name}"), e))?;
     }
     r.bar.inc(1);
     r.simulated_closed_loop_s += result.simulated_s;
     r.closed_loop_wall_s += result.wall_s;
-    let modes: &[Assist] = match (kind, task.copilot) {
-        (RobotTaskKind::Paired, Assist::Vision) => &[Assist::Vision, Assist::None],
+    let modes: &[RobotCopilot] = match (kind, task.copilot) {
+        (RobotTaskKind::Paired, RobotCopilot::Vision) => {
+            &[RobotCopilot::Vision, RobotCopilot::None]
+        }
         (_, a) => std::slice::from_ref(match a {
-            Assist::Vision => &Assist::Vision,
-            Assist::None => &Assist::None,
+            RobotCopilot::Vision => &RobotCopilot::Vision,
+            RobotCopilot::None => &RobotCopilot::None,
         }),
     };
     let blocks = modes

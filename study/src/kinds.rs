@@ -1,9 +1,9 @@
-//! The one list of actor kinds. Everything that needs to know the kinds (the manifest loader, `aibmi run`
-//! and `aibmi node`, the docs' table) reads it from here; each kind's name, configuration, topics and
+//! The one list of actor kinds. Everything that needs to know the kinds (the manifest loader, the
+//! session's blocks, `aibmi run` and `aibmi node`, the docs' table) reads it from here; each kind's name, configuration, topics and
 //! factory are declared by its own crate as an [`ActorKind`].
 
+use crate::error::{Result, StudyError};
 use aibmi_runtime::{ActorKind, NodeSpec, Ports};
-use anyhow::{Context, Result, bail};
 
 macro_rules! kinds {
     ($($(#[$doc:meta])* $variant:ident => $kind:ty),* $(,)?) => {
@@ -22,10 +22,10 @@ macro_rules! kinds {
             pub fn parse(actor: &str, kind: &str, table: Option<toml::Value>) -> Result<ActorConfig> {
                 match kind {
                     $(<$kind>::NAME => Ok(ActorConfig::$variant(typed::<$kind>(actor, table)?)),)*
-                    other => bail!(
+                    other => Err(StudyError::Manifest(format!(
                         "actor {actor}: unknown kind {other:?} ({})",
                         KINDS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
-                    ),
+                    ))),
                 }
             }
 
@@ -34,11 +34,16 @@ macro_rules! kinds {
                 let value = match self {
                     $(ActorConfig::$variant(c) => toml::Value::try_from(c),)*
                 };
-                value.with_context(|| format!("a {} configuration as TOML", self.kind()))
+                value.map_err(|e| {
+                    StudyError::Format(format!("a {} configuration as TOML: {e}", self.kind()))
+                })
             }
 
             /// Refuses a configuration that restates the tick or the raw rate otherwise than `clock`.
-            pub fn check_clock(&self, clock: &aibmi_proto::Clock) -> Result<(), String> {
+            pub fn check_clock(
+                &self,
+                clock: &aibmi_proto::Clock,
+            ) -> Result<(), aibmi_proto::ClockMismatch> {
                 match self {
                     $(ActorConfig::$variant(c) => <$kind>::check_clock(c, clock),)*
                 }
@@ -95,12 +100,12 @@ fn typed<K: ActorKind>(actor: &str, table: Option<toml::Value>) -> Result<K::Con
     match (table, K::default_config()) {
         (Some(v), _) => v
             .try_into()
-            .with_context(|| format!("actor {actor}: config")),
+            .map_err(|e| StudyError::Format(format!("actor {actor}: config: {e}"))),
         (None, Some(d)) => Ok(d),
-        (None, None) => bail!(
+        (None, None) => Err(StudyError::Manifest(format!(
             "actor {actor}: a {} needs a [actors.{actor}.config] table",
             K::NAME
-        ),
+        ))),
     }
 }
 
@@ -113,18 +118,12 @@ pub fn markdown_table() -> String {
     text
 }
 
-/// `aibmi kinds`: the table, or the kinds as JSON.
-pub fn print(json: bool) -> Result<()> {
-    if json {
-        let kinds: Vec<_> = KINDS
-            .iter()
-            .map(|(name, summary)| serde_json::json!({ "name": name, "summary": summary }))
-            .collect();
-        println!("{}", serde_json::to_string_pretty(&kinds)?);
-    } else {
-        print!("{}", markdown_table());
-    }
-    Ok(())
+/// The kinds as JSON (`aibmi kinds --json`): a list of `{ name, summary }`.
+pub fn json() -> serde_json::Value {
+    KINDS
+        .iter()
+        .map(|(name, summary)| serde_json::json!({ "name": name, "summary": summary }))
+        .collect()
 }
 
 #[cfg(test)]
@@ -153,6 +152,41 @@ mod tests {
             "README.md's table of kinds is stale; put this between the markers:\n{}",
             markdown_table()
         );
+    }
+
+    /// The tick is written once, in the manifest's `[clock]`: no kind's defaults restate it.
+    #[test]
+    fn no_kind_restates_the_clock_by_default() {
+        fn keys(v: &toml::Value, out: &mut Vec<String>) {
+            if let toml::Value::Table(t) = v {
+                for (k, v) in t {
+                    out.push(k.clone());
+                    keys(v, out);
+                }
+            }
+        }
+        let mut checked = 0;
+        for (name, _) in KINDS {
+            let Ok(config) = ActorConfig::parse("a", name, None) else {
+                continue; // a kind whose config must be written
+            };
+            let mut found = Vec::new();
+            keys(&config.to_toml().unwrap(), &mut found);
+            for key in [
+                "tick_s",
+                "raw_rate_hz",
+                "sample_rate_hz",
+                "tick_samples",
+                "chunk_ms",
+            ] {
+                assert!(
+                    !found.iter().any(|k| k == key),
+                    "{name}'s defaults restate the clock as {key}"
+                );
+            }
+            checked += 1;
+        }
+        assert!(checked >= 5, "only {checked} kinds have defaults");
     }
 
     #[test]

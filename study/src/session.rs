@@ -1,169 +1,76 @@
-//! `aibmi session`: a simulated study day (or several), in lock-step, faster than real time.
+//! A simulated study day (or several), in lock-step, faster than real time (`aibmi session`).
 //!
 //! Day 1: open loop -> train the seed EEGNet + KF -> decorrelated block (adapting) -> train EEGNet + KF
 //! on it -> center-out blocks with CLDA, targets shrinking by SPEC's rule -> one evaluation block per
 //! target size. Later days start from the day before's decoder (plug-and-play), in two arms: `clda`
 //! keeps adapting, `fixed` never adapts again. Writes `metrics.json` in the output directory.
 
-pub mod block;
-pub mod plan;
-pub mod report;
-pub mod robot;
-
 use std::path::{Path, PathBuf};
 
+use crate::error::{Result, StudyError};
 use aibmi_amplifier::Speed;
 use aibmi_learn::train_decoder::{TrainOptions, train_decoder};
+use aibmi_proto::Clock;
+use aibmi_proto::files;
 use aibmi_referee::config::{CenterOutConfig, TaskConfig};
 use aibmi_referee::{BlockMetrics, TrialRecord};
+use aibmi_runtime::RuntimeError;
 use aibmi_runtime::{Session, ZenohConfig, open_session};
-use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::block::{BlockResult, BlockSpec, SessionContext, block_rrd, run_block};
+use crate::plan::SessionPlan;
+use crate::report::{self, SessionBlock, SessionMetrics, TrainingRecord};
+use crate::robot::{self, RobotTaskKind};
 use aibmi_viz::RerunTarget;
-use block::{BlockResult, BlockSpec, SessionContext, block_rrd, run_block};
-use plan::SessionPlan;
-use report::{SessionBlock, SessionMetrics, TrainingRecord};
 
-/// Pacing of the simulated participant.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum SpeedArg {
-    /// Lock-step, as fast as the CPU allows.
-    Fast,
-    /// Paced by the wall clock (what a person would see).
-    Realtime,
-}
-
-/// What the session's day ends with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum TaskArg {
+/// What the study day ends with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DayTask {
     /// Center-out blocks with CLDA and evaluation blocks (the study's cursor days).
     CenterOut,
-    /// After the decoder blocks, the robot arm's paired pick-and-place.
-    RobotPaired,
-    /// After the decoder blocks, the robot arm's sequence pick-and-place.
-    RobotSequence,
+    /// After day 1's decoder blocks, a robot task.
+    Robot(RobotTaskKind),
 }
 
-/// The robot block's copilot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum CopilotArg {
-    /// Hover only.
-    None,
-    /// The vision copilot (paired: half the trials, the other half by hover).
-    Vision,
-}
-
-/// `aibmi session` options.
-#[derive(clap::Args, Debug)]
-pub struct SessionArgs {
-    /// The day's task: center-out (cursor days), or a robot task after day 1's decoder blocks.
-    #[arg(long, value_enum, default_value = "center-out")]
-    pub task: TaskArg,
-    /// The robot task's copilot.
-    #[arg(long, value_enum, default_value = "vision")]
-    pub copilot: CopilotArg,
-    /// Robot task: sets of 8 paired trials, or sequence trials.
-    #[arg(long)]
-    pub robot_sets: Option<usize>,
-    /// Robot task: skip day 1's decoder blocks and steer the arm with this decoder directory (a
-    /// previous session's `decoders/d1-b05-center_out-day1`, or any `aibmi train eegnet` output).
-    #[arg(long)]
+/// One session's settings: what `aibmi session` takes on its command line.
+#[derive(Debug, Clone)]
+pub struct SessionOptions {
+    /// The day's task.
+    pub task: DayTask,
+    /// Robot task: skip day 1's decoder blocks and steer the arm with this decoder directory.
     pub decoder: Option<PathBuf>,
-    /// Simulated participant profile: healthy, low-snr, or a profile file FILE.toml (`base = "low-snr"`
-    /// and the fields to override)
-    #[arg(long, default_value = "healthy")]
+    /// Simulated participant profile: healthy, low-snr, or a profile file.
     pub profile: String,
-    /// Seed: the same seed gives the same metrics, byte for byte (at most 2^63 - 1, as a manifest holds).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
+    /// Seed: the same seed gives the same metrics, byte for byte.
     pub seed: u64,
     /// Study days (from day 2 on, a `clda` and a `fixed` arm side by side).
-    #[arg(long, default_value_t = 1)]
     pub days: u32,
     /// Lock-step as fast as possible, or paced in real time.
-    #[arg(long, value_enum, default_value = "fast")]
-    pub speed: SpeedArg,
-    /// Output directory (recordings, decoders, trial files, metrics.json); it must not hold an earlier
-    /// session. Default: `out/session`, or the first of `out/session-2`, `-3`, ... that does not.
-    #[arg(long)]
+    pub speed: Speed,
+    /// Output directory; it must not hold an earlier session. `None`: `out/session`, or the first of
+    /// `out/session-2`, `-3`, ... that does not.
     pub out: Option<PathBuf>,
-    /// Session plan (TOML with the keys of `SessionPlan`); SPEC's lengths otherwise.
-    #[arg(long)]
-    pub plan: Option<PathBuf>,
-    /// Shorter blocks: open-loop trials.
-    #[arg(long)]
-    pub open_loop_trials: Option<usize>,
-    /// Shorter blocks: decorrelated trials.
-    #[arg(long)]
-    pub decorrelated_trials: Option<usize>,
-    /// Shorter blocks: radial trials per center-out block with CLDA.
-    #[arg(long)]
-    pub radial_trials: Option<usize>,
-    /// Shorter blocks: radial trials per evaluation block.
-    #[arg(long)]
-    pub evaluation_trials: Option<usize>,
-    /// Center-out blocks with CLDA on day 1.
-    #[arg(long)]
-    pub adaptation_blocks: Option<usize>,
-    /// Cap on training epochs per fold.
-    #[arg(long)]
-    pub max_epochs: Option<usize>,
-    /// Live view in rerun 0.36.3: `spawn` (start a viewer), `connect [URL]` (a running one) or
-    /// `save FILE.rrd` (every block, one recording each, in one file).
-    #[arg(long, num_args = 1..=2, value_names = ["MODE", "URL|FILE"])]
-    pub rerun: Vec<String>,
-}
-
-impl SessionArgs {
-    fn plan(&self) -> Result<SessionPlan> {
-        let mut plan: SessionPlan = super::read_toml(self.plan.as_deref())?;
-        if let Some(n) = self.open_loop_trials {
-            plan.open_loop.trials = n;
-        }
-        if let Some(n) = self.decorrelated_trials {
-            plan.decorrelated.trials = n;
-        }
-        if let Some(n) = self.radial_trials {
-            plan.center_out.radial_trials = n;
-        }
-        if let Some(n) = self.evaluation_trials {
-            plan.evaluation_radial_trials = n;
-        }
-        if let Some(n) = self.adaptation_blocks {
-            plan.adaptation_blocks = n;
-        }
-        if let Some(n) = self.max_epochs {
-            plan.max_epochs = n;
-        }
-        if let Some(n) = self.robot_sets {
-            plan.robot.sets = n;
-        }
-        // refused here, before the day starts, rather than by the first closed-loop block's manifest
-        aibmi_proto::Clock::default()
-            .check_tick_ms("the plan's dsp.stride_ms", plan.dsp.stride_ms)
-            .map_err(anyhow::Error::msg)?;
-        plan.robot.copilot = match self.copilot {
-            CopilotArg::None => aibmi_referee::robot::Assist::None,
-            CopilotArg::Vision => aibmi_referee::robot::Assist::Vision,
-        };
-        Ok(plan)
-    }
+    /// The plan: every block's settings.
+    pub plan: SessionPlan,
+    /// Where the live view goes, if anywhere.
+    pub rerun: Option<RerunTarget>,
 }
 
 /// The session in progress.
-struct Runner<'a> {
-    session: &'a Session,
-    ctx: SessionContext,
-    plan: SessionPlan,
-    blocks: Vec<SessionBlock>,
-    training: Vec<TrainingRecord>,
-    bar: ProgressBar,
-    simulated_closed_loop_s: f64,
-    closed_loop_wall_s: f64,
+pub(crate) struct Runner<'a> {
+    pub(crate) session: &'a Session,
+    pub(crate) ctx: SessionContext,
+    pub(crate) plan: SessionPlan,
+    pub(crate) blocks: Vec<SessionBlock>,
+    pub(crate) training: Vec<TrainingRecord>,
+    pub(crate) bar: ProgressBar,
+    pub(crate) simulated_closed_loop_s: f64,
+    pub(crate) closed_loop_wall_s: f64,
 }
 
 impl<'a> Runner<'a> {
-    fn new(
+    pub(crate) fn new(
         session: &'a Session,
         ctx: SessionContext,
         plan: SessionPlan,
@@ -181,20 +88,29 @@ impl<'a> Runner<'a> {
         }
     }
 
-    fn decoder_dir(&self, name: &str) -> PathBuf {
+    pub(crate) fn decoder_dir(&self, name: &str) -> PathBuf {
         self.ctx.out.join("decoders").join(name)
     }
 
-    async fn block(&mut self, spec: BlockSpec, arm: &str, evaluation: bool) -> Result<BlockResult> {
+    pub(crate) async fn block(
+        &mut self,
+        spec: BlockSpec,
+        arm: &str,
+        evaluation: bool,
+    ) -> Result<BlockResult> {
         self.bar.set_message(format!("{} ({arm})", spec.name));
         let result = run_block(self.session, &self.ctx, &spec)
             .await
-            .with_context(|| format!("block {}", spec.name))?;
+            .map_err(|e| StudyError::within(format!("block {}", spec.name), e))?;
         if let Some(RerunTarget::Save { path }) = &self.ctx.rerun {
             aibmi_viz::rrd::append(&block_rrd(&self.ctx, &spec), path, self.blocks.is_empty())
-                .with_context(|| format!("the view of block {}", spec.name))?;
+                .map_err(|e| StudyError::within(format!("the view of block {}", spec.name), e))?;
         }
-        let mut m = BlockMetrics::from_records(spec.task.name(), &result.records, 1000.0);
+        let mut m = BlockMetrics::from_records(
+            spec.task.name(),
+            &result.records,
+            self.ctx.clock.raw_rate_hz,
+        );
         m.index = self.blocks.len();
         m.day = spec.day;
         m.adapt = spec.adapt;
@@ -222,7 +138,12 @@ impl<'a> Runner<'a> {
         Ok(result)
     }
 
-    async fn train(&mut self, data: &Path, block: &str, out: PathBuf) -> Result<PathBuf> {
+    pub(crate) async fn train(
+        &mut self,
+        data: &Path,
+        block: &str,
+        out: PathBuf,
+    ) -> Result<PathBuf> {
         self.bar
             .set_message(format!("training EEGNet + KF on {block}"));
         let opts = TrainOptions {
@@ -238,7 +159,7 @@ impl<'a> Runner<'a> {
         let summary = self
             .bar
             .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
-            .with_context(|| format!("training on {block}"))?;
+            .map_err(|e| StudyError::within(format!("training on {block}"), e))?;
         let chosen = &summary.folds[summary.chosen_fold - 1];
         self.bar.suspend(|| eprintln!(
             "trained on {block}: {} windows, chosen fold {} validation accuracy {:.1} % ({:.0} s)",
@@ -264,7 +185,7 @@ impl<'a> Runner<'a> {
 
     /// Day 1's decoder training: the open-loop block, the seed EEGNet + KF on it, the decorrelated block
     /// (adapting), and EEGNet + KF trained on that; returns the decorrelated-trained decoder.
-    async fn day1_decoder(&mut self) -> Result<PathBuf> {
+    pub(crate) async fn day1_decoder(&mut self) -> Result<PathBuf> {
         let open = self
             .block(
                 BlockSpec {
@@ -312,7 +233,7 @@ impl<'a> Runner<'a> {
         .await
     }
 
-    fn center_out(&self, radial_trials: usize, diameter: f64) -> TaskConfig {
+    pub(crate) fn center_out(&self, radial_trials: usize, diameter: f64) -> TaskConfig {
         TaskConfig::CenterOut(CenterOutConfig {
             radial_trials,
             diameter,
@@ -322,7 +243,7 @@ impl<'a> Runner<'a> {
 
     /// Center-out blocks with CLDA (if `adapt`) from `decoder`, then the evaluation blocks; returns the
     /// decoder the day ends with.
-    async fn center_out_day(
+    pub(crate) async fn center_out_day(
         &mut self,
         day: u32,
         first_block: u32,
@@ -372,6 +293,18 @@ impl<'a> Runner<'a> {
     }
 }
 
+/// Creates `dir` and its parents.
+fn create_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| files::FileError::new(dir, &e).into())
+}
+
+/// Writes `value` as pretty JSON and a newline to `path`.
+fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| StudyError::Format(format!("{} as JSON: {e}", path.display())))?;
+    Ok(files::write(path, text + "\n")?)
+}
+
 /// Refuses an output directory that holds an earlier session's results or recordings (`metrics.json`,
 /// a `dayN/` directory with files in it), before anything is written: a new session would
 /// truncate the earlier trial files and fail on its recordings half-way.
@@ -385,10 +318,10 @@ fn refuse_used_out(out: &std::path::Path) -> Result<()> {
             || (name.starts_with("day")
                 && std::fs::read_dir(entry.path()).is_ok_and(|mut d| d.next().is_some()));
         if used {
-            anyhow::bail!(
+            return Err(StudyError::Options(format!(
                 "{} already holds a session ({name}); give a new --out (nothing of it is overwritten)",
                 out.display()
-            );
+            )));
         }
     }
     Ok(())
@@ -406,13 +339,19 @@ fn free_out_dir(root: &Path) -> PathBuf {
         .expect("a free output directory")
 }
 
-/// Runs the session of `args`.
-pub async fn run(args: &SessionArgs) -> Result<()> {
-    if matches!(args.task, TaskArg::CenterOut) && args.decoder.is_some() {
-        anyhow::bail!("--decoder is for the robot tasks (--task robot-paired | robot-sequence)");
+/// Runs the session of `opts` to its end: every block, the trainings between them, `metrics.json` and
+/// the printed tables.
+pub async fn run(opts: &SessionOptions) -> Result<()> {
+    if opts.task == DayTask::CenterOut && opts.decoder.is_some() {
+        return Err(StudyError::Options(
+            "--decoder is for the robot tasks (--task robot-paired | robot-sequence)".into(),
+        ));
     }
-    let plan = args.plan()?;
-    let out = match &args.out {
+    let plan = opts.plan.clone();
+    let clock = Clock::default();
+    // refused here, before the day starts, rather than by the first closed-loop block's manifest
+    clock.check_tick_ms("the plan's dsp.stride_ms", plan.dsp.stride_ms)?;
+    let out = match &opts.out {
         Some(dir) => {
             refuse_used_out(dir)?;
             dir.clone()
@@ -420,22 +359,19 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         None => free_out_dir(Path::new("out")),
     };
     eprintln!("output: {}", out.display());
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    std::fs::write(out.join("plan.toml"), toml::to_string_pretty(&plan)?)
-        .context("writing plan.toml")?;
-    aibmi_amplifier::sim::Profile::resolve(&args.profile).map_err(anyhow::Error::msg)?;
-    let rerun = (!args.rerun.is_empty())
-        .then(|| RerunTarget::from_words(&args.rerun))
-        .transpose()?;
-    let session = open_session(&ZenohConfig::default())
-        .await
-        .map_err(anyhow::Error::msg)?;
+    create_dir(&out)?;
+    let plan_text = toml::to_string_pretty(&plan)
+        .map_err(|e| StudyError::Format(format!("the plan as TOML: {e}")))?;
+    files::write(&out.join("plan.toml"), plan_text)?;
+    aibmi_amplifier::sim::Profile::resolve(&opts.profile)?;
+    let rerun = opts.rerun.clone();
+    let session = open_session(&ZenohConfig::default()).await?;
     let evals = plan.difficulty.diameters.len() as u64;
     let per_later_day = plan.later_adaptation_blocks as u64 + evals;
     let steps = 4
         + plan.adaptation_blocks as u64
         + evals
-        + 2 * u64::from(args.days.saturating_sub(1)) * per_later_day;
+        + 2 * u64::from(opts.days.saturating_sub(1)) * per_later_day;
     let bar = ProgressBar::new(steps);
     bar.set_style(
         ProgressStyle::with_template("{spinner} step {pos}/{len} [{bar:30}] {elapsed} {msg}")
@@ -444,44 +380,36 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let started = std::time::Instant::now();
     let ctx = SessionContext {
-        profile: args.profile.clone(),
-        seed: args.seed,
-        speed: match args.speed {
-            SpeedArg::Fast => Speed::Fast,
-            SpeedArg::Realtime => Speed::Realtime,
-        },
+        profile: opts.profile.clone(),
+        seed: opts.seed,
+        speed: opts.speed,
         out: out.clone(),
         clda: plan.clda.clone(),
         rerun: rerun.clone(),
         dsp: plan.dsp.clone(),
         arm: plan.arm.clone(),
         vision: plan.vision.clone(),
+        clock,
     };
     let mut r = Runner::new(&session, ctx, plan.clone(), bar);
-    let robot_kind = match args.task {
-        TaskArg::CenterOut => None,
-        TaskArg::RobotPaired => Some(robot::RobotTaskKind::Paired),
-        TaskArg::RobotSequence => Some(robot::RobotTaskKind::Sequence),
-    };
-    if let Some(kind) = robot_kind {
-        r.bar.set_length(match args.decoder {
+    if let DayTask::Robot(kind) = opts.task {
+        r.bar.set_length(match opts.decoder {
             Some(_) => 1,
             None => 5 + plan.adaptation_blocks as u64 + evals,
         });
         let (robot_blocks, _) =
-            robot::robot_day(&mut r, kind, plan.robot.clone(), args.decoder.clone()).await?;
+            robot::robot_day(&mut r, kind, plan.robot.clone(), opts.decoder.clone()).await?;
         r.bar.finish_and_clear();
         let metrics = robot::RobotSessionMetrics {
             schema: 1,
-            profile: args.profile.clone(),
-            seed: args.seed,
+            profile: opts.profile.clone(),
+            seed: opts.seed,
             blocks: r.blocks.clone(),
             training: r.training.clone(),
             robot_blocks: robot_blocks.clone(),
         };
         let path = out.join("metrics.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&metrics)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        write_json(&path, &metrics)?;
         report::print_blocks(&r.blocks);
         robot::print_robot(&robot_blocks);
         println!(
@@ -492,7 +420,7 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
         session
             .close()
             .await
-            .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
+            .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")))?;
         return Ok(());
     }
     let closed_loop = r.day1_decoder().await?;
@@ -502,26 +430,25 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
     // later days, both arms from day 1's decoder
     for (arm, adapt) in [("clda", true), ("fixed", false)] {
         let mut decoder = day1.clone();
-        for day in 2..=args.days {
+        for day in 2..=opts.days {
             decoder = r
                 .center_out_day(day, 1, plan.later_adaptation_blocks, adapt, arm, decoder)
                 .await?;
         }
     }
     r.bar.finish_and_clear();
-    let day_summary = report::summarise_days(&r.blocks, args.days);
+    let day_summary = report::summarise_days(&r.blocks, opts.days);
     let metrics = SessionMetrics {
         schema: 1,
-        profile: args.profile.clone(),
-        seed: args.seed,
-        days: args.days,
+        profile: opts.profile.clone(),
+        seed: opts.seed,
+        days: opts.days,
         blocks: r.blocks.clone(),
         training: r.training.clone(),
         day_summary: day_summary.clone(),
     };
     let path = out.join("metrics.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&metrics)? + "\n")
-        .with_context(|| format!("writing {}", path.display()))?;
+    write_json(&path, &metrics)?;
     report::print_blocks(&r.blocks);
     report::print_days(&day_summary);
     let wall = started.elapsed().as_secs_f64();
@@ -542,14 +469,14 @@ pub async fn run(args: &SessionArgs) -> Result<()> {
     session
         .close()
         .await
-        .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
+        .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")))?;
     Ok(())
 }
 
 /// One evaluation block: its figures and its trials.
 pub type EvaluatedBlock = (BlockMetrics, Vec<TrialRecord>);
 
-/// `aibmi eval copilot --user sim-eeg`: the simulated participant's day-1 decoder (open loop,
+/// The blocks of `aibmi eval copilot --user sim-eeg`: the simulated participant's day-1 decoder (open loop,
 /// decorrelated block, EEGNet + KF, one center-out block with CLDA at the largest targets; reused from
 /// `out` when it is there), then one center-out block per copilot, the decoder fixed, with
 /// the same targets and the same participant noise for every copilot (`task`: the block, its size, hold
@@ -561,12 +488,10 @@ pub async fn copilot_blocks(
     copilots: &[(String, aibmi_copilot::CopilotConfig)],
     task: &CenterOutConfig,
 ) -> Result<Vec<EvaluatedBlock>> {
-    aibmi_amplifier::sim::Profile::resolve(profile).map_err(anyhow::Error::msg)?;
+    aibmi_amplifier::sim::Profile::resolve(profile)?;
     let plan = SessionPlan::default();
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let session = open_session(&ZenohConfig::default())
-        .await
-        .map_err(anyhow::Error::msg)?;
+    create_dir(out)?;
+    let session = open_session(&ZenohConfig::default()).await?;
     let bar = ProgressBar::new(5 + copilots.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} step {pos}/{len} [{bar:30}] {elapsed} {msg}")
@@ -583,6 +508,7 @@ pub async fn copilot_blocks(
         dsp: plan.dsp.clone(),
         arm: plan.arm.clone(),
         vision: plan.vision.clone(),
+        clock: Clock::default(),
     };
     let mut r = Runner::new(&session, ctx, plan.clone(), bar);
     let adapted = r.decoder_dir("d1-b03-center_out-day1");
@@ -639,7 +565,7 @@ pub async fn copilot_blocks(
     session
         .close()
         .await
-        .map_err(|e| anyhow::anyhow!("closing the Zenoh session: {e}"))?;
+        .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")))?;
     Ok(metrics)
 }
 

@@ -1,5 +1,6 @@
 //! What a simulated study day holds (`aibmi session --plan FILE`, TOML); every default SPEC's.
 
+use crate::error::{Result, StudyError};
 use aibmi_arm::ArmConfig;
 use aibmi_decoder::CldaConfig;
 use aibmi_dsp::DspConfig;
@@ -8,6 +9,7 @@ use aibmi_referee::difficulty::DifficultyRule;
 use aibmi_referee::robot::RobotTaskConfig;
 use aibmi_vision::VisionConfig;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// The blocks of a session and their lengths.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,6 +43,19 @@ pub struct SessionPlan {
     /// The robot block's camera and detector (the `vision` actor's keys). A rendered camera's seed is the
     /// session's, per block.
     pub vision: VisionConfig,
+}
+
+impl SessionPlan {
+    /// The plan in the TOML file at `path` (SPEC's lengths for every key it leaves out), or the default
+    /// plan. A key that does not exist is refused, naming it.
+    pub fn load(path: Option<&Path>) -> Result<SessionPlan> {
+        let Some(path) = path else {
+            return Ok(SessionPlan::default());
+        };
+        let text = aibmi_proto::files::read_text(path)?;
+        toml::from_str(&text)
+            .map_err(|e| StudyError::Format(format!("the plan {}: {e}", path.display())))
+    }
 }
 
 impl Default for SessionPlan {

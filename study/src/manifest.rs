@@ -1,12 +1,13 @@
 //! Manifests: the actors of a deployment, their configuration and hosts, loaded from TOML and checked.
 
+use crate::error::{Result, StudyError};
 use aibmi_amplifier::AmplifierConfig;
 #[cfg(test)]
 use aibmi_dsp::DspConfig;
+use aibmi_proto::files;
 #[cfg(test)]
 use aibmi_recorder::RecorderConfig;
 use aibmi_runtime::{RestartPolicy, ZenohConfig};
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -62,24 +63,32 @@ pub struct ManifestFile {
 
 impl ManifestFile {
     /// A single-process manifest of `actors` (defaults for Zenoh, supervision and hosts).
-    pub fn of(session: &str, actors: &[(String, ActorConfig)]) -> Result<ManifestFile> {
+    pub fn of(
+        session: &str,
+        clock: aibmi_proto::Clock,
+        actors: &[(String, ActorConfig)],
+    ) -> Result<ManifestFile> {
         let mut entries = BTreeMap::new();
         for (name, config) in actors {
             let entry = ActorEntry {
                 kind: config.kind().to_owned(),
                 host: None,
                 fault_at_sample: None,
-                config: Some(config.to_toml().with_context(|| format!("actor {name}"))?),
+                config: Some(
+                    config
+                        .to_toml()
+                        .map_err(|e| StudyError::within(format!("actor {name}"), e))?,
+                ),
             };
             if entries.insert(name.clone(), entry).is_some() {
-                bail!("two actors named {name}");
+                return Err(StudyError::Manifest(format!("two actors named {name}")));
             }
         }
         Ok(ManifestFile {
             session: session.to_owned(),
             zenoh: ZenohConfig::default(),
             supervision: RestartPolicy::default(),
-            clock: aibmi_proto::Clock::default(),
+            clock,
             actors: entries,
             hosts: BTreeMap::new(),
         })
@@ -87,11 +96,12 @@ impl ManifestFile {
 
     /// Writes the manifest as TOML to `path` (its folder is made if needed).
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = toml::to_string(self).context("the manifest as TOML")?;
+        let text = toml::to_string(self)
+            .map_err(|e| StudyError::Format(format!("the manifest as TOML: {e}")))?;
         if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(|e| files::FileError::new(dir, &e))?;
         }
-        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+        Ok(files::write(path, text)?)
     }
 }
 
@@ -110,23 +120,28 @@ impl Manifest {
     /// Parses and checks a manifest: known kinds, their configs, hosts that exist, and every input topic
     /// published by some actor of the manifest.
     pub fn parse(text: &str) -> Result<Manifest> {
-        let file: ManifestFile = toml::from_str(text).context("manifest")?;
-        aibmi_proto::SessionKeys::new(&file.session).map_err(anyhow::Error::msg)?;
+        let file: ManifestFile =
+            toml::from_str(text).map_err(|e| StudyError::Format(format!("manifest: {e}")))?;
+        aibmi_proto::SessionKeys::new(&file.session)?;
         let mut actors = BTreeMap::new();
         for (name, entry) in &file.actors {
             let config = ActorConfig::parse(name, &entry.kind, entry.config.clone())?;
             config
                 .check_clock(&file.clock)
-                .map_err(|e| anyhow::anyhow!("actor {name}: {e}"))?;
+                .map_err(|e| StudyError::within(format!("actor {name}"), e))?;
             if let Some(host) = &entry.host
                 && !file.hosts.contains_key(host)
             {
-                bail!("actor {name}: host {host:?} is not in [hosts]");
+                return Err(StudyError::Manifest(format!(
+                    "actor {name}: host {host:?} is not in [hosts]"
+                )));
             }
             if let ActorConfig::Amplifier(a) = &config {
                 for w in &a.wait_for {
                     if !file.actors.contains_key(w) {
-                        bail!("actor {name}: waits for {w:?}, which is not in the manifest");
+                        return Err(StudyError::Manifest(format!(
+                            "actor {name}: waits for {w:?}, which is not in the manifest"
+                        )));
                     }
                 }
             }
@@ -136,11 +151,11 @@ impl Manifest {
         for (name, config) in &actors {
             for input in config.ports().needs {
                 if !published.contains(&input) {
-                    bail!(
+                    return Err(StudyError::Manifest(format!(
                         "actor {name} ({}): nothing in the manifest publishes its input {}",
                         config.kind(),
                         input.suffix
-                    );
+                    )));
                 }
             }
         }
@@ -149,9 +164,8 @@ impl Manifest {
 
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Manifest> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        Manifest::parse(&text).with_context(|| format!("in {}", path.display()))
+        let text = files::read_text(path)?;
+        Manifest::parse(&text).map_err(|e| StudyError::within(format!("in {}", path.display()), e))
     }
 
     /// The actors a host runs (all of them when `host` is `None`).
@@ -159,10 +173,10 @@ impl Manifest {
         if let Some(h) = host
             && !self.file.hosts.contains_key(h)
         {
-            bail!(
+            return Err(StudyError::Manifest(format!(
                 "host {h:?} is not in the manifest (hosts: {:?})",
                 self.file.hosts.keys().collect::<Vec<_>>()
-            );
+            )));
         }
         Ok(self
             .file
@@ -239,12 +253,15 @@ impl Manifest {
 mod tests {
     use super::*;
 
+    /// The shipped manifests' folder, `deploy/`.
     fn root() -> PathBuf {
         // where cargo runs the test (a shared target directory may hold a binary built in another clone)
-        std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
-            || Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf(),
-            PathBuf::from,
-        )
+        std::env::var_os("CARGO_MANIFEST_DIR")
+            .map_or_else(
+                || Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf(),
+                PathBuf::from,
+            )
+            .join("../deploy")
     }
 
     #[test]

@@ -1,0 +1,19 @@
+//! The study as a library. It knows every actor kind ([`kinds`]), reads and checks manifests
+//! ([`manifest`]), and runs a study day from its plan ([`plan`]): each block is written as a manifest,
+//! loaded back through the same loader and run from it ([`block`]), with the trainings between blocks, the
+//! multi-day arms ([`session`]), the robot blocks ([`robot`]) and the report ([`report`]). The `aibmi`
+//! binary is command-line glue around it.
+
+pub mod block;
+pub mod error;
+pub mod kinds;
+pub mod manifest;
+pub mod plan;
+pub mod report;
+pub mod robot;
+pub mod session;
+
+pub use error::{Result, StudyError};
+pub use manifest::{ActorConfig, Manifest, ManifestFile};
+pub use plan::SessionPlan;
+pub use session::{DayTask, SessionOptions};
