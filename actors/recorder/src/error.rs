@@ -3,13 +3,13 @@
 /// Why a recording could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum RecorderError {
-    /// File system.
-    #[error("{path}: {source}")]
+    /// File system: the file, and what is wrong in words.
+    #[error("{path}: {}", aibmi_proto::io_in_words(.cause))]
     Io {
         /// The file.
         path: String,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (said in words by the message, not chained again).
+        cause: std::io::Error,
     },
     /// MCAP layer (with its cause: the mcap crate's own message for an I/O error does not say which,
     /// e.g. a full disk).

@@ -80,7 +80,7 @@ pub fn export_edf(recording: &Path, out: &Path, bdf: bool) -> Result<ExportSumma
     if out.exists() {
         std::fs::remove_file(out).map_err(|source| RecorderError::Io {
             path: out.display().to_string(),
-            source,
+            cause: source,
         })?;
     }
     let spec = if bdf {
@@ -186,13 +186,13 @@ pub fn export_edf(recording: &Path, out: &Path, bdf: bool) -> Result<ExportSumma
             .open(out)
             .map_err(|source| RecorderError::Io {
                 path: out.display().to_string(),
-                source,
+                cause: source,
             })?;
         f.seek(SeekFrom::Start(0))
             .and_then(|_| f.write_all(b"\xFFBIOSEMI"))
             .map_err(|source| RecorderError::Io {
                 path: out.display().to_string(),
-                source,
+                cause: source,
             })?;
     }
     Ok(ExportSummary {

@@ -24,7 +24,7 @@ pub fn read_messages(
 ) -> Result<Option<String>, RecorderError> {
     let file = std::fs::File::open(path).map_err(|source| RecorderError::Io {
         path: path.display().to_string(),
-        source,
+        cause: source,
     })?;
     let options = LinearReaderOptions::default().with_skip_end_magic(true);
     for m in mcap::io::MessageReader::new_with_options(

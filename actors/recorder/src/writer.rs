@@ -25,7 +25,7 @@ impl McapSink {
     pub fn create(path: &Path) -> Result<McapSink, RecorderError> {
         let io = |source| RecorderError::Io {
             path: path.display().to_string(),
-            source,
+            cause: source,
         };
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(io)?;
@@ -130,11 +130,11 @@ impl McapSink {
             w.finish()?;
             let file = w.into_inner().into_inner().map_err(|e| RecorderError::Io {
                 path: self.path.display().to_string(),
-                source: e.into_error(),
+                cause: e.into_error(),
             })?;
             file.sync_all().map_err(|source| RecorderError::Io {
                 path: self.path.display().to_string(),
-                source,
+                cause: source,
             })?;
         }
         Ok(())

@@ -5,8 +5,8 @@ use std::path::Path;
 
 /// Prints what a recording holds.
 pub fn inspect(file: &Path, json: bool) -> Result<()> {
-    let ins =
-        aibmi_recorder::inspect(file).with_context(|| format!("inspecting {}", file.display()))?;
+    // the recorder's errors name the file
+    let ins = aibmi_recorder::inspect(file)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&ins)?);
     } else {
