@@ -15,17 +15,34 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Run every actor of a manifest in this process.
+    /// Run every actor of a manifest in this process, or with `--lab` on the lab's host agents (each
+    /// actor on the host the lab places its kind on).
     Run {
         /// The manifest.
         #[arg(long, default_value = "deploy/single.toml")]
         manifest: PathBuf,
-        /// Output directory for recordings.
+        /// Output directory for recordings (with `--lab`, what the agents wrote is copied here).
         #[arg(long, default_value = "out")]
         out: PathBuf,
         /// Override the simulated session's length, seconds.
         #[arg(long)]
         duration_s: Option<f64>,
+        /// Run on the host agents of this lab file (`deploy/lab/*.toml`).
+        #[arg(long)]
+        lab: Option<PathBuf>,
+    },
+    /// A host's agent: joins the lab's network with the host's endpoints and runs what a coordinator
+    /// gives it, until stopped (a service unit keeps it running: deploy/aibmi-agent.service).
+    Agent {
+        /// The lab file.
+        #[arg(long)]
+        lab: PathBuf,
+        /// This host's name (a key of the lab's [hosts]).
+        #[arg(long)]
+        host: String,
+        /// Its work folder: the inputs it receives and the files its actors write.
+        #[arg(long, default_value = "agent")]
+        work: PathBuf,
     },
     /// A simulated study day (or days) in lock-step: open loop, decoder training, decorrelated block,
     /// center-out blocks with CLDA and evaluation blocks; prints and writes metrics.json.
@@ -367,8 +384,16 @@ async fn main() -> std::process::ExitCode {
         Command::Run {
             manifest,
             out,
+            duration_s: _,
+            lab: Some(lab),
+        } => commands::lab::run(&lab, &manifest, &out).await,
+        Command::Run {
+            manifest,
+            out,
             duration_s,
+            lab: None,
         } => commands::run::run(&manifest, None, &out, duration_s).await,
+        Command::Agent { lab, host, work } => commands::lab::agent(&lab, &host, &work).await,
         Command::Kinds { json } => print_kinds(json),
         Command::Node {
             manifest,

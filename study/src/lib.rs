@@ -4,9 +4,13 @@
 //! multi-day arms ([`session`]), the robot blocks ([`robot`]) and the report ([`report`]). The `aibmi`
 //! binary is command-line glue around it.
 
+pub mod agent;
 pub mod block;
 pub mod error;
+pub mod job;
 pub mod kinds;
+pub mod lab;
+pub mod lab_run;
 pub mod manifest;
 pub mod plan;
 pub mod report;

@@ -30,7 +30,7 @@ pub struct ActorEntry {
 }
 
 /// One host of a multi-host deployment.
-#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct HostEntry {
     /// Its Zenoh peer.
@@ -221,6 +221,36 @@ impl Manifest {
         }
     }
 
+    /// The files and folders the actors read (decoder directories, models, files to replay, calibrations),
+    /// as written.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        for config in self.actors.values() {
+            input_paths(config, &mut |p| out.push(p.clone()));
+        }
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// Rewrites every input path with `f`.
+    pub fn map_inputs(&mut self, mut f: impl FnMut(&Path) -> PathBuf) {
+        for config in self.actors.values_mut() {
+            input_paths_mut(config, &mut |p| *p = f(p));
+        }
+    }
+
+    /// Points every relative input path into `dir` (an agent's work folder).
+    pub fn place_inputs(&mut self, dir: &Path) {
+        self.map_inputs(|p| {
+            if p.is_relative() {
+                dir.join(p)
+            } else {
+                p.to_path_buf()
+            }
+        });
+    }
+
     /// Overrides the simulated session's length.
     pub fn set_duration(&mut self, seconds: f64) {
         for config in self.actors.values_mut() {
@@ -246,6 +276,36 @@ impl Manifest {
                 }
             })
             .collect()
+    }
+}
+
+/// Calls `f` on each input path of `config`.
+fn input_paths(config: &ActorConfig, f: &mut impl FnMut(&PathBuf)) {
+    let mut copy = config.clone();
+    input_paths_mut(&mut copy, &mut |p| f(p));
+}
+
+/// Calls `f` on each input path of `config`, to rewrite it.
+fn input_paths_mut(config: &mut ActorConfig, f: &mut impl FnMut(&mut PathBuf)) {
+    match config {
+        ActorConfig::Amplifier(a) => {
+            if let aibmi_amplifier::SourceConfig::Edf { path } = &mut a.source {
+                f(path);
+            }
+        }
+        ActorConfig::Decoder(d) => f(&mut d.decoder_dir),
+        ActorConfig::Clda(c) => f(&mut c.decoder_dir),
+        ActorConfig::Copilot(c) => {
+            if let aibmi_copilot::CopilotChoice::Onnx { path } = &mut c.copilot {
+                f(path);
+            }
+        }
+        ActorConfig::Vision(v) => {
+            if let Some(p) = &mut v.calibration {
+                f(p);
+            }
+        }
+        _ => {}
     }
 }
 

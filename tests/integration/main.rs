@@ -14,6 +14,7 @@ mod export;
 mod fault_injection;
 mod kf_reference;
 mod kinds;
+mod lab;
 mod lsl;
 mod referee_restart;
 mod robot;

@@ -127,6 +127,13 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
             .exists(),
         "its adapted decoder"
     );
+    // and on a lab of four hosts (an agent per host, each actor on its kind's host): the same trials
+    let on_lab = dir.path().join("lab-out");
+    crate::lab::run_on_loopback_lab(&block, &on_lab, &dir.path().join("lab"));
+    assert!(
+        trials(&on_lab) == first,
+        "{name} on four hosts ran with other trials"
+    );
     // the eye-artefact check runs on the session and reports both decoders
     run_ok(aibmi().args([
         "analyze",

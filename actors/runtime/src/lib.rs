@@ -19,6 +19,7 @@
 mod end_watch;
 mod error;
 mod kind;
+mod lab;
 mod liveliness;
 mod lockstep;
 mod node;
@@ -27,10 +28,15 @@ mod part_file;
 mod rejections;
 mod session;
 mod supervisor;
+pub mod transfer;
 
 pub use end_watch::EndWatch;
 pub use error::{BuildError, RuntimeError};
 pub use kind::{ActorKind, Ports};
+pub use lab::{
+    AgentHello, AgentPresence, LabKeys, agent_alive, announce_agent, ask_agent,
+    refuse_second_agent, watch_agents,
+};
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
 pub use lockstep::LockStep;
 pub use node::{

@@ -9,6 +9,7 @@ pub mod dsp;
 pub mod eval;
 pub mod eval_copilot;
 pub mod kf;
+pub mod lab;
 pub mod lsl;
 pub mod record;
 pub mod run;

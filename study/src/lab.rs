@@ -1,0 +1,148 @@
+//! A lab: its hosts, where each kind of actor runs, and how long a lost host may stay away
+//! (`deploy/lab/*.toml`). The coordinator places every block's actors by it; each host's agent joins
+//! with its own endpoints.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, StudyError};
+use crate::kinds::KINDS;
+use crate::manifest::{HostEntry, ManifestFile};
+
+/// What the study runs besides actors: the trainings between blocks.
+pub const TRAINING: &str = "training";
+
+/// A lab file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabFile {
+    /// The lab's name: its agents' keys are `aibmi-lab/<lab>/...`.
+    pub lab: String,
+    /// The host the coordinator (`aibmi session --lab`) runs on.
+    pub coordinator: String,
+    /// Seconds a lost host may stay away before the session stops (default 60).
+    #[serde(default = "default_lost_host_s")]
+    pub lost_host_s: f64,
+    /// The hosts and their Zenoh peers.
+    pub hosts: BTreeMap<String, HostEntry>,
+    /// Which host runs each kind of actor (`dsp = "decode-pc"`), and the trainings (`training`).
+    pub place: BTreeMap<String, String>,
+}
+
+fn default_lost_host_s() -> f64 {
+    60.0
+}
+
+impl LabFile {
+    /// Parses and checks a lab file: every kind and the trainings placed on a host of the file.
+    pub fn parse(text: &str) -> Result<LabFile> {
+        let lab: LabFile =
+            toml::from_str(text).map_err(|e| StudyError::Format(format!("lab file: {e}")))?;
+        aibmi_proto::SessionKeys::new(&lab.lab)?;
+        let known = |h: &str| lab.hosts.contains_key(h);
+        if !known(&lab.coordinator) {
+            return Err(StudyError::Manifest(format!(
+                "the coordinator's host {:?} is not in [hosts]",
+                lab.coordinator
+            )));
+        }
+        for (what, host) in &lab.place {
+            if what != TRAINING && !KINDS.iter().any(|(k, _)| k == what) {
+                return Err(StudyError::Manifest(format!(
+                    "[place] {what}: not a kind of actor ({}) nor {TRAINING}",
+                    KINDS.iter().map(|(k, _)| *k).collect::<Vec<_>>().join(", ")
+                )));
+            }
+            if !known(host) {
+                return Err(StudyError::Manifest(format!(
+                    "[place] {what} = {host:?}: no such host in [hosts]"
+                )));
+            }
+        }
+        for what in KINDS.iter().map(|(k, _)| *k).chain([TRAINING]) {
+            if !lab.place.contains_key(what) {
+                return Err(StudyError::Manifest(format!(
+                    "[place] does not say which host runs {what}"
+                )));
+            }
+        }
+        if !(lab.lost_host_s.is_finite() && lab.lost_host_s > 0.0) {
+            return Err(StudyError::Manifest(format!(
+                "lost_host_s = {}: must be a positive number of seconds",
+                lab.lost_host_s
+            )));
+        }
+        Ok(lab)
+    }
+
+    /// Reads and checks a lab file.
+    pub fn load(path: &Path) -> Result<LabFile> {
+        let text = aibmi_proto::files::read_text(path)?;
+        LabFile::parse(&text).map_err(|e| StudyError::within(format!("in {}", path.display()), e))
+    }
+
+    /// The host that runs `kind` (or the trainings).
+    pub fn host_of(&self, kind: &str) -> &str {
+        self.place
+            .get(kind)
+            .map_or(self.coordinator.as_str(), String::as_str)
+    }
+
+    /// `manifest` with each actor on its kind's host, and the lab's hosts.
+    pub fn place(&self, mut manifest: ManifestFile) -> ManifestFile {
+        for entry in manifest.actors.values_mut() {
+            entry.host = Some(self.host_of(&entry.kind).to_owned());
+        }
+        manifest.hosts = self.hosts.clone();
+        manifest
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped(name: &str) -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../deploy/lab")
+            .join(name)
+    }
+
+    #[test]
+    fn the_shipped_labs_place_every_kind_on_its_host() {
+        for name in ["four-hosts.toml", "loopback.toml"] {
+            let lab = LabFile::load(&shipped(name)).unwrap();
+            assert_eq!(lab.hosts.len(), 4, "{name}");
+            assert_eq!(lab.coordinator, "display-pc");
+            assert_eq!(lab.host_of("amplifier"), "amp-pc");
+            assert_eq!(lab.host_of("decoder"), "decode-pc");
+            assert_eq!(lab.host_of(TRAINING), "decode-pc");
+            assert_eq!(lab.host_of("arm"), "robot-pc");
+            assert_eq!(lab.host_of("referee"), "display-pc");
+            assert_eq!(lab.lost_host_s, 60.0);
+        }
+    }
+
+    #[test]
+    fn a_lab_that_places_a_kind_nowhere_or_on_no_host_is_refused_naming_it() {
+        let text = std::fs::read_to_string(shipped("loopback.toml")).unwrap();
+        let e = LabFile::parse(&text.replace("arm = \"robot-pc\"\n", ""))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("which host runs arm"), "{e}");
+        let e = LabFile::parse(&text.replace("arm = \"robot-pc\"", "arm = \"robo-pc\""))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("arm = \"robo-pc\": no such host"), "{e}");
+        let e = LabFile::parse(&text.replace("dsp = ", "dps = "))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("[place] dps: not a kind"), "{e}");
+        let e = LabFile::parse(&text.replace("lost_host_s = 60.0", "lost_host_s = 0.0"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lost_host_s"), "{e}");
+    }
+}
