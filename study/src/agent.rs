@@ -18,7 +18,7 @@ use crate::lab::LabFile;
 use crate::manifest::{ActorConfig, Manifest};
 
 /// How long a file transfer may take.
-const FETCH_TIMEOUT: Duration = Duration::from_secs(60);
+pub(crate) const FETCH_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// Runs `host`'s agent of `lab` until the process is stopped, with `work` as its folder (created).
 pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {

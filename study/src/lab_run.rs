@@ -11,7 +11,7 @@ use aibmi_runtime::{
     LabKeys, ZenohConfig, ask_agent, open_session, publish_raw, subscribe_raw, watch_agents,
 };
 
-use crate::agent::files_under;
+use crate::agent::{FETCH_TIMEOUT, files_under};
 use crate::error::{Result, StudyError};
 use crate::job::{FileRef, Job, JobReport};
 use crate::lab::LabFile;
@@ -180,7 +180,7 @@ pub async fn run_on_lab(lab: &LabFile, path: &Path, out: &Path) -> Result<Vec<Jo
                 &keys.files(&f.host),
                 &f.path,
                 &f.sha256,
-                Duration::from_secs(60),
+                FETCH_TIMEOUT,
                 &out.join(&f.path),
             )
             .await

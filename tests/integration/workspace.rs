@@ -17,16 +17,21 @@ fn members() -> Vec<(String, toml::Value)> {
         .collect()
 }
 
+/// A member's `[dependencies]` table (empty when it has none).
+fn dependencies(manifest: &toml::Value) -> toml::Table {
+    manifest
+        .get("dependencies")
+        .and_then(|d| d.as_table())
+        .cloned()
+        .unwrap_or_default()
+}
+
 #[test]
 fn only_the_runtime_depends_on_zenoh_and_ractor() {
     let members = members();
     assert!(members.len() >= 6);
     for (dir, manifest) in &members {
-        let deps = manifest
-            .get("dependencies")
-            .and_then(|d| d.as_table())
-            .cloned()
-            .unwrap_or_default();
+        let deps = dependencies(manifest);
         for plumbing in ["zenoh", "ractor"] {
             assert_eq!(
                 deps.contains_key(plumbing),
@@ -40,11 +45,7 @@ fn only_the_runtime_depends_on_zenoh_and_ractor() {
 #[test]
 fn only_the_binary_uses_anyhow() {
     for (dir, manifest) in members() {
-        let deps = manifest
-            .get("dependencies")
-            .and_then(|d| d.as_table())
-            .cloned()
-            .unwrap_or_default();
+        let deps = dependencies(&manifest);
         assert_eq!(
             deps.contains_key("anyhow"),
             dir == "deploy",
@@ -65,11 +66,7 @@ fn packages_are_named_after_their_folder() {
 #[test]
 fn the_table_geometry_lives_apart_from_the_arm_driver() {
     for (dir, manifest) in members() {
-        let deps = manifest
-            .get("dependencies")
-            .and_then(|d| d.as_table())
-            .cloned()
-            .unwrap_or_default();
+        let deps = dependencies(&manifest);
         if ["actors/referee", "actors/vision", "viz"].contains(&dir.as_str()) {
             assert!(
                 !deps.contains_key("aibmi_arm"),
