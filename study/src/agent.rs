@@ -9,11 +9,13 @@ use aibmi_proto::PROTOCOL_VERSION;
 use aibmi_runtime::transfer::{fetch_file_to, serve_files, sha256_hex};
 use aibmi_runtime::{
     AgentHello, LabKeys, RestartPolicy, ZenohConfig, announce_agent, open_session, publish_raw,
-    refuse_second_agent, run_nodes, subscribe_raw,
+    refuse_second_agent, run_nodes_until, subscribe_raw, watch_token,
 };
 
+use aibmi_learn::train_decoder::{TrainOptions, train_decoder};
+
 use crate::error::{Result, StudyError};
-use crate::job::{FileRef, Job, JobReport};
+use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work};
 use crate::lab::LabFile;
 use crate::manifest::{ActorConfig, Manifest};
 
@@ -22,13 +24,13 @@ pub(crate) const FETCH_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// Runs `host`'s agent of `lab` until the process is stopped, with `work` as its folder (created).
 pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
-    let Some(entry) = lab.hosts.get(host) else {
+    if !lab.hosts.contains_key(host) {
         return Err(StudyError::Options(format!(
             "host {host:?} is not in the lab {} (hosts: {:?})",
             lab.lab,
             lab.hosts.keys().collect::<Vec<_>>()
         )));
-    };
+    }
     std::fs::create_dir_all(work).map_err(|e| aibmi_proto::FileError::new(work, &e))?;
     let work = std::path::absolute(work).map_err(|e| aibmi_proto::FileError::new(work, &e))?;
     let keys = LabKeys::new(&lab.lab)?;
@@ -40,26 +42,23 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
     };
     // before binding the host's endpoints (an agent already there holds them): a peer that only
     // connects, to the host's own endpoints and its peers', asks whether the host has an agent
+    let zenoh = lab.zenoh_of(host).unwrap_or_default();
     let probe = open_session(&ZenohConfig {
         listen: Vec::new(),
-        connect: entry
-            .zenoh
-            .listen
-            .iter()
-            .chain(&entry.zenoh.connect)
-            .cloned()
-            .collect(),
+        connect: zenoh.listen.iter().chain(&zenoh.connect).cloned().collect(),
+        lease_ms: zenoh.lease_ms,
     })
     .await?;
     let refused = refuse_second_agent(&probe, &keys, &hello, Duration::from_secs(1)).await;
     let _ = probe.close().await;
     refused?;
-    let session = open_session(&entry.zenoh).await?;
+    let session = open_session(&zenoh).await?;
     // taking jobs and serving files before announcing: a coordinator that hears the hello may send at once
     let _files = serve_files(&session, &keys.files(host), work.clone()).await?;
     let (_jobs_sub, jobs) = subscribe_raw(&session, &keys.job(host)).await?;
     let _presence = announce_agent(&session, &keys, hello, Duration::from_millis(500)).await?;
     tracing::info!(lab = %lab.lab, host, work = %work.display(), "agent ready");
+    let lost_after = Duration::from_secs_f64(lab.lost_host_s);
     while let Ok((_, bytes)) = jobs.recv_async().await {
         let job: Job = match serde_json::from_slice(&bytes) {
             Ok(j) => j,
@@ -68,22 +67,24 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
                 continue;
             }
         };
-        let id = job.id;
-        tracing::info!(host, job = id, "job started");
-        let report = match run_job(&session, &keys, host, &work, job).await {
-            Ok(outputs) => JobReport {
-                id,
-                host: host.to_owned(),
-                error: None,
-                outputs,
-            },
-            Err(e) => JobReport {
+        if let Work::Stop { job: other } = job.work {
+            tracing::info!(host, job = other, "a stop for a job not running here");
+            continue;
+        }
+        let (id, run) = (job.id, job.run.clone());
+        tracing::info!(host, job = id, run = %run, "job started");
+        let (_watch, coordinator) = watch_token(&session, &keys.coordinator(&run)).await?;
+        let stop = stop_signal(jobs.clone(), coordinator, id, lost_after);
+        let report = run_job(&session, &keys, host, &work, job, stop)
+            .await
+            .unwrap_or_else(|e| JobReport {
                 id,
                 host: host.to_owned(),
                 error: Some(e.to_string()),
+                root: String::new(),
                 outputs: Vec::new(),
-            },
-        };
+                trained: None,
+            });
         tracing::info!(host, job = id, error = ?report.error, "job ended");
         let text = serde_json::to_vec(&report)
             .map_err(|e| StudyError::Format(format!("a job report as JSON: {e}")))?;
@@ -92,16 +93,74 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Fetches the job's inputs, runs this host's actors of its manifest, and lists what they wrote.
+/// Completes when the running job `id` must stop, with why: the coordinator asked, or its coordinator
+/// has been gone for `lost_after` (its process ended or its link is down). Other jobs meanwhile are
+/// refused: an agent runs one at a time.
+async fn stop_signal(
+    jobs: flume::Receiver<(String, Vec<u8>)>,
+    coordinator: flume::Receiver<bool>,
+    id: u64,
+    lost_after: Duration,
+) -> String {
+    // gone until its token is seen: a coordinator that died before the job arrived stops it too
+    let mut gone = Some(std::time::Instant::now());
+    let mut tick = tokio::time::interval(Duration::from_millis(250));
+    loop {
+        tokio::select! {
+            m = jobs.recv_async() => {
+                let Ok((_, bytes)) = m else { continue };
+                match serde_json::from_slice::<Job>(&bytes).map(|j| j.work) {
+                    Ok(Work::Stop { job }) if job == id => return "stopped by the coordinator".into(),
+                    Ok(_) => tracing::warn!(job = id, "another job while this one runs was refused"),
+                    Err(e) => tracing::warn!("a job that is not one was refused: {e}"),
+                }
+            }
+            alive = coordinator.recv_async() => match alive {
+                Ok(true) => gone = None,
+                Ok(false) => {
+                    tracing::warn!(job = id, "the coordinator left the network");
+                    gone = Some(std::time::Instant::now());
+                }
+                Err(_) => std::future::pending::<()>().await,
+            },
+            _ = tick.tick() => {
+                if gone.is_some_and(|at| at.elapsed() >= lost_after) {
+                    tracing::error!(job = id, "the coordinator has been gone for {} s: stopping the job", lost_after.as_secs_f64());
+                    return format!("its coordinator was gone for {} s", lost_after.as_secs_f64());
+                }
+            }
+        }
+    }
+}
+
+/// The run's folder under the work folder (`runs/<run>`), or `None` for a run name that is not one plain
+/// path component.
+fn run_root(run: &str) -> Option<PathBuf> {
+    let mut parts = Path::new(run).components();
+    match (parts.next(), parts.next()) {
+        (Some(std::path::Component::Normal(_)), None) => Some(Path::new("runs").join(run)),
+        _ => None,
+    }
+}
+
+/// Fetches the job's inputs, does its work, and lists what it wrote.
 async fn run_job(
     session: &aibmi_runtime::Session,
     keys: &LabKeys,
     host: &str,
     work: &Path,
     job: Job,
-) -> Result<Vec<FileRef>> {
+    stop: impl std::future::Future<Output = String>,
+) -> Result<JobReport> {
+    let Some(root) = run_root(&job.run) else {
+        return Err(StudyError::Options(format!(
+            "run {:?}: not a folder name",
+            job.run
+        )));
+    };
+    let dir = work.join(&root);
     for input in &job.inputs {
-        let dest = work.join(&input.path);
+        let dest = dir.join(&input.path);
         let present = std::fs::read(&dest).is_ok_and(|b| sha256_hex(&b) == input.sha256);
         if !present {
             fetch_file_to(
@@ -116,50 +175,18 @@ async fn run_job(
             .map_err(|e| StudyError::Block(format!("fetching an input: {e}")))?;
         }
     }
-    let mut manifest = Manifest::parse(&job.manifest)?;
-    manifest.place_outputs(work);
-    manifest.place_inputs(work);
-    let names = manifest.actors_of(Some(host))?;
-    let keys_of = aibmi_proto::SessionKeys::new(&manifest.file.session)?;
-    let report = run_nodes(
-        session,
-        &keys_of,
-        manifest.file.clock,
-        manifest.specs(&names),
-        RestartPolicy::default(),
-    )
-    .await?;
-    if let Some(actor) = report.gave_up {
-        return Err(StudyError::Block(format!(
-            "actor {actor} on {host} failed too often"
-        )));
-    }
-    outputs_of(&manifest, &names, host, work)
-}
-
-/// The files the actors `names` wrote, with their hashes.
-fn outputs_of(
-    manifest: &Manifest,
-    names: &[String],
-    host: &str,
-    work: &Path,
-) -> Result<Vec<FileRef>> {
-    let mut paths: Vec<PathBuf> = Vec::new();
-    for name in names {
-        match &manifest.actors[name] {
-            ActorConfig::Recorder(r) => paths.push(r.path.clone()),
-            ActorConfig::Referee(r) => {
-                paths.extend(r.trials_path.iter().map(|p| aibmi_runtime::newest_part(p)))
-            }
-            ActorConfig::Clda(c) => {
-                if let Some(dir) = &c.save_dir {
-                    paths.extend(files_under(dir));
-                }
-            }
-            _ => {}
+    let (written, trained, stopped) = match job.work {
+        Work::Block { manifest } => {
+            let (written, stopped) = run_share(session, host, &dir, &manifest, stop).await?;
+            (written, None, stopped)
         }
-    }
-    paths
+        Work::Train(t) => {
+            let (written, summary) = train(&dir, t).await?;
+            (written, Some(summary), None)
+        }
+        Work::Stop { .. } => (Vec::new(), None, None),
+    };
+    let outputs = written
         .into_iter()
         .filter(|p| p.is_file())
         .map(|p| {
@@ -171,7 +198,103 @@ fn outputs_of(
                 sha256: sha256_hex(&bytes),
             })
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    Ok(JobReport {
+        id: job.id,
+        host: host.to_owned(),
+        error: stopped,
+        root: root.display().to_string(),
+        outputs,
+        trained,
+    })
+}
+
+/// Runs this host's actors of `manifest` in `dir` until they finish, or until `stop` says why they
+/// must stop where they are; returns the files they wrote, and the why.
+async fn run_share(
+    session: &aibmi_runtime::Session,
+    host: &str,
+    dir: &Path,
+    manifest: &str,
+    stop: impl std::future::Future<Output = String>,
+) -> Result<(Vec<PathBuf>, Option<String>)> {
+    let mut manifest = Manifest::parse(manifest)?;
+    manifest.place_outputs(dir);
+    manifest.place_inputs(dir);
+    let names = manifest.actors_of(Some(host))?;
+    let keys_of = aibmi_proto::SessionKeys::new(&manifest.file.session)?;
+    let why = std::sync::Mutex::new(None);
+    let report = run_nodes_until(
+        session,
+        &keys_of,
+        manifest.file.clock,
+        manifest.specs(&names),
+        RestartPolicy::default(),
+        async {
+            let reason = stop.await;
+            *why.lock().unwrap_or_else(|p| p.into_inner()) = Some(reason);
+        },
+    )
+    .await?;
+    if let Some(actor) = report.gave_up {
+        return Err(StudyError::Block(format!(
+            "actor {actor} on {host} failed too often"
+        )));
+    }
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for name in &names {
+        match &manifest.actors[name] {
+            ActorConfig::Recorder(r) => paths.push(r.path.clone()),
+            ActorConfig::Referee(r) => {
+                paths.extend(r.trials_path.iter().map(|p| aibmi_runtime::newest_part(p)))
+            }
+            ActorConfig::Clda(c) => {
+                if let Some(dir) = &c.save_dir {
+                    paths.extend(files_under(dir));
+                }
+            }
+            ActorConfig::Viz(v) => {
+                if let aibmi_viz::RerunTarget::Save { path } = &v.target {
+                    paths.push(path.clone());
+                }
+            }
+            _ => {}
+        }
+    }
+    let why = why.into_inner().unwrap_or_else(|p| p.into_inner());
+    Ok((paths, why.filter(|_| report.stopped)))
+}
+
+/// Trains EEGNet + KF as the session does between blocks; returns the decoder's files and the figures.
+async fn train(dir: &Path, t: TrainingJob) -> Result<(Vec<PathBuf>, TrainedSummary)> {
+    let dsp: aibmi_dsp::DspConfig = toml::from_str(&t.dsp)
+        .map_err(|e| StudyError::Format(format!("the training's DSP: {e}")))?;
+    let out = dir.join(&t.out);
+    let opts = TrainOptions {
+        dsp,
+        ..TrainOptions::defaults(
+            t.data
+                .iter()
+                .map(|d| dir.join(d).display().to_string())
+                .collect(),
+            out.clone(),
+            t.max_epochs,
+            false,
+        )
+    };
+    let summary = tokio::task::spawn_blocking(move || train_decoder(&opts))
+        .await
+        .map_err(|e| StudyError::Block(format!("the training stopped: {e}")))??;
+    let chosen = &summary.folds[summary.chosen_fold - 1];
+    Ok((
+        files_under(&out),
+        TrainedSummary {
+            windows: summary.windows,
+            chosen_fold: summary.chosen_fold,
+            val_accuracy_bits: chosen.val_accuracy.to_bits(),
+            training_seconds: summary.training_seconds,
+        },
+    ))
 }
 
 /// Every file under `dir`, recursively, in name order.
@@ -193,4 +316,17 @@ pub fn files_under(dir: &Path) -> Vec<PathBuf> {
     }
     out.sort();
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_is_one_folder_under_runs_and_nothing_that_leaves_the_work_folder() {
+        assert_eq!(run_root("123-456"), Some(PathBuf::from("runs/123-456")));
+        for bad in ["", "..", "../x", "a/b", "/etc"] {
+            assert_eq!(run_root(bad), None, "{bad:?}");
+        }
+    }
 }

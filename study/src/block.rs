@@ -20,6 +20,7 @@ use aibmi_vision::VisionConfig;
 use aibmi_vision::source::CameraConfig;
 use aibmi_viz::{RerunTarget, VizConfig};
 
+use crate::coordinator::Coordinator;
 use crate::manifest::{ActorConfig, Manifest, ManifestFile};
 
 /// Longest simulated block (s): a cap, the referee ends a block long before.
@@ -303,24 +304,41 @@ pub fn block_manifest_loaded(ctx: &SessionContext, spec: &BlockSpec) -> Result<M
     Ok(manifest)
 }
 
-/// Runs `spec` to its end on `session`, from its manifest.
+/// Where a session's blocks run.
+pub enum Place {
+    /// Every actor in this process, on this Zenoh session.
+    Local(Session),
+    /// Each actor on the host its lab places its kind on, through the hosts' agents.
+    Lab(Box<Coordinator>),
+}
+
+/// Runs `spec` to its end from its manifest, in this process or on the lab's hosts.
 pub async fn run_block(
-    session: &Session,
+    place: &mut Place,
     ctx: &SessionContext,
     spec: &BlockSpec,
 ) -> Result<BlockResult> {
     let manifest = block_manifest_loaded(ctx, spec)?;
-    let keys = SessionKeys::new(&manifest.file.session)?;
-    let names: Vec<String> = manifest.actors.keys().cloned().collect();
-    let specs = manifest.specs(&names);
     let started = std::time::Instant::now();
     let clock = manifest.file.clock;
-    let report = run_nodes(session, &keys, clock, specs, RestartPolicy::default()).await?;
-    if let Some(actor) = report.gave_up {
-        return Err(StudyError::Block(format!(
-            "block {}: actor {actor} failed too often",
-            spec.name
-        )));
+    match place {
+        Place::Local(session) => {
+            let keys = SessionKeys::new(&manifest.file.session)?;
+            let names: Vec<String> = manifest.actors.keys().cloned().collect();
+            let specs = manifest.specs(&names);
+            let report = run_nodes(session, &keys, clock, specs, RestartPolicy::default()).await?;
+            if let Some(actor) = report.gave_up {
+                return Err(StudyError::Block(format!(
+                    "block {}: actor {actor} failed too often",
+                    spec.name
+                )));
+            }
+        }
+        Place::Lab(coordinator) => {
+            coordinator
+                .run_manifest(&block_manifest(ctx, spec), &ctx.out)
+                .await?;
+        }
     }
     let wall_s = started.elapsed().as_secs_f64();
     let trials_path = manifest

@@ -34,6 +34,18 @@ pub enum StudyError {
     /// missing trial file).
     #[error("{0}")]
     Block(String),
+    /// A host of the lab whose agent left the network and did not come back in time.
+    #[error(
+        "host {host} (endpoints {endpoints:?}) was lost and did not come back within {after_s} s: the session stopped"
+    )]
+    HostLost {
+        /// The host.
+        host: String,
+        /// Its listening endpoints.
+        endpoints: Vec<String>,
+        /// The lab's `lost_host_s`.
+        after_s: f64,
+    },
     /// A training between blocks.
     #[error(transparent)]
     Learn(#[from] aibmi_learn::LearnError),

@@ -1,5 +1,6 @@
 //! What a coordinator asks of a host's agent, and what the agent answers: one block's share of a
-//! manifest, with the files it needs from other hosts, each named by its SHA-256. JSON on the lab's keys.
+//! manifest, or a training, with the files it needs from other hosts, each named by its SHA-256. JSON on
+//! the lab's keys.
 
 use serde::{Deserialize, Serialize};
 
@@ -14,15 +15,70 @@ pub struct FileRef {
     pub sha256: String,
 }
 
-/// One job for one host: run the actors the manifest places on it.
+/// What a job does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Work {
+    /// Run the actors a manifest places on this host.
+    Block {
+        /// The manifest (TOML): its actors placed on hosts, paths relative to the run's folder.
+        manifest: String,
+    },
+    /// Train EEGNet + KF on recordings, as the session does between blocks.
+    Train(TrainingJob),
+    /// Stop the running job `job` where it is: its actors close their files, and its report lists them.
+    Stop {
+        /// The job to stop.
+        job: u64,
+    },
+}
+
+/// A training between blocks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingJob {
+    /// The recordings to train on, relative to the run's folder.
+    pub data: Vec<String>,
+    /// The decoder directory to write, relative to the run's folder.
+    pub out: String,
+    /// The session's DSP (TOML: decimal numbers read back exactly).
+    pub dsp: String,
+    /// Cap on epochs per fold.
+    pub max_epochs: usize,
+}
+
+/// One job for one host.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Job {
     /// Unique per coordinator run.
     pub id: u64,
-    /// The manifest (TOML): its actors placed on hosts, paths relative to the agents' work folders.
-    pub manifest: String,
-    /// Files to fetch before starting.
+    /// The coordinator's run: the agent keeps the job's inputs and outputs in `runs/<run>/` of its work
+    /// folder, so that two sessions never share a file.
+    pub run: String,
+    /// What to do.
+    pub work: Work,
+    /// Files to fetch before starting, to the same path under the run's folder.
     pub inputs: Vec<FileRef>,
+}
+
+/// What a training found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainedSummary {
+    /// Training windows.
+    pub windows: usize,
+    /// The fold chosen (1-based).
+    pub chosen_fold: usize,
+    /// Its validation accuracy, as the bits of the f64: the session's metrics hold it byte for byte as
+    /// a training in the coordinator's process would.
+    pub val_accuracy_bits: u64,
+    /// Wall time of the training (s).
+    pub training_seconds: f64,
+}
+
+impl TrainedSummary {
+    /// The chosen fold's validation accuracy.
+    pub fn val_accuracy(&self) -> f64 {
+        f64::from_bits(self.val_accuracy_bits)
+    }
 }
 
 /// How a job ended on one host.
@@ -34,6 +90,10 @@ pub struct JobReport {
     pub host: String,
     /// Why it failed, in words; `None` when every actor finished.
     pub error: Option<String>,
-    /// The files it wrote (recordings, trial files, adapted decoders), now served by this host.
+    /// The run's folder under the agent's work folder: the outputs' paths start with it.
+    pub root: String,
+    /// The files it wrote (recordings, trial files, adapted or trained decoders), now served by this host.
     pub outputs: Vec<FileRef>,
+    /// A training's figures.
+    pub trained: Option<TrainedSummary>,
 }

@@ -25,6 +25,10 @@ pub struct LabFile {
     /// Seconds a lost host may stay away before the session stops (default 60).
     #[serde(default = "default_lost_host_s")]
     pub lost_host_s: f64,
+    /// Milliseconds a silent link may last before its peer counts as gone (the Zenoh lease of every
+    /// host that does not set its own; default 1000: a host whose link goes down is noticed within 1 s).
+    #[serde(default = "default_lease_ms")]
+    pub lease_ms: u64,
     /// The hosts and their Zenoh peers.
     pub hosts: BTreeMap<String, HostEntry>,
     /// Which host runs each kind of actor (`dsp = "decode-pc"`), and the trainings (`training`).
@@ -33,6 +37,10 @@ pub struct LabFile {
 
 fn default_lost_host_s() -> f64 {
     60.0
+}
+
+fn default_lease_ms() -> u64 {
+    1000
 }
 
 impl LabFile {
@@ -68,6 +76,12 @@ impl LabFile {
                 )));
             }
         }
+        if lab.lease_ms < 100 {
+            return Err(StudyError::Manifest(format!(
+                "lease_ms = {}: at least 100 ms",
+                lab.lease_ms
+            )));
+        }
         if !(lab.lost_host_s.is_finite() && lab.lost_host_s > 0.0) {
             return Err(StudyError::Manifest(format!(
                 "lost_host_s = {}: must be a positive number of seconds",
@@ -81,6 +95,14 @@ impl LabFile {
     pub fn load(path: &Path) -> Result<LabFile> {
         let text = aibmi_proto::files::read_text(path)?;
         LabFile::parse(&text).map_err(|e| StudyError::within(format!("in {}", path.display()), e))
+    }
+
+    /// `host`'s Zenoh peer: its endpoints, with the lab's lease unless it sets its own.
+    pub fn zenoh_of(&self, host: &str) -> Option<aibmi_runtime::ZenohConfig> {
+        self.hosts.get(host).map(|h| aibmi_runtime::ZenohConfig {
+            lease_ms: h.zenoh.lease_ms.or(Some(self.lease_ms)),
+            ..h.zenoh.clone()
+        })
     }
 
     /// The host that runs `kind` (or the trainings).
@@ -122,6 +144,8 @@ mod tests {
             assert_eq!(lab.host_of("arm"), "robot-pc");
             assert_eq!(lab.host_of("referee"), "display-pc");
             assert_eq!(lab.lost_host_s, 60.0);
+            // every host's peer gets the lab's 1 s lease
+            assert_eq!(lab.zenoh_of("robot-pc").unwrap().lease_ms, Some(1000));
         }
     }
 
@@ -144,5 +168,9 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("lost_host_s"), "{e}");
+        let e = LabFile::parse(&format!("lease_ms = 50\n{text}"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lease_ms = 50: at least 100 ms"), "{e}");
     }
 }

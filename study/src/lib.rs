@@ -6,11 +6,11 @@
 
 pub mod agent;
 pub mod block;
+pub mod coordinator;
 pub mod error;
 pub mod job;
 pub mod kinds;
 pub mod lab;
-pub mod lab_run;
 pub mod manifest;
 pub mod plan;
 pub mod report;

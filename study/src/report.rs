@@ -81,6 +81,9 @@ pub struct SessionMetrics {
     pub training: Vec<TrainingRecord>,
     /// Per day and arm.
     pub day_summary: Vec<DaySummary>,
+    /// Why the session stopped before its end (a lab's host lost for good); absent when it ran through.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<String>,
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {

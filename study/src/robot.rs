@@ -59,7 +59,7 @@ pub struct RobotSessionMetrics {
 /// Runs day 1's decoder blocks (unless `decoder` is given) and then the robot block; returns the
 /// metrics.
 pub(crate) async fn robot_day(
-    r: &mut Runner<'_>,
+    r: &mut Runner,
     kind: RobotTaskKind,
     task: RobotTaskConfig,
     decoder: Option<PathBuf>,
@@ -100,7 +100,7 @@ pub(crate) async fn robot_day(
     };
     r.bar
         .set_message(format!("{name} (copilot {})", task.copilot.name()));
-    let result = run_block(r.session, &r.ctx, &spec)
+    let result = run_block(&mut r.place, &r.ctx, &spec)
         .await
         .map_err(|e| StudyError::within(format!("block {name}"), e))?;
     if let Some(aibmi_viz::RerunTarget::Save { path }) = &r.ctx.rerun {

@@ -15,10 +15,13 @@ use aibmi_proto::files;
 use aibmi_referee::config::{CenterOutConfig, TaskConfig};
 use aibmi_referee::{BlockMetrics, TrialRecord};
 use aibmi_runtime::RuntimeError;
-use aibmi_runtime::{Session, ZenohConfig, open_session};
+use aibmi_runtime::{ZenohConfig, open_session};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::block::{BlockResult, BlockSpec, SessionContext, block_rrd, run_block};
+use crate::block::{BlockResult, BlockSpec, Place, SessionContext, block_rrd, run_block};
+use crate::coordinator::Coordinator;
+use crate::job::TrainedSummary;
+use crate::lab::LabFile;
 use crate::plan::SessionPlan;
 use crate::report::{self, SessionBlock, SessionMetrics, TrainingRecord};
 use crate::robot::{self, RobotTaskKind};
@@ -55,11 +58,13 @@ pub struct SessionOptions {
     pub plan: SessionPlan,
     /// Where the live view goes, if anywhere.
     pub rerun: Option<RerunTarget>,
+    /// Run each block's actors on this lab's hosts (through their agents); `None`: all in this process.
+    pub lab: Option<LabFile>,
 }
 
 /// The session in progress.
-pub(crate) struct Runner<'a> {
-    pub(crate) session: &'a Session,
+pub(crate) struct Runner {
+    pub(crate) place: Place,
     pub(crate) ctx: SessionContext,
     pub(crate) plan: SessionPlan,
     pub(crate) blocks: Vec<SessionBlock>,
@@ -69,15 +74,29 @@ pub(crate) struct Runner<'a> {
     pub(crate) closed_loop_wall_s: f64,
 }
 
-impl<'a> Runner<'a> {
+impl Runner {
     pub(crate) fn new(
-        session: &'a Session,
+        place: Place,
         ctx: SessionContext,
         plan: SessionPlan,
         bar: ProgressBar,
-    ) -> Runner<'a> {
+    ) -> Runner {
+        if let Place::Lab(c) = &place {
+            // the hosts' states on a line of their own under the steps
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} step {pos}/{len} [{bar:30}] {elapsed} {msg}\n  hosts: {prefix}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar.set_prefix(c.host_line());
+        }
+        let mut place = place;
+        if let Place::Lab(c) = &mut place {
+            c.show_on(bar.clone());
+        }
         Runner {
-            session,
+            place,
             ctx,
             plan,
             blocks: Vec::new(),
@@ -85,6 +104,20 @@ impl<'a> Runner<'a> {
             bar,
             simulated_closed_loop_s: 0.0,
             closed_loop_wall_s: 0.0,
+        }
+    }
+
+    /// Closes the Zenoh session, or the coordinator's (and removes the inputs it staged).
+    pub(crate) async fn close(self) -> Result<()> {
+        match self.place {
+            Place::Local(session) => session
+                .close()
+                .await
+                .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")).into()),
+            Place::Lab(c) => {
+                let _ = std::fs::remove_dir_all(self.ctx.out.join(LAB_INPUTS));
+                c.close().await
+            }
         }
     }
 
@@ -99,7 +132,7 @@ impl<'a> Runner<'a> {
         evaluation: bool,
     ) -> Result<BlockResult> {
         self.bar.set_message(format!("{} ({arm})", spec.name));
-        let result = run_block(self.session, &self.ctx, &spec)
+        let result = run_block(&mut self.place, &self.ctx, &spec)
             .await
             .map_err(|e| StudyError::within(format!("block {}", spec.name), e))?;
         if let Some(RerunTarget::Save { path }) = &self.ctx.rerun {
@@ -146,26 +179,46 @@ impl<'a> Runner<'a> {
     ) -> Result<PathBuf> {
         self.bar
             .set_message(format!("training EEGNet + KF on {block}"));
-        let opts = TrainOptions {
-            // the windows the decoder will see online
-            dsp: self.plan.dsp.clone(),
-            ..TrainOptions::defaults(
-                vec![data.display().to_string()],
-                out.clone(),
-                self.plan.max_epochs,
-                false,
-            )
+        let summary = match &mut self.place {
+            Place::Local(_) => {
+                let opts = TrainOptions {
+                    // the windows the decoder will see online
+                    dsp: self.plan.dsp.clone(),
+                    ..TrainOptions::defaults(
+                        vec![data.display().to_string()],
+                        out.clone(),
+                        self.plan.max_epochs,
+                        false,
+                    )
+                };
+                let summary = self
+                    .bar
+                    .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
+                    .map_err(|e| StudyError::within(format!("training on {block}"), e))?;
+                let chosen = &summary.folds[summary.chosen_fold - 1];
+                TrainedSummary {
+                    windows: summary.windows,
+                    chosen_fold: summary.chosen_fold,
+                    val_accuracy_bits: chosen.val_accuracy.to_bits(),
+                    training_seconds: summary.training_seconds,
+                }
+            }
+            Place::Lab(c) => c
+                .train(
+                    data,
+                    &out,
+                    &self.ctx.out,
+                    &self.plan.dsp,
+                    self.plan.max_epochs,
+                )
+                .await
+                .map_err(|e| StudyError::within(format!("training on {block}"), e))?,
         };
-        let summary = self
-            .bar
-            .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
-            .map_err(|e| StudyError::within(format!("training on {block}"), e))?;
-        let chosen = &summary.folds[summary.chosen_fold - 1];
         self.bar.suspend(|| eprintln!(
             "trained on {block}: {} windows, chosen fold {} validation accuracy {:.1} % ({:.0} s)",
             summary.windows,
             summary.chosen_fold,
-            100.0 * chosen.val_accuracy,
+            100.0 * summary.val_accuracy(),
             summary.training_seconds
         ));
         self.training.push(TrainingRecord {
@@ -177,7 +230,7 @@ impl<'a> Runner<'a> {
                 .display()
                 .to_string(),
             windows: summary.windows,
-            val_accuracy: chosen.val_accuracy,
+            val_accuracy: summary.val_accuracy(),
         });
         self.bar.inc(1);
         Ok(out)
@@ -365,7 +418,6 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
     files::write(&out.join("plan.toml"), plan_text)?;
     aibmi_amplifier::sim::Profile::resolve(&opts.profile)?;
     let rerun = opts.rerun.clone();
-    let session = open_session(&ZenohConfig::default()).await?;
     let evals = plan.difficulty.diameters.len() as u64;
     let per_later_day = plan.later_adaptation_blocks as u64 + evals;
     let steps = 4
@@ -391,7 +443,16 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
         vision: plan.vision.clone(),
         clock,
     };
-    let mut r = Runner::new(&session, ctx, plan.clone(), bar);
+    let place = match &opts.lab {
+        None => Place::Local(open_session(&ZenohConfig::default()).await?),
+        Some(lab) => {
+            let hosts = session_hosts(lab, opts);
+            let c = Coordinator::connect(lab, &hosts, out.join(LAB_INPUTS)).await?;
+            eprintln!("lab {}: hosts {}", lab.lab, c.host_line());
+            Place::Lab(Box::new(c))
+        }
+    };
+    let mut r = Runner::new(place, ctx, plan.clone(), bar);
     if let DayTask::Robot(kind) = opts.task {
         r.bar.set_length(match opts.decoder {
             Some(_) => 1,
@@ -417,26 +478,11 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
             started.elapsed().as_secs_f64(),
             path.display()
         );
-        session
-            .close()
-            .await
-            .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")))?;
-        return Ok(());
+        return r.close().await;
     }
-    let closed_loop = r.day1_decoder().await?;
-    let day1 = r
-        .center_out_day(1, 3, plan.adaptation_blocks, true, "day1", closed_loop)
-        .await?;
-    // later days, both arms from day 1's decoder
-    for (arm, adapt) in [("clda", true), ("fixed", false)] {
-        let mut decoder = day1.clone();
-        for day in 2..=opts.days {
-            decoder = r
-                .center_out_day(day, 1, plan.later_adaptation_blocks, adapt, arm, decoder)
-                .await?;
-        }
-    }
+    let outcome = cursor_days(&mut r, &plan, opts.days).await;
     r.bar.finish_and_clear();
+    // a session that stopped half-way still writes the figures of the blocks it finished
     let day_summary = report::summarise_days(&r.blocks, opts.days);
     let metrics = SessionMetrics {
         schema: 1,
@@ -446,11 +492,21 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
         blocks: r.blocks.clone(),
         training: r.training.clone(),
         day_summary: day_summary.clone(),
+        stopped: outcome.as_ref().err().map(ToString::to_string),
     };
     let path = out.join("metrics.json");
     write_json(&path, &metrics)?;
     report::print_blocks(&r.blocks);
     report::print_days(&day_summary);
+    if let Err(e) = outcome {
+        eprintln!(
+            "the session stopped; the {} finished blocks are in {}",
+            r.blocks.len(),
+            path.display()
+        );
+        let _ = r.close().await;
+        return Err(e);
+    }
     let wall = started.elapsed().as_secs_f64();
     println!(
         "\nsession finished in {wall:.0} s; closed-loop blocks: {:.0} s simulated in {:.1} s ({:.0}x real time)",
@@ -466,10 +522,51 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
             path.display()
         );
     }
-    session
-        .close()
-        .await
-        .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")))?;
+    r.close().await
+}
+
+/// Where a lab session stages the inputs its agents fetch, inside its output folder (removed when the
+/// session ends).
+const LAB_INPUTS: &str = ".lab-inputs";
+
+/// The hosts a session on `lab` needs: those of the kinds its blocks run, and the training host.
+fn session_hosts(lab: &LabFile, opts: &SessionOptions) -> std::collections::BTreeSet<String> {
+    let mut kinds = vec![
+        "amplifier",
+        "dsp",
+        "decoder",
+        "clda",
+        "referee",
+        "recorder",
+        crate::lab::TRAINING,
+    ];
+    if matches!(opts.task, DayTask::Robot(_)) {
+        kinds.extend(["arm", "vision"]);
+    }
+    if opts.rerun.is_some() {
+        kinds.push("viz");
+    }
+    kinds
+        .into_iter()
+        .map(|k| lab.host_of(k).to_owned())
+        .collect()
+}
+
+/// Day 1 and the later days of both arms.
+async fn cursor_days(r: &mut Runner, plan: &SessionPlan, days: u32) -> Result<()> {
+    let closed_loop = r.day1_decoder().await?;
+    let day1 = r
+        .center_out_day(1, 3, plan.adaptation_blocks, true, "day1", closed_loop)
+        .await?;
+    // later days, both arms from day 1's decoder
+    for (arm, adapt) in [("clda", true), ("fixed", false)] {
+        let mut decoder = day1.clone();
+        for day in 2..=days {
+            decoder = r
+                .center_out_day(day, 1, plan.later_adaptation_blocks, adapt, arm, decoder)
+                .await?;
+        }
+    }
     Ok(())
 }
 
@@ -491,7 +588,7 @@ pub async fn copilot_blocks(
     aibmi_amplifier::sim::Profile::resolve(profile)?;
     let plan = SessionPlan::default();
     create_dir(out)?;
-    let session = open_session(&ZenohConfig::default()).await?;
+    let place = Place::Local(open_session(&ZenohConfig::default()).await?);
     let bar = ProgressBar::new(5 + copilots.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} step {pos}/{len} [{bar:30}] {elapsed} {msg}")
@@ -510,7 +607,7 @@ pub async fn copilot_blocks(
         vision: plan.vision.clone(),
         clock: Clock::default(),
     };
-    let mut r = Runner::new(&session, ctx, plan.clone(), bar);
+    let mut r = Runner::new(place, ctx, plan.clone(), bar);
     let adapted = r.decoder_dir("d1-b03-center_out-day1");
     if adapted.join("decoder.toml").is_file() {
         r.bar
@@ -562,10 +659,7 @@ pub async fn copilot_blocks(
         metrics.push((m, result.records));
     }
     r.bar.finish_and_clear();
-    session
-        .close()
-        .await
-        .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")))?;
+    r.close().await?;
     Ok(metrics)
 }
 

@@ -59,31 +59,42 @@ impl Drop for Agents {
     }
 }
 
+/// An agent of `host`, its log in `WORK.log` beside its work folder.
 fn agent(lab: &Path, host: &str, work: &Path) -> Child {
+    std::fs::create_dir_all(work.parent().unwrap()).unwrap();
+    let log = std::fs::File::create(work.with_extension("log")).unwrap();
     aibmi()
         .args(["agent", "--lab"])
         .arg(lab)
         .args(["--host", host, "--work"])
         .arg(work)
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(log)
         .spawn()
         .unwrap()
 }
 
-/// Runs `manifest` through a fresh loopback lab of four agents; what they wrote is copied into `out`.
-pub fn run_on_loopback_lab(manifest: &Path, out: &Path, dir: &Path) {
-    let lab = loopback_lab(dir, "lab-block");
-    let _agents = Agents::start(&lab, &dir.join("hosts"));
-    run_ok(
-        aibmi()
-            .args(["run", "--lab"])
-            .arg(&lab)
-            .arg("--manifest")
-            .arg(manifest)
-            .arg("--out")
-            .arg(out),
-    );
+/// A block of the simulated amplifier on amp-pc (paced in real time, `seconds` long), the DSP on
+/// decode-pc and the recorder on display-pc.
+fn streaming_block(dir: &Path, session: &str, seconds: f64) -> PathBuf {
+    let path = dir.join(format!("{session}.manifest.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "session = \"{session}\"\n[actors.amplifier]\nkind = \"amplifier\"\n\
+             config = {{ source = {{ type = \"sim\", duration_s = {seconds} }}, speed = \"realtime\", wait_for = [\"dsp\", \"recorder\"] }}\n\
+             [actors.dsp]\nkind = \"dsp\"\n\
+             [actors.recorder]\nkind = \"recorder\"\nconfig = {{ path = \"block.mcap\" }}\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// `lab` with a lost host given `seconds` to come back.
+fn with_lost_host_s(lab: &Path, seconds: f64) {
+    let text = std::fs::read_to_string(lab).unwrap();
+    std::fs::write(lab, format!("lost_host_s = {seconds}\n{text}")).unwrap();
 }
 
 #[test]
@@ -144,4 +155,128 @@ fn a_second_agent_for_one_host_is_refused_and_the_first_keeps_running() {
         first.0[0].try_wait().unwrap().is_none(),
         "the first agent stopped"
     );
+}
+
+/// Kills a host with `kill` while the coordinator `run` runs a block on a lab whose `lost_host_s` is 3,
+/// and checks that the coordinator fails within the timeout and the other hosts' stop, naming the host
+/// (`named`: its name, or its name and endpoints, as the message has them).
+pub fn stops_for_a_lost_host(run: Child, kill: impl FnOnce(), named: &str) {
+    let killed = Instant::now();
+    kill();
+    let result = run.wait_with_output().unwrap();
+    let waited = killed.elapsed();
+    let err = String::from_utf8_lossy(&result.stderr);
+    assert!(!result.status.success());
+    assert!(
+        err.contains(named) && err.contains("did not come back within 3 s"),
+        "{err}"
+    );
+    // the timeout, then the other hosts stop and send their files: long before the block would end
+    assert!(
+        waited >= Duration::from_secs(3) && waited < Duration::from_secs(25),
+        "stopped {waited:?} after the kill"
+    );
+}
+
+/// The inspection of a recording that its recorder closed (no unfinished tail).
+pub fn closed_recording(path: &Path) -> serde_json::Value {
+    let ins = crate::support::inspect(path);
+    assert!(ins["damaged_tail"].is_null(), "{ins}");
+    ins
+}
+
+#[test]
+fn a_host_that_never_comes_back_stops_the_block_cleanly_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-gone");
+    with_lost_host_s(&lab, 3.0);
+    let mut agents = Agents::start(&lab, &dir.path().join("hosts"));
+    let block = streaming_block(dir.path(), "lab-gone", 60.0);
+    let out = dir.path().join("out");
+    let run = aibmi()
+        .args(["run", "--lab"])
+        .arg(&lab)
+        .arg("--manifest")
+        .arg(&block)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // decode-pc dies (kill -9) a few seconds into the block, and stays away
+    std::thread::sleep(Duration::from_secs(6));
+    stops_for_a_lost_host(run, || agents.0[1].kill().unwrap(), "host decode-pc");
+    // display-pc's recorder closed its file, and it came back readable, with the stream up to the loss
+    let ins = closed_recording(&out.join("block.mcap"));
+    assert!(ins["raw"]["discontinuities"].as_array().unwrap().is_empty());
+    // the ~6 s streamed before the kill (and the paused stream after it, if the DSP's last answer let it on)
+    let kept_s = ins["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
+    assert!((3.0..20.0).contains(&kept_s), "{kept_s} s kept: {ins}");
+}
+
+#[test]
+fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-orphan");
+    with_lost_host_s(&lab, 3.0);
+    let hosts = dir.path().join("hosts");
+    let _agents = Agents::start(&lab, &hosts);
+    let block = streaming_block(dir.path(), "lab-orphan", 60.0);
+    let mut coordinator = aibmi()
+        .args(["run", "--lab"])
+        .arg(&lab)
+        .arg("--manifest")
+        .arg(&block)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    coordinator.kill().unwrap();
+    coordinator.wait().unwrap();
+    // within the timeout (and the grace to close files), display-pc's recorder has finished its file
+    let recording = || -> Option<PathBuf> {
+        let runs = std::fs::read_dir(hosts.join("display-pc").join("runs")).ok()?;
+        runs.flatten()
+            .map(|r| r.path().join("block.mcap"))
+            .find(|p| p.is_file())
+    };
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let finished = loop {
+        let done = recording().and_then(|p| {
+            let o = aibmi()
+                .args(["record", "inspect", "--json"])
+                .arg(&p)
+                .output()
+                .ok()?;
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).ok()?;
+            v["damaged_tail"].is_null().then_some(v)
+        });
+        if let Some(v) = done {
+            break v;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the orphaned recording was never closed"
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    };
+    // the stream ran on (nothing paused it) until the agents stopped the job: the 6 s, the 3 s timeout
+    let kept_s = finished["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
+    assert!((6.0..25.0).contains(&kept_s), "{kept_s} s kept: {finished}");
+    // the same agents take the next coordinator's job
+    let out = dir.path().join("again");
+    run_ok(
+        aibmi()
+            .args(["run", "--lab"])
+            .arg(&lab)
+            .arg("--manifest")
+            .arg(streaming_block(dir.path(), "lab-orphan2", 2.0))
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(out.join("block.mcap").is_file());
 }

@@ -16,6 +16,7 @@ mod kf_reference;
 mod kinds;
 mod lab;
 mod lsl;
+mod netns;
 mod referee_restart;
 mod robot;
 mod robot_actors;

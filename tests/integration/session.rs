@@ -6,11 +6,14 @@ use crate::support::{aibmi, run_ok};
 use aibmi_proto::AnyMessage;
 use std::path::Path;
 
-fn short_session(out: &Path, view: Option<&Path>) -> serde_json::Value {
+fn short_session(out: &Path, view: Option<&Path>, lab: Option<&Path>) -> serde_json::Value {
     let mut cmd = aibmi();
     cmd.arg("session");
     if let Some(rrd) = view {
         cmd.args(["--rerun", "save", rrd.to_str().unwrap()]);
+    }
+    if let Some(lab) = lab {
+        cmd.arg("--lab").arg(lab);
     }
     run_ok(cmd.args([
         "--seed",
@@ -39,7 +42,7 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
     let rrd = dir.path().join("view").join("session.rrd");
-    let m = short_session(&a, Some(&rrd));
+    let m = short_session(&a, Some(&rrd), None);
     let blocks = m["blocks"].as_array().unwrap();
     let tasks: Vec<&str> = blocks.iter().map(|b| b["task"].as_str().unwrap()).collect();
     // open loop, decorrelated, one CLDA block, one evaluation block per target size
@@ -126,13 +129,6 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
             .join("decoder.toml")
             .exists(),
         "its adapted decoder"
-    );
-    // and on a lab of four hosts (an agent per host, each actor on its kind's host): the same trials
-    let on_lab = dir.path().join("lab-out");
-    crate::lab::run_on_loopback_lab(&block, &on_lab, &dir.path().join("lab"));
-    assert!(
-        trials(&on_lab) == first,
-        "{name} on four hosts ran with other trials"
     );
     // the eye-artefact check runs on the session and reports both decoders
     run_ok(aibmi().args([
@@ -227,13 +223,35 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
             assert!(rec.exists(), "{}", rec.display());
         }
     }
-    // the same seed again: byte-identical metrics
-    short_session(&b, None);
+    // the same seed again, on a lab of four hosts (an agent per host, each actor on its kind's host,
+    // the trainings on decode-pc): byte-identical metrics and trials, and every recording fetched back
+    let lab = crate::lab::loopback_lab(&dir.path().join("lab"), "lab-session");
+    let _agents = crate::lab::Agents::start(&lab, &dir.path().join("lab").join("hosts"));
+    short_session(&b, None, Some(&lab));
     let (ja, jb) = (
         std::fs::read(a.join("metrics.json")).unwrap(),
         std::fs::read(b.join("metrics.json")).unwrap(),
     );
-    assert!(ja == jb, "metrics.json differs between two runs of seed 3");
+    assert!(
+        ja == jb,
+        "metrics.json differs between seed 3 in one process and on four hosts"
+    );
+    for block in blocks {
+        let name = block["name"].as_str().unwrap();
+        let file = format!("day1/{name}.trials.jsonl");
+        assert!(
+            std::fs::read(a.join(&file)).unwrap() == std::fs::read(b.join(&file)).unwrap(),
+            "{file} differs on four hosts"
+        );
+        assert!(
+            b.join(format!("day1/{name}.mcap")).is_file(),
+            "{name}'s recording"
+        );
+    }
+    assert!(
+        b.join("decoders/d1-seed/decoder.toml").exists() && !b.join(".lab-inputs").exists(),
+        "the trained decoder came back, the staged inputs were removed"
+    );
 }
 
 /// The saved view holds one recording per block and, for the closed-loop blocks, a cursor and target per

@@ -50,6 +50,11 @@ impl LabKeys {
         self.key("report", host)
     }
 
+    /// The liveliness token of a coordinator while it runs `run`.
+    pub fn coordinator(&self, run: &str) -> String {
+        self.key("coordinator", run)
+    }
+
     /// The prefix of the files `host`'s agent serves.
     pub fn files(&self, host: &str) -> String {
         self.key("files", host)
@@ -234,5 +239,38 @@ pub async fn watch_agents(
         })
         .await
         .map_err(|e| RuntimeError::Zenoh(format!("watching the lab's agents: {e}")))?;
+    Ok((subscription, rx))
+}
+
+/// Declares that a coordinator runs `run`: the agents running its jobs watch this token, and stop
+/// their actors when it stays gone. Dropping it withdraws it.
+pub async fn announce_coordinator(
+    session: &zenoh::Session,
+    keys: &LabKeys,
+    run: &str,
+) -> Result<zenoh::liveliness::LivelinessToken, RuntimeError> {
+    session
+        .liveliness()
+        .declare_token(keys.coordinator(run))
+        .await
+        .map_err(|e| RuntimeError::Zenoh(format!("announcing the coordinator of {run}: {e}")))
+}
+
+/// The liveliness token `key` coming (`true`, also when it is already there) and going (`false`: its
+/// process ended, or its link went down). Keep the subscription as long as the events are wanted.
+pub async fn watch_token(
+    session: &zenoh::Session,
+    key: &str,
+) -> Result<(crate::Subscription, flume::Receiver<bool>), RuntimeError> {
+    let (tx, rx) = flume::unbounded();
+    let subscription = session
+        .liveliness()
+        .declare_subscriber(key)
+        .history(true)
+        .callback(move |s: zenoh::sample::Sample| {
+            let _ = tx.send(s.kind() == zenoh::sample::SampleKind::Put);
+        })
+        .await
+        .map_err(|e| RuntimeError::Zenoh(format!("watching {key}: {e}")))?;
     Ok((subscription, rx))
 }

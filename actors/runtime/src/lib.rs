@@ -34,8 +34,8 @@ pub use end_watch::EndWatch;
 pub use error::{BuildError, RuntimeError};
 pub use kind::{ActorKind, Ports};
 pub use lab::{
-    AgentHello, AgentPresence, LabKeys, agent_alive, announce_agent, ask_agent,
-    refuse_second_agent, watch_agents,
+    AgentHello, AgentPresence, LabKeys, agent_alive, announce_agent, announce_coordinator,
+    ask_agent, refuse_second_agent, watch_agents, watch_token,
 };
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
 pub use lockstep::LockStep;
@@ -44,13 +44,16 @@ pub use node::{
 };
 pub use part_file::{newest_part, next_part, part_path};
 pub use session::{ZenohConfig, open_session};
-pub use supervisor::{RestartPolicy, RunReport, run_nodes};
+pub use supervisor::{RestartPolicy, RunReport, run_nodes, run_nodes_until};
 
 /// Re-exported so that tests and tools can publish raw bytes without depending on Zenoh themselves.
 pub use zenoh::Session;
 
 /// A live subscription: samples arrive while it is kept.
 pub type Subscription = zenoh::pubsub::Subscriber<()>;
+
+/// A liveliness token on the network; dropping it withdraws it.
+pub type Token = zenoh::liveliness::LivelinessToken;
 
 /// Publishes raw bytes on a key (tests, tools). Reliable, blocking.
 pub async fn publish_raw(session: &Session, key: &str, bytes: Vec<u8>) -> Result<(), RuntimeError> {

@@ -77,6 +77,8 @@ pub(crate) struct NodeState {
     last_report: Option<Instant>,
     report_scheduled: bool,
     tick_scheduled: bool,
+    /// The node has closed up (its `finish` ran).
+    finished: bool,
     _forwarder: AbortOnDrop,
     _token: zenoh::liveliness::LivelinessToken,
 }
@@ -250,6 +252,7 @@ impl NodeState {
                 // the last rejection report goes out (and to the recorder) before the node closes up
                 self.maybe_report_now()?;
                 let mut out = Outbox::default();
+                self.finished = true;
                 self.node.finish(&mut out).map_err(|e| e.to_string())?;
                 self.flush(out)?;
                 let wait = self.node.wait_for();
@@ -422,6 +425,7 @@ impl Actor for NodeActor {
             last_report: None,
             report_scheduled: false,
             tick_scheduled: false,
+            finished: false,
             _forwarder: AbortOnDrop(forwarder),
             _token: token,
         };
@@ -462,6 +466,14 @@ impl Actor for NodeActor {
         // A node that finished normally has no next life: stop listening, or a full queue would make
         // Zenoh wait for a reader that never comes.
         state.shared.lock().unwrap_or_else(|p| p.into_inner()).inbox = None;
+        if !state.finished {
+            // stopped from outside (the run was stopped): close up where it is, a recording readable
+            state.finished = true;
+            tracing::warn!(actor = %state.name, "stopped before its end: closing up");
+            if let Err(e) = state.node.finish(&mut Outbox::default()) {
+                tracing::error!(actor = %state.name, "closing up after a stop: {e}");
+            }
+        }
         Ok(())
     }
 

@@ -11,6 +11,10 @@ pub struct ZenohConfig {
     pub listen: Vec<String>,
     /// Endpoints of other peers to connect to (default none).
     pub connect: Vec<String>,
+    /// A link that carries nothing, not even a keep-alive, for this long (ms) is closed, and the peer
+    /// behind it counted gone: Zenoh's lease (its default, 10 s, when not given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lease_ms: Option<u64>,
 }
 
 fn json_list(v: &[String]) -> String {
@@ -32,6 +36,17 @@ pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, Runtim
     set(&mut c, "listen/endpoints", &json_list(&config.listen))?;
     set(&mut c, "connect/endpoints", &json_list(&config.connect))?;
     set(&mut c, "open/return_conditions/connect_scouted", "false")?;
+    if let Some(ms) = config.lease_ms {
+        if ms < 100 {
+            return Err(RuntimeError::ZenohConfig {
+                key: "lease_ms".into(),
+                reason: format!("{ms} ms: at least 100 ms"),
+            });
+        }
+        // four keep-alives per lease, Zenoh's own ratio
+        set(&mut c, "transport/link/tx/lease", &ms.to_string())?;
+        set(&mut c, "transport/link/tx/keep_alive", "4")?;
+    }
     // Reconnect quickly when a peer restarts.
     set(
         &mut c,

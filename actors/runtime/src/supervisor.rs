@@ -53,6 +53,8 @@ pub struct RunReport {
     pub restarts: Vec<(String, u32)>,
     /// The actor that failed too often, if the run was escalated.
     pub gave_up: Option<String>,
+    /// The run was stopped from outside before its actors finished (their files closed).
+    pub stopped: bool,
 }
 
 struct Child {
@@ -144,6 +146,7 @@ impl SupervisorState {
             let _ = done.send(RunReport {
                 restarts,
                 gave_up: self.gave_up.clone(),
+                stopped: false,
             });
         }
     }
@@ -281,10 +284,27 @@ pub async fn run_nodes(
     specs: Vec<NodeSpec>,
     policy: RestartPolicy,
 ) -> Result<RunReport, RuntimeError> {
+    run_nodes_until(session, keys, clock, specs, policy, std::future::pending()).await
+}
+
+/// How long stopped nodes may take to close their files.
+const STOP_GRACE: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// [`run_nodes`], or until `stop` completes: then every node is stopped where it is and closes up (a
+/// recorder finishes its file), and the report says `stopped`.
+pub async fn run_nodes_until(
+    session: &zenoh::Session,
+    keys: &SessionKeys,
+    clock: Clock,
+    specs: Vec<NodeSpec>,
+    policy: RestartPolicy,
+    stop: impl std::future::Future<Output = ()>,
+) -> Result<RunReport, RuntimeError> {
     if specs.is_empty() {
         return Ok(RunReport {
             restarts: Vec::new(),
             gave_up: None,
+            stopped: false,
         });
     }
     let (done, finished) = tokio::sync::oneshot::channel();
@@ -299,10 +319,24 @@ pub async fn run_nodes(
     let (supervisor, handle) = Actor::spawn(None, Supervisor, args)
         .await
         .map_err(|e| RuntimeError::Supervisor(e.to_string()))?;
-    let report = finished
-        .await
-        .map_err(|_| RuntimeError::Supervisor("it ended without a report".into()));
-    supervisor.stop(None);
-    let _ = handle.await;
-    report
+    tokio::select! {
+        report = finished => {
+            supervisor.stop(None);
+            let _ = handle.await;
+            report.map_err(|_| RuntimeError::Supervisor("it ended without a report".into()))
+        }
+        () = stop => {
+            tracing::warn!(session = %keys.session(), "stopping every actor where it is");
+            supervisor
+                .stop_children_and_wait(Some("stopped".into()), Some(STOP_GRACE))
+                .await;
+            supervisor.stop(None);
+            let _ = handle.await;
+            Ok(RunReport {
+                restarts: Vec::new(),
+                gave_up: None,
+                stopped: true,
+            })
+        }
+    }
 }

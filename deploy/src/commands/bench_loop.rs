@@ -10,7 +10,7 @@ use anyhow::Result;
 
 use aibmi_viz::RerunTarget;
 
-use aibmi_study::block::{BlockSpec, SessionContext, block_rrd, run_block};
+use aibmi_study::block::{BlockSpec, Place, SessionContext, block_rrd, run_block};
 
 /// Runs `blocks` center-out blocks of `radial_trials` with `decoder` and prints the rate of each; with
 /// `view`, runs them again with the rerun view saved to a `.rrd` and prints the cost as a ratio.
@@ -24,9 +24,11 @@ pub async fn run(
     view: bool,
 ) -> Result<()> {
     let out = tempfile_dir()?;
-    let session = open_session(&ZenohConfig::default())
-        .await
-        .map_err(anyhow::Error::msg)?;
+    let mut place = Place::Local(
+        open_session(&ZenohConfig::default())
+            .await
+            .map_err(anyhow::Error::msg)?,
+    );
     let mut ctx = SessionContext {
         profile: profile.to_string(),
         seed,
@@ -61,7 +63,7 @@ pub async fn run(
                 save_decoder: adapt.then(|| out.join(format!("decoder-b{b:02}-{with_view}"))),
                 copilot: None,
             };
-            let r = run_block(&session, &ctx, &spec).await?;
+            let r = run_block(&mut place, &ctx, &spec).await?;
             let size = if with_view {
                 let rrd = block_rrd(&ctx, &spec);
                 let bytes = std::fs::metadata(&rrd).map_or(0, |m| m.len());
@@ -97,10 +99,12 @@ pub async fn run(
             with / without
         );
     }
-    session
-        .close()
-        .await
-        .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
+    if let Place::Local(session) = place {
+        session
+            .close()
+            .await
+            .map_err(|e| anyhow::anyhow!("closing zenoh: {e}"))?;
+    }
     std::fs::remove_dir_all(&out).ok();
     Ok(())
 }

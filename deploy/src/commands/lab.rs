@@ -14,7 +14,7 @@ pub async fn agent(lab: &Path, host: &str, work: &Path) -> Result<()> {
 /// Runs `manifest` on the lab's agents and prints where each host's outputs went.
 pub async fn run(lab: &Path, manifest: &Path, out: &Path) -> Result<()> {
     let lab = LabFile::load(lab)?;
-    let reports = aibmi_study::lab_run::run_on_lab(&lab, manifest, out).await?;
+    let reports = aibmi_study::coordinator::run_on_lab(&lab, manifest, out).await?;
     for r in &reports {
         println!("{}: done, {} file(s)", r.host, r.outputs.len());
         for f in &r.outputs {

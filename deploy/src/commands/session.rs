@@ -97,6 +97,10 @@ pub struct SessionArgs {
     /// `save FILE.rrd` (every block, one recording each, in one file).
     #[arg(long, num_args = 1..=2, value_names = ["MODE", "URL|FILE"])]
     pub rerun: Vec<String>,
+    /// Run each block's actors on this lab's hosts, through their agents (`deploy/lab/*.toml`; start
+    /// `aibmi agent --lab LAB.toml --host NAME` on each first). Default: every actor in this process.
+    #[arg(long, value_name = "LAB.toml")]
+    pub lab: Option<PathBuf>,
 }
 
 impl SessionArgs {
@@ -144,6 +148,11 @@ impl SessionArgs {
             plan: self.plan()?,
             rerun: (!self.rerun.is_empty())
                 .then(|| RerunTarget::from_words(&self.rerun))
+                .transpose()?,
+            lab: self
+                .lab
+                .as_deref()
+                .map(aibmi_study::lab::LabFile::load)
                 .transpose()?,
         })
     }

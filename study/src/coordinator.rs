@@ -1,0 +1,515 @@
+//! The coordinator's side of a lab: it connects to every host's agent, sends each one its share of a
+//! block (or a training), serves the inputs, watches the agents come and go, and fetches what they wrote.
+//! `aibmi run --lab` runs one manifest through it; `aibmi session --lab` a whole study day.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Component, Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use aibmi_proto::PROTOCOL_VERSION;
+use aibmi_runtime::transfer::{FileServer, fetch_file_to, serve_files, sha256_hex};
+use aibmi_runtime::{
+    LabKeys, Session, Subscription, ZenohConfig, announce_coordinator, ask_agent, open_session,
+    publish_raw, subscribe_raw, watch_agents,
+};
+
+use crate::agent::{FETCH_TIMEOUT, files_under};
+use crate::error::{Result, StudyError};
+use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work};
+use crate::lab::{LabFile, TRAINING};
+use crate::manifest::{Manifest, ManifestFile};
+
+/// The name the coordinator serves its inputs under.
+const COORDINATOR: &str = "coordinator";
+
+/// How long an agent may take to answer its hello.
+const HELLO_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Where an input of the coordinator's lands under every agent's run folder: its relative path, or an
+/// absolute one below `abs/`.
+fn staged(path: &Path) -> PathBuf {
+    if path.is_relative() {
+        return Path::new("inputs").join(path);
+    }
+    let rest: PathBuf = path
+        .components()
+        .filter(|c| matches!(c, Component::Normal(_)))
+        .collect();
+    Path::new("inputs").join("abs").join(rest)
+}
+
+/// What the coordinator knows of a host.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum HostState {
+    /// Its agent is on the network.
+    Up,
+    /// Its agent left the network at this time.
+    Lost(Instant),
+}
+
+/// A coordinator connected to a lab's agents.
+pub struct Coordinator {
+    lab: LabFile,
+    keys: LabKeys,
+    session: Session,
+    stage: PathBuf,
+    _served: FileServer,
+    run: String,
+    next_id: u64,
+    states: BTreeMap<String, HostState>,
+    /// Each host's agent process, from its hello: one that comes back with another pid was restarted.
+    pids: BTreeMap<String, u32>,
+    agents: flume::Receiver<(String, bool)>,
+    _watch: Subscription,
+    reports: flume::Receiver<JobReport>,
+    _report_subs: Vec<Subscription>,
+    bar: Option<indicatif::ProgressBar>,
+    _presence: aibmi_runtime::Token,
+}
+
+impl Coordinator {
+    /// Connects to `lab`'s agents of `hosts`, each checked to answer within 10 s and to speak this
+    /// build's protocol. Inputs are staged in `stage`.
+    pub async fn connect(
+        lab: &LabFile,
+        hosts: &BTreeSet<String>,
+        stage: PathBuf,
+    ) -> Result<Coordinator> {
+        let keys = LabKeys::new(&lab.lab)?;
+        // a peer that connects to every host's listening endpoints
+        let zenoh = ZenohConfig {
+            listen: Vec::new(),
+            connect: lab
+                .hosts
+                .values()
+                .flat_map(|h| h.zenoh.listen.iter().cloned())
+                .collect(),
+            lease_ms: Some(lab.lease_ms),
+        };
+        let session = open_session(&zenoh).await?;
+        std::fs::create_dir_all(&stage).map_err(|e| aibmi_proto::FileError::new(&stage, &e))?;
+        let served = serve_files(&session, &keys.files(COORDINATOR), stage.clone()).await?;
+        let mut pids = BTreeMap::new();
+        for host in hosts {
+            match ask_agent(&session, &keys, host, HELLO_TIMEOUT).await? {
+                None => {
+                    return Err(StudyError::Options(format!(
+                        "no agent answers for host {host} (endpoints {:?}) within {} s: start `aibmi agent --lab ... --host {host}` there",
+                        lab.hosts[host].zenoh,
+                        HELLO_TIMEOUT.as_secs()
+                    )));
+                }
+                Some(h) if h.protocol != PROTOCOL_VERSION => {
+                    return Err(StudyError::Options(format!(
+                        "host {host}'s agent ({}) speaks protocol {}, this coordinator {PROTOCOL_VERSION}: install the same build on every host",
+                        h.build, h.protocol
+                    )));
+                }
+                Some(h) => {
+                    pids.insert(host.clone(), h.pid);
+                }
+            }
+        }
+        let (watch, agents) = watch_agents(&session, &keys).await?;
+        let (tx, reports) = flume::unbounded::<JobReport>();
+        let mut report_subs = Vec::new();
+        for host in lab.hosts.keys() {
+            let (sub, rx) = subscribe_raw(&session, &keys.report(host)).await?;
+            let tx = tx.clone();
+            tokio::spawn(async move {
+                while let Ok((_, bytes)) = rx.recv_async().await {
+                    match serde_json::from_slice::<JobReport>(&bytes) {
+                        Ok(r) => {
+                            let _ = tx.send(r);
+                        }
+                        Err(e) => tracing::warn!("a job report that is not one was ignored: {e}"),
+                    }
+                }
+            });
+            report_subs.push(sub);
+        }
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        let run = format!("{}-{now}", std::process::id());
+        let presence = announce_coordinator(&session, &keys, &run).await?;
+        Ok(Coordinator {
+            lab: lab.clone(),
+            keys,
+            session,
+            stage,
+            _served: served,
+            run,
+            next_id: now,
+            states: hosts.iter().map(|h| (h.clone(), HostState::Up)).collect(),
+            pids,
+            agents,
+            _watch: watch,
+            reports,
+            _report_subs: report_subs,
+            bar: None,
+            _presence: presence,
+        })
+    }
+
+    /// Shows the hosts' states on `bar`'s message line from now on.
+    pub fn show_on(&mut self, bar: indicatif::ProgressBar) {
+        self.bar = Some(bar);
+    }
+
+    /// The hosts' states on one line: `amp-pc up · decode-pc lost 2 s · ...`.
+    pub fn host_line(&self) -> String {
+        self.states
+            .iter()
+            .map(|(h, s)| match s {
+                HostState::Up => format!("{h} up"),
+                HostState::Lost(at) => format!("{h} lost {:.0} s", at.elapsed().as_secs_f64()),
+            })
+            .collect::<Vec<_>>()
+            .join(" · ")
+    }
+
+    fn show_hosts(&self) {
+        if let Some(bar) = &self.bar {
+            bar.set_prefix(self.host_line());
+        }
+    }
+
+    /// Copies `path` (a file, or every file of a folder) into the stage; returns what the agents fetch.
+    fn stage_input(&self, path: &Path) -> Result<Vec<FileRef>> {
+        let files = if path.is_dir() {
+            files_under(path)
+        } else {
+            vec![path.to_path_buf()]
+        };
+        if files.is_empty() || !files[0].exists() {
+            return Err(StudyError::Options(format!(
+                "{}: an input that is not there",
+                path.display()
+            )));
+        }
+        files
+            .into_iter()
+            .map(|f| {
+                let bytes = std::fs::read(&f).map_err(|e| aibmi_proto::FileError::new(&f, &e))?;
+                let rel = staged(&f);
+                let dest = self.stage.join(&rel);
+                if let Some(dir) = dest.parent() {
+                    std::fs::create_dir_all(dir)
+                        .map_err(|e| aibmi_proto::FileError::new(dir, &e))?;
+                }
+                aibmi_proto::files::write(&dest, &bytes)?;
+                Ok(FileRef {
+                    host: COORDINATOR.into(),
+                    path: rel.display().to_string(),
+                    sha256: sha256_hex(&bytes),
+                })
+            })
+            .collect()
+    }
+
+    /// Runs the manifest at `path` with each actor on its kind's host and copies what the agents wrote
+    /// into `out` (at the paths the manifest gives, relative to `out`).
+    pub async fn run_manifest(&mut self, path: &Path, out: &Path) -> Result<Vec<JobReport>> {
+        let loaded = Manifest::load(path)?;
+        let file: ManifestFile = self.lab.place(loaded.file.clone());
+        let mut manifest = Manifest::parse(
+            &toml::to_string(&file)
+                .map_err(|e| StudyError::Format(format!("the placed manifest: {e}")))?,
+        )?;
+        let mut inputs = Vec::new();
+        for input in manifest.inputs() {
+            inputs.extend(self.stage_input(&input)?);
+        }
+        manifest.map_inputs(staged);
+        let mut text_file = manifest.file.clone();
+        for (name, config) in &manifest.actors {
+            if let Some(entry) = text_file.actors.get_mut(name) {
+                entry.config = Some(config.to_toml()?);
+            }
+        }
+        let text = toml::to_string(&text_file)
+            .map_err(|e| StudyError::Format(format!("the manifest for the agents: {e}")))?;
+        let hosts: BTreeSet<String> = manifest
+            .file
+            .actors
+            .values()
+            .filter_map(|e| e.host.clone())
+            .collect();
+        self.run_job(&hosts, Work::Block { manifest: text }, inputs, out)
+            .await
+    }
+
+    /// Trains EEGNet + KF on `data` on the lab's training host; the decoder lands in `dir` (inside
+    /// `out`, the session's folder).
+    pub async fn train(
+        &mut self,
+        data: &Path,
+        dir: &Path,
+        out: &Path,
+        dsp: &aibmi_dsp::DspConfig,
+        max_epochs: usize,
+    ) -> Result<TrainedSummary> {
+        let inputs = self.stage_input(data)?;
+        let rel = dir.strip_prefix(out).map_err(|_| {
+            StudyError::Options(format!(
+                "{}: a trained decoder goes inside the session's folder {}",
+                dir.display(),
+                out.display()
+            ))
+        })?;
+        let work = Work::Train(TrainingJob {
+            data: vec![staged(data).display().to_string()],
+            out: rel.display().to_string(),
+            dsp: toml::to_string(dsp)
+                .map_err(|e| StudyError::Format(format!("the DSP as TOML: {e}")))?,
+            max_epochs,
+        });
+        let host = self.lab.host_of(TRAINING).to_owned();
+        let reports = self
+            .run_job(&BTreeSet::from([host]), work, inputs, out)
+            .await?;
+        reports
+            .into_iter()
+            .find_map(|r| r.trained)
+            .ok_or_else(|| StudyError::Block("the training host sent no figures".into()))
+    }
+
+    /// Sends `work` to every host of `hosts`, waits for their reports and fetches what they wrote into
+    /// `out`. When a host's agent leaves, the others stop their actors where they are (their files
+    /// closed and fetched) and the job fails naming the host: when it comes back, or when it is not back
+    /// within the lab's `lost_host_s`.
+    async fn run_job(
+        &mut self,
+        hosts: &BTreeSet<String>,
+        work: Work,
+        inputs: Vec<FileRef>,
+        out: &Path,
+    ) -> Result<Vec<JobReport>> {
+        self.next_id += 1;
+        let job = Job {
+            id: self.next_id,
+            run: self.run.clone(),
+            work,
+            inputs,
+        };
+        let bytes = serde_json::to_vec(&job)
+            .map_err(|e| StudyError::Format(format!("the job as JSON: {e}")))?;
+        self.wait_until_up(hosts).await?;
+        for host in hosts {
+            publish_raw(&self.session, &self.keys.job(host), bytes.clone()).await?;
+        }
+        let lost_after = Duration::from_secs_f64(self.lab.lost_host_s);
+        let mut done: BTreeMap<String, JobReport> = BTreeMap::new();
+        let mut tick = tokio::time::interval(Duration::from_millis(250));
+        while done.len() < hosts.len() {
+            tokio::select! {
+                r = self.reports.recv_async() => {
+                    let Ok(r) = r else { break };
+                    if r.id != job.id || !hosts.contains(&r.host) {
+                        continue;
+                    }
+                    if let Some(e) = &r.error {
+                        return Err(StudyError::Block(format!("host {}: {e}", r.host)));
+                    }
+                    done.insert(r.host.clone(), r);
+                }
+                event = self.agents.recv_async() => {
+                    let Ok((host, alive)) = event else { continue };
+                    let was = self.states.get(&host).copied();
+                    self.note(host.clone(), alive);
+                    self.show_hosts();
+                    if let (true, Some(HostState::Lost(at))) = (alive, was)
+                        && hosts.contains(&host)
+                        && !done.contains_key(&host)
+                        && self.restarted(&host).await
+                    {
+                        // its actors started afresh would not meet the others mid-block
+                        let away_s = at.elapsed().as_secs_f64();
+                        self.stop_job(job.id, hosts, &host, &mut done).await?;
+                        let reports: Vec<JobReport> = done.into_values().collect();
+                        self.fetch_outputs(&reports, out).await?;
+                        return Err(StudyError::Block(format!(
+                            "host {host} was lost for {away_s:.1} s and came back, but a block's share does not resume mid-block: the block stopped"
+                        )));
+                    }
+                }
+                _ = tick.tick() => {
+                    self.show_hosts();
+                    let gone = self.states.iter().find_map(|(h, s)| match s {
+                        HostState::Lost(at) if at.elapsed() >= lost_after => Some(h.clone()),
+                        _ => None,
+                    });
+                    if let Some(host) = gone {
+                        self.stop_job(job.id, hosts, &host, &mut done).await?;
+                        let reports: Vec<JobReport> = done.into_values().collect();
+                        self.fetch_outputs(&reports, out).await?;
+                        return Err(StudyError::HostLost {
+                            host: host.clone(),
+                            endpoints: self.lab.hosts[&host].zenoh.listen.clone(),
+                            after_s: self.lab.lost_host_s,
+                        });
+                    }
+                }
+            }
+        }
+        let reports: Vec<JobReport> = done.into_values().collect();
+        self.fetch_outputs(&reports, out).await?;
+        Ok(reports)
+    }
+
+    /// Takes in the agents' comings and goings since the last job, and waits until every host of `hosts`
+    /// is up (a job published to a host that is away would never reach it); fails naming a host that is
+    /// not back within the lab's `lost_host_s`.
+    async fn wait_until_up(&mut self, hosts: &BTreeSet<String>) -> Result<()> {
+        let lost_after = Duration::from_secs_f64(self.lab.lost_host_s);
+        loop {
+            while let Ok((host, alive)) = self.agents.try_recv() {
+                self.note(host, alive);
+            }
+            let away = hosts.iter().find_map(|h| match self.states.get(h) {
+                Some(HostState::Lost(at)) => Some((h.clone(), *at)),
+                _ => None,
+            });
+            let Some((host, at)) = away else {
+                return Ok(());
+            };
+            if at.elapsed() >= lost_after {
+                return Err(StudyError::HostLost {
+                    endpoints: self.lab.hosts[&host].zenoh.listen.clone(),
+                    host,
+                    after_s: self.lab.lost_host_s,
+                });
+            }
+            self.show_hosts();
+            if let Ok(Ok((host, alive))) =
+                tokio::time::timeout(Duration::from_millis(250), self.agents.recv_async()).await
+            {
+                self.note(host, alive);
+            }
+        }
+    }
+
+    /// True when `host`'s agent is another process than the one that took the job (it was restarted, and
+    /// its share of the job died with the old one); false when the same agent is back (its link was down).
+    async fn restarted(&mut self, host: &str) -> bool {
+        match ask_agent(&self.session, &self.keys, host, Duration::from_secs(2)).await {
+            Ok(Some(hello)) => {
+                let same = self.pids.get(host) == Some(&hello.pid);
+                if same {
+                    tracing::warn!(
+                        host,
+                        "the same agent is back (its link was down): its share runs on"
+                    );
+                }
+                self.pids.insert(host.to_owned(), hello.pid);
+                !same
+            }
+            _ => true,
+        }
+    }
+
+    /// Notes an agent's coming (`alive`) or going.
+    fn note(&mut self, host: String, alive: bool) {
+        match (alive, self.states.get(&host)) {
+            (false, Some(HostState::Up)) => {
+                tracing::warn!(host, "host lost: its agent left the network");
+                self.states.insert(host, HostState::Lost(Instant::now()));
+            }
+            (true, Some(HostState::Lost(at))) => {
+                tracing::warn!(host, away_s = at.elapsed().as_secs_f64(), "host back");
+                self.states.insert(host, HostState::Up);
+            }
+            _ => {}
+        }
+    }
+
+    /// Tells every host of `hosts` but `lost` that has not reported to stop job `id`, and collects
+    /// their reports (for at most 20 s).
+    async fn stop_job(
+        &mut self,
+        id: u64,
+        hosts: &BTreeSet<String>,
+        lost: &str,
+        done: &mut BTreeMap<String, JobReport>,
+    ) -> Result<()> {
+        let stop = serde_json::to_vec(&Job {
+            id: 0,
+            run: self.run.clone(),
+            work: Work::Stop { job: id },
+            inputs: Vec::new(),
+        })
+        .map_err(|e| StudyError::Format(format!("a stop as JSON: {e}")))?;
+        let running: BTreeSet<&String> = hosts
+            .iter()
+            .filter(|h| h.as_str() != lost && !done.contains_key(*h))
+            .collect();
+        for host in &running {
+            publish_raw(&self.session, &self.keys.job(host), stop.clone()).await?;
+        }
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        while running.iter().any(|h| !done.contains_key(*h)) {
+            match tokio::time::timeout_at(deadline, self.reports.recv_async()).await {
+                Ok(Ok(r)) if r.id == id && running.contains(&r.host) => {
+                    tracing::info!(host = %r.host, why = ?r.error, "stopped");
+                    done.insert(r.host.clone(), r);
+                }
+                Ok(Ok(_)) => {}
+                _ => break,
+            }
+        }
+        Ok(())
+    }
+
+    /// Fetches every output of `reports` into `out`, each at its path under its run's folder.
+    async fn fetch_outputs(&self, reports: &[JobReport], out: &Path) -> Result<()> {
+        for r in reports {
+            for f in &r.outputs {
+                let rel = Path::new(&f.path)
+                    .strip_prefix(&r.root)
+                    .map_err(|_| {
+                        StudyError::Block(format!(
+                            "host {}: output {} is outside its run's folder {}",
+                            r.host, f.path, r.root
+                        ))
+                    })?
+                    .to_path_buf();
+                fetch_file_to(
+                    &self.session,
+                    &self.keys.files(&f.host),
+                    &f.path,
+                    &f.sha256,
+                    FETCH_TIMEOUT,
+                    &out.join(rel),
+                )
+                .await
+                .map_err(|e| StudyError::Block(format!("fetching an output: {e}")))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Closes the coordinator's Zenoh session.
+    pub async fn close(self) -> Result<()> {
+        self.session.close().await.map_err(|e| {
+            StudyError::Runtime(aibmi_runtime::RuntimeError::Zenoh(format!(
+                "closing the session: {e}"
+            )))
+        })
+    }
+}
+
+/// Runs the manifest at `path` on `lab`'s agents and copies what they wrote into `out`
+/// (`aibmi run --lab`).
+pub async fn run_on_lab(lab: &LabFile, path: &Path, out: &Path) -> Result<Vec<JobReport>> {
+    let placed = lab.place(Manifest::load(path)?.file);
+    let hosts: BTreeSet<String> = placed
+        .actors
+        .values()
+        .filter_map(|e| e.host.clone())
+        .collect();
+    let mut c = Coordinator::connect(lab, &hosts, out.join(".lab-inputs")).await?;
+    let reports = c.run_manifest(path, out).await?;
+    c.close().await?;
+    Ok(reports)
+}

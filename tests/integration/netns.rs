@@ -1,0 +1,288 @@
+//! A lab of four hosts in network namespaces the test makes itself: a bridge in a namespace of its own,
+//! a namespace per host with one link on the bridge (10.77.0.1-4), and an agent per host. A host dies
+//! (kill -9) or drops off the network (its link down) as a lab PC would. Needs root (CI runs as root);
+//! without it each test says so and passes nothing off as tested.
+
+use crate::lab::{closed_recording, stops_for_a_lost_host};
+use crate::support::{aibmi, repo, run_ok};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+const HOSTS: [&str; 4] = ["amp-pc", "decode-pc", "robot-pc", "display-pc"];
+const DECODE: usize = 1;
+const DISPLAY: usize = 3;
+
+fn ip(args: &str) {
+    let out = Command::new("ip")
+        .args(args.split_whitespace())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "ip {args}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Four hosts on a bridge, each in its namespace, with its agent.
+pub struct NetLab {
+    tag: String,
+    dir: PathBuf,
+    /// The lab file.
+    pub lab: PathBuf,
+    agents: Vec<Option<Child>>,
+}
+
+impl NetLab {
+    /// Makes the namespaces and the lab file (`lost_host_s` as given) and starts the four agents;
+    /// `None` (and a line saying why) when this process may not make namespaces.
+    pub fn start(dir: &Path, name: &str, lost_host_s: f64) -> Option<NetLab> {
+        static N: AtomicU32 = AtomicU32::new(0);
+        let root = Command::new("id")
+            .arg("-u")
+            .output()
+            .is_ok_and(|o| o.stdout.starts_with(b"0\n"));
+        if !root {
+            eprintln!("skipped: making network namespaces needs root");
+            return None;
+        }
+        let tag = format!(
+            "aibmi{}x{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::SeqCst)
+        );
+        let mut lab = NetLab {
+            tag,
+            dir: dir.to_path_buf(),
+            lab: dir.join(format!("{name}.toml")),
+            agents: Vec::new(),
+        };
+        let br = lab.bridge();
+        ip(&format!("netns add {br}"));
+        ip(&format!("-n {br} link add br0 type bridge"));
+        ip(&format!("-n {br} link set br0 up"));
+        for i in 0..HOSTS.len() {
+            let ns = lab.ns(i);
+            ip(&format!("netns add {ns}"));
+            ip(&format!(
+                "-n {br} link add v{i} type veth peer name eth0 netns {ns}"
+            ));
+            ip(&format!("-n {br} link set v{i} master br0 up"));
+            ip(&format!("-n {ns} addr add {}/24 dev eth0", Self::addr(i)));
+            ip(&format!("-n {ns} link set eth0 up"));
+            ip(&format!("-n {ns} link set lo up"));
+        }
+        let mut text = format!(
+            "lab = \"{name}\"\ncoordinator = \"display-pc\"\nlost_host_s = {lost_host_s}\n"
+        );
+        for (i, host) in HOSTS.iter().enumerate() {
+            let others: Vec<String> = (0..HOSTS.len())
+                .filter(|&j| j != i)
+                .map(|j| format!("\"tcp/{}:7447\"", Self::addr(j)))
+                .collect();
+            text.push_str(&format!(
+                "[hosts.{host}]\nzenoh = {{ listen = [\"tcp/{}:7447\"], connect = [{}] }}\n",
+                Self::addr(i),
+                others.join(", ")
+            ));
+        }
+        text.push_str(
+            "[place]\namplifier = \"amp-pc\"\ndsp = \"decode-pc\"\ndecoder = \"decode-pc\"\nclda = \"decode-pc\"\n\
+             copilot = \"decode-pc\"\ntraining = \"decode-pc\"\narm = \"robot-pc\"\nvision = \"robot-pc\"\n\
+             referee = \"display-pc\"\nviz = \"display-pc\"\nrecorder = \"display-pc\"\n",
+        );
+        std::fs::write(&lab.lab, text).unwrap();
+        for i in 0..HOSTS.len() {
+            lab.agents.push(None);
+            lab.start_agent(i);
+        }
+        Some(lab)
+    }
+
+    fn bridge(&self) -> String {
+        format!("{}-br", self.tag)
+    }
+
+    fn ns(&self, i: usize) -> String {
+        format!("{}-{}", self.tag, HOSTS[i])
+    }
+
+    fn addr(i: usize) -> String {
+        format!("10.77.0.{}", i + 1)
+    }
+
+    /// `aibmi ARGS` inside host `i`'s namespace.
+    pub fn aibmi_on(&self, i: usize) -> Command {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &self.ns(i), env!("CARGO_BIN_EXE_aibmi")]);
+        c
+    }
+
+    /// Starts host `i`'s agent (its log in `hosts/NAME.log`, appended to across lives).
+    pub fn start_agent(&mut self, i: usize) {
+        let work = self.dir.join("hosts").join(HOSTS[i]);
+        std::fs::create_dir_all(&work).unwrap();
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(work.with_extension("log"))
+            .unwrap();
+        let child = self
+            .aibmi_on(i)
+            .args(["agent", "--lab"])
+            .arg(&self.lab)
+            .args(["--host", HOSTS[i], "--work"])
+            .arg(&work)
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        self.agents[i] = Some(child);
+    }
+
+    /// Kills host `i`'s agent (kill -9: `ip netns exec` became the agent).
+    pub fn kill_agent(&mut self, i: usize) {
+        if let Some(mut c) = self.agents[i].take() {
+            c.kill().unwrap();
+            c.wait().unwrap();
+        }
+    }
+
+    /// Host `i`'s agent log so far.
+    pub fn log(&self, i: usize) -> String {
+        std::fs::read_to_string(self.dir.join("hosts").join(format!("{}.log", HOSTS[i])))
+            .unwrap_or_default()
+    }
+}
+
+impl Drop for NetLab {
+    fn drop(&mut self) {
+        for i in 0..self.agents.len() {
+            self.kill_agent(i);
+        }
+        for ns in (0..HOSTS.len()).map(|i| self.ns(i)).chain([self.bridge()]) {
+            let _ = Command::new("ip").args(["netns", "del", &ns]).status();
+        }
+    }
+}
+
+/// A closed-loop center-out block of 16 radial trials on the shipped test decoder: referee and recorder,
+/// DSP and decoder, and the simulated participant's amplifier, lock-stepped.
+pub fn center_out_block(dir: &Path, session: &str) -> PathBuf {
+    let decoder = repo().join("tests/fixtures/decoder");
+    let path = dir.join(format!("{session}.manifest.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "session = \"{session}\"\n\
+             [actors.referee]\nkind = \"referee\"\n\
+             config = {{ task = {{ kind = \"center_out\", radial_trials = 16 }}, seed = 5, trials_path = \"co.trials.jsonl\", wait_for = [\"amplifier\"] }}\n\
+             [actors.recorder]\nkind = \"recorder\"\n\
+             config = {{ path = \"co.mcap\", end_topics = [\"eeg/end\", \"dsp/end\"] }}\n\
+             [actors.dsp]\nkind = \"dsp\"\n\
+             [actors.decoder]\nkind = \"decoder\"\n\
+             config = {{ decoder_dir = \"{}\", lockstep = true }}\n\
+             [actors.amplifier]\nkind = \"amplifier\"\n\
+             config = {{ source = {{ type = \"sim\", seed = 5, duration_s = 3600.0, follow_task = true }}, wait_for = [\"recorder\", \"dsp\", \"decoder\"] }}\n",
+            decoder.display()
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn trials(out: &Path) -> Vec<u8> {
+    std::fs::read(out.join("co.trials.jsonl")).unwrap()
+}
+
+#[test]
+fn a_center_out_block_on_four_hosts_in_namespaces_writes_the_single_process_trials() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(lab) = NetLab::start(dir.path(), "ns-four", 60.0) else {
+        return;
+    };
+    let block = center_out_block(dir.path(), "ns-four");
+    let single = dir.path().join("single");
+    run_ok(
+        aibmi()
+            .args(["run", "--manifest"])
+            .arg(&block)
+            .arg("--out")
+            .arg(&single),
+    );
+    let text = String::from_utf8(trials(&single)).unwrap();
+    let radial = text
+        .lines()
+        .filter(|l| l.contains("\"kind\":\"radial\""))
+        .count();
+    assert_eq!(
+        radial, 16,
+        "16 radial trials (and the returns to the centre between them)"
+    );
+    let on_lab = dir.path().join("lab");
+    run_ok(
+        lab.aibmi_on(DISPLAY)
+            .args(["run", "--lab"])
+            .arg(&lab.lab)
+            .arg("--manifest")
+            .arg(&block)
+            .arg("--out")
+            .arg(&on_lab),
+    );
+    assert!(
+        trials(&on_lab) == trials(&single),
+        "the trials on four hosts differ from one process's"
+    );
+    closed_recording(&on_lab.join("co.mcap"));
+}
+
+#[test]
+fn a_host_killed_for_good_stops_the_block_after_the_timeout_with_its_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(mut lab) = NetLab::start(dir.path(), "ns-gone", 3.0) else {
+        return;
+    };
+    let block = center_out_block(dir.path(), "ns-gone");
+    let out = dir.path().join("out");
+    let run = lab
+        .aibmi_on(DISPLAY)
+        .args(["run", "--lab"])
+        .arg(&lab.lab)
+        .arg("--manifest")
+        .arg(&block)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // once the block is under way (the recorder has its file), decode-pc dies and stays away
+    let display = dir.path().join("hosts/display-pc/runs");
+    let started = Instant::now();
+    while !std::fs::read_dir(&display)
+        .map(|mut d| d.next().is_some())
+        .unwrap_or(false)
+    {
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "no block started"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_secs(1));
+    stops_for_a_lost_host(
+        run,
+        || lab.kill_agent(DECODE),
+        "host decode-pc (endpoints [\"tcp/10.77.0.2:7447\"]) was lost",
+    );
+    // the recording from display-pc, closed and readable
+    let ins = closed_recording(&out.join("co.mcap"));
+    assert!(ins["raw"]["samples_per_channel"].as_u64().unwrap() > 0);
+    assert!(
+        lab.log(DISPLAY).contains("stopped before its end"),
+        "{}",
+        lab.log(DISPLAY)
+    );
+}
