@@ -184,6 +184,10 @@ async fn run_job(
             let (written, summary) = train(&dir, t).await?;
             (written, Some(summary), None)
         }
+        Work::Check { manifest } => {
+            check_share(host, &dir, &manifest)?;
+            (Vec::new(), None, None)
+        }
         Work::Stop { .. } => (Vec::new(), None, None),
     };
     let outputs = written
@@ -207,6 +211,31 @@ async fn run_job(
         outputs,
         trained,
     })
+}
+
+/// Fails, naming each actor and what this host lacks for it, when the host cannot run its actors of
+/// `manifest`.
+fn check_share(host: &str, dir: &Path, manifest: &str) -> Result<()> {
+    let mut manifest = Manifest::parse(manifest)?;
+    manifest.place_inputs(dir);
+    let lacks: Vec<String> = manifest
+        .actors_of(Some(host))?
+        .iter()
+        .filter_map(|name| {
+            manifest.actors[name]
+                .check_host()
+                .err()
+                .map(|why| format!("{name}: {why}"))
+        })
+        .collect();
+    if lacks.is_empty() {
+        Ok(())
+    } else {
+        Err(StudyError::Block(format!(
+            "cannot run its share of the block: {}",
+            lacks.join("; ")
+        )))
+    }
 }
 
 /// Runs this host's actors of `manifest` in `dir` until they finish, or until `stop` says why they

@@ -236,6 +236,16 @@ impl Coordinator {
             .values()
             .filter_map(|e| e.host.clone())
             .collect();
+        // every host checks what its share needs (and fetches the inputs) before any actor starts
+        self.run_job(
+            &hosts,
+            Work::Check {
+                manifest: text.clone(),
+            },
+            inputs.clone(),
+            out,
+        )
+        .await?;
         self.run_job(&hosts, Work::Block { manifest: text }, inputs, out)
             .await
     }
@@ -322,15 +332,25 @@ impl Coordinator {
                     if let (true, Some(HostState::Lost(at))) = (alive, was)
                         && hosts.contains(&host)
                         && !done.contains_key(&host)
-                        && self.restarted(&host).await
                     {
-                        // its actors started afresh would not meet the others mid-block
+                        // A restarted agent's actors would start afresh and not meet the others
+                        // mid-block; the same agent behind a link that was down lost the messages sent
+                        // meanwhile, and lock-step would wait for them for ever. Either way the block
+                        // cannot go on: it stops, and says which.
                         let away_s = at.elapsed().as_secs_f64();
-                        self.stop_job(job.id, hosts, &host, &mut done).await?;
+                        let restarted = self.restarted(&host).await;
+                        let why = if restarted {
+                            "its agent was restarted, and a block's share does not resume mid-block"
+                        } else {
+                            "its link was down, and the messages sent meanwhile are not sent again"
+                        };
+                        // the same agent stops its share too; a new one never had it
+                        let gone = restarted.then_some(host.as_str());
+                        self.stop_job(job.id, hosts, gone, &mut done).await?;
                         let reports: Vec<JobReport> = done.into_values().collect();
                         self.fetch_outputs(&reports, out).await?;
                         return Err(StudyError::Block(format!(
-                            "host {host} was lost for {away_s:.1} s and came back, but a block's share does not resume mid-block: the block stopped"
+                            "host {host} was lost for {away_s:.1} s and came back; {why}: the block stopped"
                         )));
                     }
                 }
@@ -341,7 +361,7 @@ impl Coordinator {
                         _ => None,
                     });
                     if let Some(host) = gone {
-                        self.stop_job(job.id, hosts, &host, &mut done).await?;
+                        self.stop_job(job.id, hosts, Some(&host), &mut done).await?;
                         let reports: Vec<JobReport> = done.into_values().collect();
                         self.fetch_outputs(&reports, out).await?;
                         return Err(StudyError::HostLost {
@@ -396,12 +416,6 @@ impl Coordinator {
         match ask_agent(&self.session, &self.keys, host, Duration::from_secs(2)).await {
             Ok(Some(hello)) => {
                 let same = self.pids.get(host) == Some(&hello.pid);
-                if same {
-                    tracing::warn!(
-                        host,
-                        "the same agent is back (its link was down): its share runs on"
-                    );
-                }
                 self.pids.insert(host.to_owned(), hello.pid);
                 !same
             }
@@ -430,7 +444,7 @@ impl Coordinator {
         &mut self,
         id: u64,
         hosts: &BTreeSet<String>,
-        lost: &str,
+        lost: Option<&str>,
         done: &mut BTreeMap<String, JobReport>,
     ) -> Result<()> {
         let stop = serde_json::to_vec(&Job {
@@ -442,7 +456,7 @@ impl Coordinator {
         .map_err(|e| StudyError::Format(format!("a stop as JSON: {e}")))?;
         let running: BTreeSet<&String> = hosts
             .iter()
-            .filter(|h| h.as_str() != lost && !done.contains_key(*h))
+            .filter(|h| Some(h.as_str()) != lost && !done.contains_key(*h))
             .collect();
         for host in &running {
             publish_raw(&self.session, &self.keys.job(host), stop.clone()).await?;

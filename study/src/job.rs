@@ -24,6 +24,12 @@ pub enum Work {
         /// The manifest (TOML): its actors placed on hosts, paths relative to the run's folder.
         manifest: String,
     },
+    /// Check that this host has what its actors of a manifest need (a library, a device, an address),
+    /// and fetch their inputs, before the block starts anywhere.
+    Check {
+        /// The manifest, as for [`Work::Block`].
+        manifest: String,
+    },
     /// Train EEGNet + KF on recordings, as the session does between blocks.
     Train(TrainingJob),
     /// Stop the running job `job` where it is: its actors close their files, and its report lists them.

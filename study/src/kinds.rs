@@ -49,6 +49,13 @@ macro_rules! kinds {
                 }
             }
 
+            /// What this host lacks to run the actor, in words.
+            pub fn check_host(&self) -> Result<(), String> {
+                match self {
+                    $(ActorConfig::$variant(c) => <$kind>::check_host(c),)*
+                }
+            }
+
             /// The kind's name.
             pub fn kind(&self) -> &'static str {
                 match self {

@@ -26,7 +26,7 @@ pub struct LabFile {
     #[serde(default = "default_lost_host_s")]
     pub lost_host_s: f64,
     /// Milliseconds a silent link may last before its peer counts as gone (the Zenoh lease of every
-    /// host that does not set its own; default 1000: a host whose link goes down is noticed within 1 s).
+    /// host that does not set its own; default 750: a host whose link goes down is noticed within 1 s).
     #[serde(default = "default_lease_ms")]
     pub lease_ms: u64,
     /// The hosts and their Zenoh peers.
@@ -40,7 +40,7 @@ fn default_lost_host_s() -> f64 {
 }
 
 fn default_lease_ms() -> u64 {
-    1000
+    750
 }
 
 impl LabFile {
@@ -144,8 +144,8 @@ mod tests {
             assert_eq!(lab.host_of("arm"), "robot-pc");
             assert_eq!(lab.host_of("referee"), "display-pc");
             assert_eq!(lab.lost_host_s, 60.0);
-            // every host's peer gets the lab's 1 s lease
-            assert_eq!(lab.zenoh_of("robot-pc").unwrap().lease_ms, Some(1000));
+            // every host's peer gets the lab's 750 ms lease
+            assert_eq!(lab.zenoh_of("robot-pc").unwrap().lease_ms, Some(750));
         }
     }
 

@@ -3,7 +3,7 @@
 
 use crate::support::{aibmi, free_port, run_ok};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 const HOSTS: [&str; 4] = ["amp-pc", "decode-pc", "robot-pc", "display-pc"];
@@ -97,6 +97,26 @@ fn with_lost_host_s(lab: &Path, seconds: f64) {
     std::fs::write(lab, format!("lost_host_s = {seconds}\n{text}")).unwrap();
 }
 
+/// `cmd` (the `aibmi` binary, here or inside a host's namespace) as the coordinator of `manifest` on
+/// `lab`, its outputs into `out`.
+pub fn run_on_lab(mut cmd: Command, lab: &Path, manifest: &Path, out: &Path) -> Command {
+    cmd.args(["run", "--lab"])
+        .arg(lab)
+        .arg("--manifest")
+        .arg(manifest)
+        .arg("--out")
+        .arg(out);
+    cmd
+}
+
+/// A coordinator running in the background, its errors kept.
+pub fn spawn_quiet(mut cmd: Command) -> Child {
+    cmd.stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn a_host_without_an_agent_is_named_with_its_endpoints() {
     let dir = tempfile::tempdir().unwrap();
@@ -110,13 +130,7 @@ fn a_host_without_an_agent_is_named_with_its_endpoints() {
     )
     .unwrap();
     let started = Instant::now();
-    let out = aibmi()
-        .args(["run", "--lab"])
-        .arg(&lab)
-        .arg("--manifest")
-        .arg(&manifest)
-        .arg("--out")
-        .arg(dir.path().join("out"))
+    let out = run_on_lab(aibmi(), &lab, &manifest, &dir.path().join("out"))
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
@@ -193,17 +207,7 @@ fn a_host_that_never_comes_back_stops_the_block_cleanly_naming_it() {
     let mut agents = Agents::start(&lab, &dir.path().join("hosts"));
     let block = streaming_block(dir.path(), "lab-gone", 60.0);
     let out = dir.path().join("out");
-    let run = aibmi()
-        .args(["run", "--lab"])
-        .arg(&lab)
-        .arg("--manifest")
-        .arg(&block)
-        .arg("--out")
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_quiet(run_on_lab(aibmi(), &lab, &block, &out));
     // decode-pc dies (kill -9) a few seconds into the block, and stays away
     std::thread::sleep(Duration::from_secs(6));
     stops_for_a_lost_host(run, || agents.0[1].kill().unwrap(), "host decode-pc");
@@ -223,17 +227,7 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
     let hosts = dir.path().join("hosts");
     let _agents = Agents::start(&lab, &hosts);
     let block = streaming_block(dir.path(), "lab-orphan", 60.0);
-    let mut coordinator = aibmi()
-        .args(["run", "--lab"])
-        .arg(&lab)
-        .arg("--manifest")
-        .arg(&block)
-        .arg("--out")
-        .arg(dir.path().join("out"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut coordinator = spawn_quiet(run_on_lab(aibmi(), &lab, &block, &dir.path().join("out")));
     std::thread::sleep(Duration::from_secs(6));
     coordinator.kill().unwrap();
     coordinator.wait().unwrap();
@@ -269,14 +263,85 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
     assert!((6.0..25.0).contains(&kept_s), "{kept_s} s kept: {finished}");
     // the same agents take the next coordinator's job
     let out = dir.path().join("again");
-    run_ok(
-        aibmi()
-            .args(["run", "--lab"])
-            .arg(&lab)
-            .arg("--manifest")
-            .arg(streaming_block(dir.path(), "lab-orphan2", 2.0))
-            .arg("--out")
-            .arg(&out),
-    );
+    let next = streaming_block(dir.path(), "lab-orphan2", 2.0);
+    run_ok(&mut run_on_lab(aibmi(), &lab, &next, &out));
     assert!(out.join("block.mcap").is_file());
+}
+
+#[test]
+fn an_agent_of_another_protocol_version_is_refused_at_join_with_both_versions() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-version");
+    let file = aibmi_study::lab::LabFile::load(&lab).unwrap();
+    // amp-pc's agent as a build of another protocol would announce itself: its hello says which
+    let ours = aibmi_proto::PROTOCOL_VERSION;
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    let _other = runtime.block_on(async {
+        let session = aibmi_runtime::open_session(&file.zenoh_of("amp-pc").unwrap())
+            .await
+            .unwrap();
+        let hello = aibmi_runtime::AgentHello {
+            host: "amp-pc".into(),
+            protocol: ours + 1,
+            build: "aibmi 9.9.9".into(),
+            pid: std::process::id(),
+        };
+        let keys = aibmi_runtime::LabKeys::new("lab-version").unwrap();
+        let presence =
+            aibmi_runtime::announce_agent(&session, &keys, hello, Duration::from_millis(300))
+                .await
+                .unwrap();
+        (session, presence)
+    });
+    let block = streaming_block(dir.path(), "lab-version", 2.0);
+    let out = run_on_lab(aibmi(), &lab, &block, &dir.path().join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains(&format!(
+            "host amp-pc's agent (aibmi 9.9.9) speaks protocol {}, this coordinator {ours}",
+            ours + 1
+        )),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_host_that_lacks_what_its_actors_need_is_reported_before_the_block_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-lacks");
+    let hosts = dir.path().join("hosts");
+    let _agents = Agents::start(&lab, &hosts);
+    // amp-pc's amplifier needs a liblsl that is not there
+    let manifest = dir.path().join("lacks.manifest.toml");
+    std::fs::write(
+        &manifest,
+        "session = \"lab-lacks\"\n[actors.amplifier]\nkind = \"amplifier\"\n\
+         config = { source = { type = \"lsl\", name = \"Amp\", library = \"/no/such/liblsl.so.2\" }, wait_for = [\"recorder\"] }\n\
+         [actors.recorder]\nkind = \"recorder\"\nconfig = { path = \"lacks.mcap\" }\n",
+    )
+    .unwrap();
+    let started = Instant::now();
+    let out = run_on_lab(aibmi(), &lab, &manifest, &dir.path().join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("host amp-pc: cannot run its share of the block: amplifier:")
+            && err.contains("/no/such/liblsl.so.2"),
+        "{err}"
+    );
+    assert!(started.elapsed() < Duration::from_secs(30));
+    // no actor started anywhere: display-pc's recorder never made its file
+    let recordings: Vec<PathBuf> = std::fs::read_dir(hosts.join("display-pc").join("runs"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|r| r.path().join("lacks.mcap"))
+        .filter(|p| p.exists())
+        .collect();
+    assert!(recordings.is_empty(), "{recordings:?}");
 }

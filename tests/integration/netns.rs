@@ -3,7 +3,7 @@
 //! (kill -9) or drops off the network (its link down) as a lab PC would. Needs root (CI runs as root);
 //! without it each test says so and passes nothing off as tested.
 
-use crate::lab::{closed_recording, stops_for_a_lost_host};
+use crate::lab::{closed_recording, run_on_lab, spawn_quiet, stops_for_a_lost_host};
 use crate::support::{aibmi, repo, run_ok};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -150,6 +150,15 @@ impl NetLab {
         }
     }
 
+    /// Takes host `i`'s link down or up.
+    pub fn link(&self, i: usize, up: bool) {
+        ip(&format!(
+            "-n {} link set eth0 {}",
+            self.ns(i),
+            if up { "up" } else { "down" }
+        ));
+    }
+
     /// Host `i`'s agent log so far.
     pub fn log(&self, i: usize) -> String {
         std::fs::read_to_string(self.dir.join("hosts").join(format!("{}.log", HOSTS[i])))
@@ -222,15 +231,12 @@ fn a_center_out_block_on_four_hosts_in_namespaces_writes_the_single_process_tria
         "16 radial trials (and the returns to the centre between them)"
     );
     let on_lab = dir.path().join("lab");
-    run_ok(
-        lab.aibmi_on(DISPLAY)
-            .args(["run", "--lab"])
-            .arg(&lab.lab)
-            .arg("--manifest")
-            .arg(&block)
-            .arg("--out")
-            .arg(&on_lab),
-    );
+    run_ok(&mut run_on_lab(
+        lab.aibmi_on(DISPLAY),
+        &lab.lab,
+        &block,
+        &on_lab,
+    ));
     assert!(
         trials(&on_lab) == trials(&single),
         "the trials on four hosts differ from one process's"
@@ -246,31 +252,9 @@ fn a_host_killed_for_good_stops_the_block_after_the_timeout_with_its_name() {
     };
     let block = center_out_block(dir.path(), "ns-gone");
     let out = dir.path().join("out");
-    let run = lab
-        .aibmi_on(DISPLAY)
-        .args(["run", "--lab"])
-        .arg(&lab.lab)
-        .arg("--manifest")
-        .arg(&block)
-        .arg("--out")
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_quiet(run_on_lab(lab.aibmi_on(DISPLAY), &lab.lab, &block, &out));
     // once the block is under way (the recorder has its file), decode-pc dies and stays away
-    let display = dir.path().join("hosts/display-pc/runs");
-    let started = Instant::now();
-    while !std::fs::read_dir(&display)
-        .map(|mut d| d.next().is_some())
-        .unwrap_or(false)
-    {
-        assert!(
-            started.elapsed() < Duration::from_secs(30),
-            "no block started"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    block_started(dir.path());
     std::thread::sleep(Duration::from_secs(1));
     stops_for_a_lost_host(
         run,
@@ -285,4 +269,89 @@ fn a_host_killed_for_good_stops_the_block_after_the_timeout_with_its_name() {
         "{}",
         lab.log(DISPLAY)
     );
+}
+
+/// Waits until display-pc's agent has a run folder: the block's actors are under way.
+fn block_started(dir: &Path) {
+    let runs = dir.join("hosts/display-pc/runs");
+    let started = Instant::now();
+    while !std::fs::read_dir(&runs).is_ok_and(|mut d| d.next().is_some()) {
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "no block started"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn a_link_down_for_two_seconds_is_noticed_within_a_second_and_stops_the_block_in_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(lab) = NetLab::start(dir.path(), "ns-cut", 60.0) else {
+        return;
+    };
+    let block = center_out_block(dir.path(), "ns-cut");
+    let out = dir.path().join("out");
+    let run = spawn_quiet(run_on_lab(lab.aibmi_on(DISPLAY), &lab.lab, &block, &out));
+    block_started(dir.path());
+    std::thread::sleep(Duration::from_millis(500));
+    let cut = Instant::now();
+    let cut_at = seconds_of_day(std::time::SystemTime::now());
+    lab.link(DECODE, false);
+    std::thread::sleep(Duration::from_secs(2));
+    lab.link(DECODE, true);
+    let result = run.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&result.stderr);
+    // not a session that looks connected while nothing flows: an error soon after the link is back
+    assert!(!result.status.success(), "{err}");
+    assert!(
+        cut.elapsed() < Duration::from_secs(30),
+        "{:?}",
+        cut.elapsed()
+    );
+    let line = err
+        .lines()
+        .find(|l| l.contains("host decode-pc was lost for"))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        line.contains("its link was down, and the messages sent meanwhile are not sent again"),
+        "{line}"
+    );
+    // noticed within a second of the cut (the lab's 1 s lease), by the coordinator's log line's time
+    // (one machine: the test's clock is the coordinator's)
+    let lost = err
+        .lines()
+        .find(|l| l.contains("host lost"))
+        .unwrap_or_else(|| panic!("{err}"));
+    let noticed = logged_at(lost) - cut_at;
+    println!("link down noticed after {noticed:.3} s");
+    assert!(
+        (0.0..=1.0).contains(&noticed),
+        "noticed after {noticed} s: {lost}"
+    );
+    // the hosts that stayed stopped where they were; display-pc's recording came back closed
+    let ins = closed_recording(&out.join("co.mcap"));
+    assert!(ins["raw"]["samples_per_channel"].as_u64().unwrap() > 0);
+}
+
+/// Seconds since midnight (UTC) of `t`.
+fn seconds_of_day(t: std::time::SystemTime) -> f64 {
+    let since = t
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    since % 86_400.0
+}
+
+/// Seconds since midnight (UTC) of a log line's timestamp (`2026-12-21T09:23:03.123456Z ...`, colours
+/// and all).
+fn logged_at(line: &str) -> f64 {
+    let time = line
+        .split('T')
+        .nth(1)
+        .and_then(|r| r.split('Z').next())
+        .unwrap_or_else(|| panic!("no time in {line}"));
+    time.split(':')
+        .map(|p| p.parse::<f64>().unwrap())
+        .fold(0.0, |acc, x| acc * 60.0 + x)
 }

@@ -46,6 +46,15 @@ impl ActorKind for AmplifierKind {
         }
     }
 
+    fn check_host(config: &AmplifierConfig) -> Result<(), String> {
+        match &config.source {
+            SourceConfig::Lsl { library, .. } => {
+                crate::lsl::check_library(library.as_deref()).map_err(|e| e.to_string())
+            }
+            _ => Ok(()),
+        }
+    }
+
     fn factory(config: AmplifierConfig) -> NodeFactory {
         AmplifierNode::factory(config)
     }

@@ -56,6 +56,12 @@ macro_rules! sym {
     }};
 }
 
+/// Whether this host has a liblsl to load (`path`, or where [`Api`] looks by default), with every
+/// function the inlet calls.
+pub fn check_library(path: Option<&Path>) -> Result<(), SourceError> {
+    Api::load(path).map(|_| ())
+}
+
 impl Api {
     fn load(path: Option<&Path>) -> Result<Api, SourceError> {
         let candidates: Vec<std::ffi::OsString> = match path {

@@ -32,6 +32,13 @@ impl ActorKind for ArmKind {
         Ok(())
     }
 
+    fn check_host(config: &ArmConfig) -> Result<(), String> {
+        match config.backend {
+            crate::config::BackendKind::Franka => crate::real::check(config),
+            crate::config::BackendKind::Sim => Ok(()),
+        }
+    }
+
     fn factory(config: ArmConfig) -> NodeFactory {
         ArmNode::factory(config)
     }

@@ -91,6 +91,13 @@ pub trait ActorKind {
         Ok(())
     }
 
+    /// What the host lacks to run an actor so configured (a library, a device, a build feature, an
+    /// address that answers), in words. A lab's agent checks it before a block starts there, so that a
+    /// missing camera is reported before the participant sits down, not half-way. Default: nothing.
+    fn check_host(_config: &Self::Config) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Builds its node, on start and on every restart. The node takes the tick and the raw rate from its
     /// context's clock, never from the configuration.
     fn factory(config: Self::Config) -> NodeFactory;

@@ -35,6 +35,13 @@ impl ActorKind for VisionKind {
         }
     }
 
+    fn check_host(config: &VisionConfig) -> Result<(), String> {
+        match &config.camera {
+            CameraConfig::Capture { device } => crate::source::check_device(device),
+            CameraConfig::Sim { .. } => Ok(()),
+        }
+    }
+
     fn factory(config: VisionConfig) -> NodeFactory {
         VisionNode::factory(config)
     }

@@ -36,6 +36,26 @@ pub enum CameraConfig {
     },
 }
 
+/// Whether this host has what `device` names: `/dev/videoN` for a device index, the file for a path;
+/// a stream URL (`rtsp://...`) is taken as it is, its server being another host's.
+pub fn check_device(device: &str) -> Result<(), String> {
+    if device.contains("://") {
+        return Ok(());
+    }
+    let path = match device.parse::<u32>() {
+        Ok(index) => std::path::PathBuf::from(format!("/dev/video{index}")),
+        Err(_) => std::path::PathBuf::from(device),
+    };
+    if path.exists() {
+        Ok(())
+    } else {
+        Err(format!(
+            "camera {device:?}: {} is not on this host",
+            path.display()
+        ))
+    }
+}
+
 impl Default for CameraConfig {
     fn default() -> Self {
         CameraConfig::Sim {
@@ -114,5 +134,21 @@ impl FrameSource {
             FrameSource::Sim { .. } => Some(CameraModel::nominal()),
             FrameSource::Capture(_) => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_device;
+
+    #[test]
+    fn a_camera_the_host_does_not_have_is_named() {
+        let e = check_device("97").unwrap_err();
+        assert!(e.contains("/dev/video97 is not on this host"), "{e}");
+        let e = check_device("/no/such/clip.mp4").unwrap_err();
+        assert!(e.contains("/no/such/clip.mp4 is not on this host"), "{e}");
+        let file = tempfile::NamedTempFile::new().unwrap();
+        assert_eq!(check_device(file.path().to_str().unwrap()), Ok(()));
+        assert_eq!(check_device("rtsp://10.0.0.9/cam"), Ok(()));
     }
 }
