@@ -117,6 +117,22 @@ pub fn spawn_quiet(mut cmd: Command) -> Child {
         .unwrap()
 }
 
+/// Runs `manifest` on `lab` and expects the coordinator to refuse it; returns its errors and how long
+/// it took.
+fn refused(lab: &Path, manifest: &Path, out: &Path) -> (String, Duration) {
+    let started = Instant::now();
+    let run = run_on_lab(aibmi(), lab, manifest, out).output().unwrap();
+    assert!(
+        !run.status.success(),
+        "the coordinator ran {}",
+        manifest.display()
+    );
+    (
+        String::from_utf8_lossy(&run.stderr).into_owned(),
+        started.elapsed(),
+    )
+}
+
 #[test]
 fn a_host_without_an_agent_is_named_with_its_endpoints() {
     let dir = tempfile::tempdir().unwrap();
@@ -129,21 +145,12 @@ fn a_host_without_an_agent_is_named_with_its_endpoints() {
          [actors.dsp]\nkind = \"dsp\"\n",
     )
     .unwrap();
-    let started = Instant::now();
-    let out = run_on_lab(aibmi(), &lab, &manifest, &dir.path().join("out"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    let (err, took) = refused(&lab, &manifest, &dir.path().join("out"));
     assert!(
         err.contains("no agent answers for host amp-pc") && err.contains("tcp/127.0.0.1:"),
         "{err}"
     );
-    assert!(
-        started.elapsed() < Duration::from_secs(30),
-        "{:?}",
-        started.elapsed()
-    );
+    assert!(took < Duration::from_secs(30), "{took:?}");
 }
 
 #[test]
@@ -294,11 +301,7 @@ fn an_agent_of_another_protocol_version_is_refused_at_join_with_both_versions() 
         (session, presence)
     });
     let block = streaming_block(dir.path(), "lab-version", 2.0);
-    let out = run_on_lab(aibmi(), &lab, &block, &dir.path().join("out"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    let (err, _) = refused(&lab, &block, &dir.path().join("out"));
     assert!(
         err.contains(&format!(
             "host amp-pc's agent (aibmi 9.9.9) speaks protocol {}, this coordinator {ours}",
@@ -323,18 +326,13 @@ fn a_host_that_lacks_what_its_actors_need_is_reported_before_the_block_starts() 
          [actors.recorder]\nkind = \"recorder\"\nconfig = { path = \"lacks.mcap\" }\n",
     )
     .unwrap();
-    let started = Instant::now();
-    let out = run_on_lab(aibmi(), &lab, &manifest, &dir.path().join("out"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    let (err, took) = refused(&lab, &manifest, &dir.path().join("out"));
     assert!(
         err.contains("host amp-pc: cannot run its share of the block: amplifier:")
             && err.contains("/no/such/liblsl.so.2"),
         "{err}"
     );
-    assert!(started.elapsed() < Duration::from_secs(30));
+    assert!(took < Duration::from_secs(30), "{took:?}");
     // no actor started anywhere: display-pc's recorder never made its file
     let recordings: Vec<PathBuf> = std::fs::read_dir(hosts.join("display-pc").join("runs"))
         .into_iter()
