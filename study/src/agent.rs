@@ -59,7 +59,15 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
     let _presence = announce_agent(&session, &keys, hello, Duration::from_millis(500)).await?;
     tracing::info!(lab = %lab.lab, host, work = %work.display(), "agent ready");
     let lost_after = Duration::from_secs_f64(lab.lost_host_s);
-    while let Ok((_, bytes)) = jobs.recv_async().await {
+    let mut shutdown = shutdown_signal();
+    loop {
+        let bytes = tokio::select! {
+            m = jobs.recv_async() => match m {
+                Ok((_, bytes)) => bytes,
+                Err(_) => break,
+            },
+            _ = shutdown.wait_for(|s| *s) => break,
+        };
         let job: Job = match serde_json::from_slice(&bytes) {
             Ok(j) => j,
             Err(e) => {
@@ -74,7 +82,7 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
         let (id, run) = (job.id, job.run.clone());
         tracing::info!(host, job = id, run = %run, "job started");
         let (_watch, coordinator) = watch_token(&session, &keys.coordinator(&run)).await?;
-        let stop = stop_signal(jobs.clone(), coordinator, id, lost_after);
+        let stop = stop_signal(jobs.clone(), coordinator, shutdown.clone(), id, lost_after);
         let report = run_job(&session, &keys, host, &work, job, stop)
             .await
             .unwrap_or_else(|e| JobReport {
@@ -89,24 +97,56 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
         let text = serde_json::to_vec(&report)
             .map_err(|e| StudyError::Format(format!("a job report as JSON: {e}")))?;
         publish_raw(&session, &keys.report(host), text).await?;
+        if *shutdown.borrow() {
+            break;
+        }
     }
+    tracing::info!(host, "agent stopped");
     Ok(())
 }
 
-/// Completes when the running job `id` must stop, with why: the coordinator asked, or its coordinator
-/// has been gone for `lost_after` (its process ended or its link is down). Other jobs meanwhile are
+/// Turns true when the process is asked to stop (SIGTERM from the service manager, or Ctrl-C): a job
+/// then stops its actors where they are, so that its files are closed, before the agent exits.
+fn shutdown_signal() -> tokio::sync::watch::Receiver<bool> {
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    tokio::spawn(async move {
+        let term = async {
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(mut s) => {
+                    s.recv().await;
+                }
+                Err(e) => {
+                    tracing::warn!("SIGTERM cannot be caught: {e}");
+                    std::future::pending::<()>().await;
+                }
+            }
+        };
+        tokio::select! {
+            () = term => tracing::warn!("SIGTERM: stopping"),
+            _ = tokio::signal::ctrl_c() => tracing::warn!("Ctrl-C: stopping"),
+        }
+        let _ = tx.send(true);
+    });
+    rx
+}
+
+/// Completes when the running job `id` must stop, with why: the coordinator asked, its coordinator
+/// has been gone for `lost_after` (its process ended or its link is down), or the agent is stopping. Other jobs meanwhile are
 /// refused: an agent runs one at a time.
 async fn stop_signal(
     jobs: flume::Receiver<(String, Vec<u8>)>,
     coordinator: flume::Receiver<bool>,
+    mut shutdown: tokio::sync::watch::Receiver<bool>,
     id: u64,
     lost_after: Duration,
 ) -> String {
     // gone until its token is seen: a coordinator that died before the job arrived stops it too
     let mut gone = Some(std::time::Instant::now());
+    let mut watching = true;
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     loop {
         tokio::select! {
+            _ = shutdown.wait_for(|s| *s) => return "its agent was stopped (SIGTERM)".into(),
             m = jobs.recv_async() => {
                 let Ok((_, bytes)) = m else { continue };
                 match serde_json::from_slice::<Job>(&bytes).map(|j| j.work) {
@@ -115,13 +155,13 @@ async fn stop_signal(
                     Err(e) => tracing::warn!("a job that is not one was refused: {e}"),
                 }
             }
-            alive = coordinator.recv_async() => match alive {
+            alive = coordinator.recv_async(), if watching => match alive {
                 Ok(true) => gone = None,
                 Ok(false) => {
                     tracing::warn!(job = id, "the coordinator left the network");
                     gone = Some(std::time::Instant::now());
                 }
-                Err(_) => std::future::pending::<()>().await,
+                Err(_) => watching = false,
             },
             _ = tick.tick() => {
                 if gone.is_some_and(|at| at.elapsed() >= lost_after) {

@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 use aibmi_proto::PROTOCOL_VERSION;
 use aibmi_runtime::transfer::{FileServer, fetch_file_to, serve_files, sha256_hex};
 use aibmi_runtime::{
-    LabKeys, Session, Subscription, ZenohConfig, announce_coordinator, ask_agent, open_session,
-    publish_raw, subscribe_raw, watch_agents,
+    LabKeys, Session, Subscription, ZenohConfig, agent_alive, announce_coordinator, ask_agent,
+    open_session, publish_raw, subscribe_raw, watch_agents,
 };
 
 use crate::agent::{FETCH_TIMEOUT, files_under};
@@ -319,8 +319,14 @@ impl Coordinator {
                     if r.id != job.id || !hosts.contains(&r.host) {
                         continue;
                     }
-                    if let Some(e) = &r.error {
-                        return Err(StudyError::Block(format!("host {}: {e}", r.host)));
+                    if let Some(e) = r.error.clone() {
+                        // the others stop too, their files closed and fetched, and this host's
+                        let host = r.host.clone();
+                        done.insert(host.clone(), r);
+                        self.stop_job(job.id, hosts, Some(&host), &mut done).await?;
+                        let reports: Vec<JobReport> = done.into_values().collect();
+                        self.salvage_outputs(&reports, out).await;
+                        return Err(StudyError::Block(format!("host {host}: {e}")));
                     }
                     done.insert(r.host.clone(), r);
                 }
@@ -348,7 +354,7 @@ impl Coordinator {
                         let gone = restarted.then_some(host.as_str());
                         self.stop_job(job.id, hosts, gone, &mut done).await?;
                         let reports: Vec<JobReport> = done.into_values().collect();
-                        self.fetch_outputs(&reports, out).await?;
+                        self.salvage_outputs(&reports, out).await;
                         return Err(StudyError::Block(format!(
                             "host {host} was lost for {away_s:.1} s and came back; {why}: the block stopped"
                         )));
@@ -363,7 +369,7 @@ impl Coordinator {
                     if let Some(host) = gone {
                         self.stop_job(job.id, hosts, Some(&host), &mut done).await?;
                         let reports: Vec<JobReport> = done.into_values().collect();
-                        self.fetch_outputs(&reports, out).await?;
+                        self.salvage_outputs(&reports, out).await;
                         return Err(StudyError::HostLost {
                             host: host.clone(),
                             endpoints: self.lab.hosts[&host].zenoh.listen.clone(),
@@ -501,6 +507,39 @@ impl Coordinator {
             }
         }
         Ok(())
+    }
+
+    /// After a failed job: fetches what can be fetched of `reports`' outputs into `out`, and says which
+    /// files stay on which host (an agent that has stopped serves nothing; a file is asked for 15 s).
+    async fn salvage_outputs(&self, reports: &[JobReport], out: &Path) {
+        for r in reports {
+            if !agent_alive(&self.session, &self.keys, &r.host, Duration::from_secs(1))
+                .await
+                .unwrap_or(false)
+            {
+                if !r.outputs.is_empty() {
+                    tracing::warn!(host = %r.host, folder = %r.root, "its agent is gone: its files stay in its work folder");
+                }
+                continue;
+            }
+            for f in &r.outputs {
+                let Ok(rel) = Path::new(&f.path).strip_prefix(&r.root) else {
+                    continue;
+                };
+                if let Err(e) = fetch_file_to(
+                    &self.session,
+                    &self.keys.files(&f.host),
+                    &f.path,
+                    &f.sha256,
+                    Duration::from_secs(15),
+                    &out.join(rel),
+                )
+                .await
+                {
+                    tracing::warn!(host = %r.host, "an output stays on its host: {e}");
+                }
+            }
+        }
     }
 
     /// Closes the coordinator's Zenoh session.

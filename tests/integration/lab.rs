@@ -343,3 +343,53 @@ fn a_host_that_lacks_what_its_actors_need_is_reported_before_the_block_starts() 
         .collect();
     assert!(recordings.is_empty(), "{recordings:?}");
 }
+
+#[test]
+fn an_agent_told_to_stop_closes_its_recording_and_exits() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-term");
+    with_lost_host_s(&lab, 3.0);
+    let hosts = dir.path().join("hosts");
+    let mut agents = Agents::start(&lab, &hosts);
+    let block = streaming_block(dir.path(), "lab-term", 60.0);
+    let run = spawn_quiet(run_on_lab(aibmi(), &lab, &block, &dir.path().join("out")));
+    std::thread::sleep(Duration::from_secs(5));
+    // the service manager stops display-pc's agent (systemctl stop: SIGTERM)
+    let display = &mut agents.0[3];
+    run_ok(Command::new("kill").args(["-TERM", &display.id().to_string()]));
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = display.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "the agent did not stop"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(status.success(), "{status:?}");
+    let recording = std::fs::read_dir(hosts.join("display-pc").join("runs"))
+        .unwrap()
+        .flatten()
+        .map(|r| r.path().join("block.mcap"))
+        .find(|p| p.is_file())
+        .expect("display-pc's recording");
+    let ins = closed_recording(&recording);
+    let kept_s = ins["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
+    // the stream from its start (a few seconds after the agents) to the stop
+    assert!((1.0..20.0).contains(&kept_s), "{kept_s} s kept");
+    // the coordinator stops the block (the other hosts' actors too), saying why
+    let result = run.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&result.stderr);
+    assert!(!result.status.success());
+    assert!(
+        err.contains("host display-pc: its agent was stopped (SIGTERM)"),
+        "{err}"
+    );
+    assert!(
+        started.elapsed() < Duration::from_secs(30),
+        "{:?}",
+        started.elapsed()
+    );
+}
