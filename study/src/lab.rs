@@ -168,7 +168,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("lost_host_s"), "{e}");
-        let e = LabFile::parse(&format!("lease_ms = 50\n{text}"))
+        let e = LabFile::parse(&text.replace("lease_ms = 750", "lease_ms = 50"))
             .unwrap_err()
             .to_string();
         assert!(e.contains("lease_ms = 50: at least 100 ms"), "{e}");
