@@ -12,10 +12,10 @@ use aibmi_runtime::{
     refuse_second_agent, run_nodes_until, subscribe_raw, watch_token,
 };
 
-use aibmi_learn::train_decoder::{TrainOptions, train_decoder};
+use aibmi_learn::train_decoder::train_decoder;
 
 use crate::error::{Result, StudyError};
-use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work};
+use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work, training_options};
 use crate::lab::LabFile;
 use crate::manifest::{ActorConfig, Manifest};
 
@@ -339,31 +339,16 @@ async fn train(dir: &Path, t: TrainingJob) -> Result<(Vec<PathBuf>, TrainedSumma
     let dsp: aibmi_dsp::DspConfig = toml::from_str(&t.dsp)
         .map_err(|e| StudyError::Format(format!("the training's DSP: {e}")))?;
     let out = dir.join(&t.out);
-    let opts = TrainOptions {
-        dsp,
-        ..TrainOptions::defaults(
-            t.data
-                .iter()
-                .map(|d| dir.join(d).display().to_string())
-                .collect(),
-            out.clone(),
-            t.max_epochs,
-            false,
-        )
-    };
+    let data = t
+        .data
+        .iter()
+        .map(|d| dir.join(d).display().to_string())
+        .collect();
+    let opts = training_options(data, out.clone(), dsp, t.max_epochs);
     let summary = tokio::task::spawn_blocking(move || train_decoder(&opts))
         .await
         .map_err(|e| StudyError::Block(format!("the training stopped: {e}")))??;
-    let chosen = &summary.folds[summary.chosen_fold - 1];
-    Ok((
-        files_under(&out),
-        TrainedSummary {
-            windows: summary.windows,
-            chosen_fold: summary.chosen_fold,
-            val_accuracy_bits: chosen.val_accuracy.to_bits(),
-            training_seconds: summary.training_seconds,
-        },
-    ))
+    Ok((files_under(&out), TrainedSummary::of(&summary)))
 }
 
 /// Every file under `dir`, recursively, in name order.

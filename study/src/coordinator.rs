@@ -323,10 +323,8 @@ impl Coordinator {
                         // the others stop too, their files closed and fetched, and this host's
                         let host = r.host.clone();
                         done.insert(host.clone(), r);
-                        self.stop_job(job.id, hosts, Some(&host), &mut done).await?;
-                        let reports: Vec<JobReport> = done.into_values().collect();
-                        self.salvage_outputs(&reports, out).await;
-                        return Err(StudyError::Block(format!("host {host}: {e}")));
+                        let error = StudyError::Block(format!("host {host}: {e}"));
+                        return Err(self.abandon(job.id, hosts, Some(&host), done, out, error).await);
                     }
                     done.insert(r.host.clone(), r);
                 }
@@ -352,12 +350,10 @@ impl Coordinator {
                         };
                         // the same agent stops its share too; a new one never had it
                         let gone = restarted.then_some(host.as_str());
-                        self.stop_job(job.id, hosts, gone, &mut done).await?;
-                        let reports: Vec<JobReport> = done.into_values().collect();
-                        self.salvage_outputs(&reports, out).await;
-                        return Err(StudyError::Block(format!(
+                        let error = StudyError::Block(format!(
                             "host {host} was lost for {away_s:.1} s and came back; {why}: the block stopped"
-                        )));
+                        ));
+                        return Err(self.abandon(job.id, hosts, gone, done, out, error).await);
                     }
                 }
                 _ = tick.tick() => {
@@ -367,14 +363,8 @@ impl Coordinator {
                         _ => None,
                     });
                     if let Some(host) = gone {
-                        self.stop_job(job.id, hosts, Some(&host), &mut done).await?;
-                        let reports: Vec<JobReport> = done.into_values().collect();
-                        self.salvage_outputs(&reports, out).await;
-                        return Err(StudyError::HostLost {
-                            host: host.clone(),
-                            endpoints: self.lab.hosts[&host].zenoh.listen.clone(),
-                            after_s: self.lab.lost_host_s,
-                        });
+                        let error = self.host_lost(&host);
+                        return Err(self.abandon(job.id, hosts, Some(&host), done, out, error).await);
                     }
                 }
             }
@@ -382,6 +372,34 @@ impl Coordinator {
         let reports: Vec<JobReport> = done.into_values().collect();
         self.fetch_outputs(&reports, out).await?;
         Ok(reports)
+    }
+
+    /// `host` lost for longer than the lab allows.
+    fn host_lost(&self, host: &str) -> StudyError {
+        StudyError::HostLost {
+            host: host.to_owned(),
+            endpoints: self.lab.hosts[host].zenoh.listen.clone(),
+            after_s: self.lab.lost_host_s,
+        }
+    }
+
+    /// Gives up job `id`: the hosts still running it (but `gone`) stop their actors where they are, what
+    /// can be fetched of everyone's files is, and `error` is returned.
+    async fn abandon(
+        &mut self,
+        id: u64,
+        hosts: &BTreeSet<String>,
+        gone: Option<&str>,
+        mut done: BTreeMap<String, JobReport>,
+        out: &Path,
+        error: StudyError,
+    ) -> StudyError {
+        if let Err(e) = self.stop_job(id, hosts, gone, &mut done).await {
+            tracing::warn!("the other hosts were not all told to stop: {e}");
+        }
+        let reports: Vec<JobReport> = done.into_values().collect();
+        self.salvage_outputs(&reports, out).await;
+        error
     }
 
     /// Takes in the agents' comings and goings since the last job, and waits until every host of `hosts`
@@ -401,11 +419,7 @@ impl Coordinator {
                 return Ok(());
             };
             if at.elapsed() >= lost_after {
-                return Err(StudyError::HostLost {
-                    endpoints: self.lab.hosts[&host].zenoh.listen.clone(),
-                    host,
-                    after_s: self.lab.lost_host_s,
-                });
+                return Err(self.host_lost(&host));
             }
             self.show_hosts();
             if let Ok(Ok((host, alive))) =
@@ -485,25 +499,7 @@ impl Coordinator {
     async fn fetch_outputs(&self, reports: &[JobReport], out: &Path) -> Result<()> {
         for r in reports {
             for f in &r.outputs {
-                let rel = Path::new(&f.path)
-                    .strip_prefix(&r.root)
-                    .map_err(|_| {
-                        StudyError::Block(format!(
-                            "host {}: output {} is outside its run's folder {}",
-                            r.host, f.path, r.root
-                        ))
-                    })?
-                    .to_path_buf();
-                fetch_file_to(
-                    &self.session,
-                    &self.keys.files(&f.host),
-                    &f.path,
-                    &f.sha256,
-                    FETCH_TIMEOUT,
-                    &out.join(rel),
-                )
-                .await
-                .map_err(|e| StudyError::Block(format!("fetching an output: {e}")))?;
+                self.fetch_output(r, f, out, FETCH_TIMEOUT).await?;
             }
         }
         Ok(())
@@ -523,23 +519,37 @@ impl Coordinator {
                 continue;
             }
             for f in &r.outputs {
-                let Ok(rel) = Path::new(&f.path).strip_prefix(&r.root) else {
-                    continue;
-                };
-                if let Err(e) = fetch_file_to(
-                    &self.session,
-                    &self.keys.files(&f.host),
-                    &f.path,
-                    &f.sha256,
-                    Duration::from_secs(15),
-                    &out.join(rel),
-                )
-                .await
-                {
+                if let Err(e) = self.fetch_output(r, f, out, Duration::from_secs(15)).await {
                     tracing::warn!(host = %r.host, "an output stays on its host: {e}");
                 }
             }
         }
+    }
+
+    /// Fetches `f`, an output of `r`, to its path under `out`.
+    async fn fetch_output(
+        &self,
+        r: &JobReport,
+        f: &FileRef,
+        out: &Path,
+        timeout: Duration,
+    ) -> Result<()> {
+        let rel = Path::new(&f.path).strip_prefix(&r.root).map_err(|_| {
+            StudyError::Block(format!(
+                "host {}: output {} is outside its run's folder {}",
+                r.host, f.path, r.root
+            ))
+        })?;
+        fetch_file_to(
+            &self.session,
+            &self.keys.files(&f.host),
+            &f.path,
+            &f.sha256,
+            timeout,
+            &out.join(rel),
+        )
+        .await
+        .map_err(|e| StudyError::Block(format!("fetching an output: {e}")))
     }
 
     /// Closes the coordinator's Zenoh session.

@@ -80,7 +80,33 @@ pub struct TrainedSummary {
     pub training_seconds: f64,
 }
 
+/// The training between blocks, the same on a lab's training host as in one process: EEGNet + KF on
+/// `data` with the session's DSP (the windows the decoder will see online), into `out`.
+pub fn training_options(
+    data: Vec<String>,
+    out: std::path::PathBuf,
+    dsp: aibmi_dsp::DspConfig,
+    max_epochs: usize,
+) -> aibmi_learn::train_decoder::TrainOptions {
+    aibmi_learn::train_decoder::TrainOptions {
+        dsp,
+        ..aibmi_learn::train_decoder::TrainOptions::defaults(data, out, max_epochs, false)
+    }
+}
+
 impl TrainedSummary {
+    /// The figures of a training's summary.
+    pub fn of(summary: &aibmi_learn::train_decoder::TrainSummary) -> TrainedSummary {
+        TrainedSummary {
+            windows: summary.windows,
+            chosen_fold: summary.chosen_fold,
+            val_accuracy_bits: summary.folds[summary.chosen_fold - 1]
+                .val_accuracy
+                .to_bits(),
+            training_seconds: summary.training_seconds,
+        }
+    }
+
     /// The chosen fold's validation accuracy.
     pub fn val_accuracy(&self) -> f64 {
         f64::from_bits(self.val_accuracy_bits)

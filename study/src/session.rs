@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Result, StudyError};
 use aibmi_amplifier::Speed;
-use aibmi_learn::train_decoder::{TrainOptions, train_decoder};
+use aibmi_learn::train_decoder::train_decoder;
 use aibmi_proto::Clock;
 use aibmi_proto::files;
 use aibmi_referee::config::{CenterOutConfig, TaskConfig};
@@ -20,7 +20,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::block::{BlockResult, BlockSpec, Place, SessionContext, block_rrd, run_block};
 use crate::coordinator::Coordinator;
-use crate::job::TrainedSummary;
+use crate::job::{TrainedSummary, training_options};
 use crate::lab::LabFile;
 use crate::plan::SessionPlan;
 use crate::report::{self, SessionBlock, SessionMetrics, TrainingRecord};
@@ -76,7 +76,7 @@ pub(crate) struct Runner {
 
 impl Runner {
     pub(crate) fn new(
-        place: Place,
+        mut place: Place,
         ctx: SessionContext,
         plan: SessionPlan,
         bar: ProgressBar,
@@ -91,7 +91,6 @@ impl Runner {
             );
             bar.set_prefix(c.host_line());
         }
-        let mut place = place;
         if let Place::Lab(c) = &mut place {
             c.show_on(bar.clone());
         }
@@ -181,27 +180,17 @@ impl Runner {
             .set_message(format!("training EEGNet + KF on {block}"));
         let summary = match &mut self.place {
             Place::Local(_) => {
-                let opts = TrainOptions {
-                    // the windows the decoder will see online
-                    dsp: self.plan.dsp.clone(),
-                    ..TrainOptions::defaults(
-                        vec![data.display().to_string()],
-                        out.clone(),
-                        self.plan.max_epochs,
-                        false,
-                    )
-                };
+                let opts = training_options(
+                    vec![data.display().to_string()],
+                    out.clone(),
+                    self.plan.dsp.clone(),
+                    self.plan.max_epochs,
+                );
                 let summary = self
                     .bar
                     .suspend(|| tokio::task::block_in_place(|| train_decoder(&opts)))
                     .map_err(|e| StudyError::within(format!("training on {block}"), e))?;
-                let chosen = &summary.folds[summary.chosen_fold - 1];
-                TrainedSummary {
-                    windows: summary.windows,
-                    chosen_fold: summary.chosen_fold,
-                    val_accuracy_bits: chosen.val_accuracy.to_bits(),
-                    training_seconds: summary.training_seconds,
-                }
+                TrainedSummary::of(&summary)
             }
             Place::Lab(c) => c
                 .train(
