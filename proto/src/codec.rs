@@ -178,6 +178,7 @@ pub fn decode_any(bytes: &[u8]) -> Result<Envelope<AnyMessage>, DecodeError> {
         Kind::ArmStatus => AnyMessage::ArmStatus(decode_body(bytes)?),
         Kind::SimWorld => AnyMessage::SimWorld(decode_body(bytes)?),
         Kind::Detections => AnyMessage::Detections(decode_body(bytes)?),
+        Kind::Resume => AnyMessage::Resume(decode_body(bytes)?),
         Kind::CameraFrame => AnyMessage::CameraFrame(decode_body(bytes)?),
     };
     Ok(Envelope { header, body })

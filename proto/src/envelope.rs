@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the wire schema. Bump it whenever a message's fields or the header layout change; receivers
 /// reject any other version with [`crate::DecodeError::WrongVersion`].
-pub const PROTOCOL_VERSION: u16 = 4;
+pub const PROTOCOL_VERSION: u16 = 5;
 
 /// Magic bytes that start every encoded message, so that stray bytes are told apart from a message of a
 /// different version.
@@ -56,11 +56,13 @@ pub enum Kind {
     Detections = 18,
     /// [`crate::CameraFrame`]: a JPEG frame for the viewer.
     CameraFrame = 19,
+    /// [`crate::Resume`]: a lost host's share was restarted; the loop goes on past the lost messages.
+    Resume = 20,
 }
 
 impl Kind {
     /// Every kind, in tag order.
-    pub const ALL: [Kind; 19] = [
+    pub const ALL: [Kind; 20] = [
         Kind::StreamInfo,
         Kind::RawChunk,
         Kind::DspInfo,
@@ -80,6 +82,7 @@ impl Kind {
         Kind::SimWorld,
         Kind::Detections,
         Kind::CameraFrame,
+        Kind::Resume,
     ];
 
     /// The kind with this tag, if any.
@@ -108,6 +111,7 @@ impl Kind {
             Kind::ArmStatus => "aibmi.ArmStatus",
             Kind::SimWorld => "aibmi.SimWorld",
             Kind::Detections => "aibmi.Detections",
+            Kind::Resume => "aibmi.Resume",
             Kind::CameraFrame => "aibmi.CameraFrame",
         }
     }

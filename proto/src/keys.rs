@@ -115,6 +115,14 @@ pub const CONTROL_FAULT: Topic = Topic {
     qos: Qos::RELIABLE,
     per_actor: false,
 };
+/// A lost host's share was restarted: the loop goes on past the messages of the lost time (the lab's
+/// coordinator publishes it).
+pub const CONTROL_RESUME: Topic = Topic {
+    suffix: "control/resume",
+    kind: Kind::Resume,
+    qos: Qos::RELIABLE,
+    per_actor: false,
+};
 /// Rejected-input counts of every actor.
 pub const STATUS_REJECTIONS: Topic = Topic {
     suffix: "status/rejections",
@@ -197,7 +205,7 @@ pub const VISION_FRAME: Topic = Topic {
 };
 
 /// Every data topic above (liveliness keys are not topics).
-pub const ALL_TOPICS: [Topic; 21] = [
+pub const ALL_TOPICS: [Topic; 22] = [
     EEG_RAW,
     EEG_INFO,
     EEG_END,
@@ -208,6 +216,7 @@ pub const ALL_TOPICS: [Topic; 21] = [
     DSP_GAP,
     CONTROL_FAULT,
     CONTROL_STOP,
+    CONTROL_RESUME,
     STATUS_REJECTIONS,
     STATUS_ACTORS,
     DECODER_OUTPUT,

@@ -39,6 +39,7 @@ pub fn describe(kind: Kind) -> String {
         Kind::SimWorld => tracer.trace_simple_type::<SimWorld>().map(|_| ()),
         Kind::Detections => tracer.trace_simple_type::<Detections>().map(|_| ()),
         Kind::CameraFrame => tracer.trace_simple_type::<CameraFrame>().map(|_| ()),
+        Kind::Resume => tracer.trace_simple_type::<Resume>().map(|_| ()),
     });
     let registry = traced
         .and_then(|()| tracer.registry())

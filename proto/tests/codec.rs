@@ -135,7 +135,7 @@ fn golden_bytes_of_a_raw_chunk_do_not_drift() {
     let bytes = encode(&h, &body).unwrap();
     let expected: Vec<u8> = [
         b"AIBM".as_slice(),
-        &[4, 0],                  // version 4
+        &[5, 0],                  // version 5
         &[2],                     // kind RawChunk
         &1000u64.to_le_bytes(),   // sample index
         &0x0102u64.to_le_bytes(), // wall time
@@ -559,9 +559,25 @@ fn golden_bytes_of_every_kind_do_not_drift() {
             )
             .unwrap(),
         ),
+        (
+            Kind::Resume,
+            encode(
+                &h(Kind::Resume),
+                &Resume {
+                    host: "d".into(),
+                    ahead_samples: 300,
+                },
+            )
+            .unwrap(),
+        ),
     ];
     let hex = |b: &[u8]| b.iter().map(|x| format!("{x:02x}")).collect::<String>();
-    let golden: [(Kind, &str); 19] = GOLDEN;
+    let golden: [(Kind, &str); 20] = GOLDEN;
+    assert_eq!(
+        encoded.len(),
+        Kind::ALL.len(),
+        "one canonical message per kind"
+    );
     for ((kind, bytes), (gkind, ghex)) in encoded.iter().zip(golden) {
         assert_eq!(*kind, gkind);
         assert_eq!(
@@ -573,7 +589,7 @@ fn golden_bytes_of_every_kind_do_not_drift() {
     }
 }
 
-const GOLDEN: [(Kind, &str); 19] = [
+const GOLDEN: [(Kind, &str); 20] = [
     (Kind::StreamInfo, "01730000000000408f400102433300027556"),
     (Kind::RawChunk, "0701010000003f"),
     (
@@ -620,4 +636,5 @@ const GOLDEN: [(Kind, &str); 19] = [
         "32010163010002000000000000e03f000000000000d03f01000001000100020000803f0000004000004040000080400000c03f",
     ),
     (Kind::CameraFrame, "32fb0005fb200304ffd8ffd9"),
+    (Kind::Resume, "0164fb2c01"),
 ];

@@ -52,14 +52,45 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
     let refused = refuse_second_agent(&probe, &keys, &hello, Duration::from_secs(1)).await;
     let _ = probe.close().await;
     refused?;
-    let session = open_session(&zenoh).await?;
+    let mut shutdown = shutdown_signal();
+    while serve(lab, host, &work, &hello, &mut shutdown).await? == Served::Rejoin {
+        tracing::warn!(
+            host,
+            "the coordinator asked: leaving the lab's network to join it again"
+        );
+    }
+    tracing::info!(host, "agent stopped");
+    Ok(())
+}
+
+/// How [`serve`] ended.
+#[derive(Debug, PartialEq)]
+enum Served {
+    /// The agent is stopping.
+    Stopped,
+    /// The coordinator asked the agent to join again with a new session.
+    Rejoin,
+}
+
+/// Joins the lab's network with a new Zenoh session and runs the coordinators' jobs, one at a time,
+/// until the agent stops or is asked to rejoin.
+async fn serve(
+    lab: &LabFile,
+    host: &str,
+    work: &Path,
+    hello: &AgentHello,
+    shutdown: &mut tokio::sync::watch::Receiver<bool>,
+) -> Result<Served> {
+    let keys = LabKeys::new(&lab.lab)?;
+    let session = open_session(&lab.zenoh_of(host).unwrap_or_default()).await?;
     // taking jobs and serving files before announcing: a coordinator that hears the hello may send at once
-    let _files = serve_files(&session, &keys.files(host), work.clone()).await?;
-    let (_jobs_sub, jobs) = subscribe_raw(&session, &keys.job(host)).await?;
-    let _presence = announce_agent(&session, &keys, hello, Duration::from_millis(500)).await?;
+    let files = serve_files(&session, &keys.files(host), work.to_path_buf()).await?;
+    let (jobs_sub, jobs) = subscribe_raw(&session, &keys.job(host)).await?;
+    let presence =
+        announce_agent(&session, &keys, hello.clone(), Duration::from_millis(500)).await?;
     tracing::info!(lab = %lab.lab, host, work = %work.display(), "agent ready");
     let lost_after = Duration::from_secs_f64(lab.lost_host_s);
-    let mut shutdown = shutdown_signal();
+    let mut served = Served::Stopped;
     loop {
         let bytes = tokio::select! {
             m = jobs.recv_async() => match m {
@@ -75,15 +106,22 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
                 continue;
             }
         };
-        if let Work::Stop { job: other } = job.work {
-            tracing::info!(host, job = other, "a stop for a job not running here");
-            continue;
+        match job.work {
+            Work::Stop { job: other } => {
+                tracing::info!(host, job = other, "a stop for a job not running here");
+                continue;
+            }
+            Work::Rejoin => {
+                served = Served::Rejoin;
+                break;
+            }
+            _ => {}
         }
         let (id, run) = (job.id, job.run.clone());
         tracing::info!(host, job = id, run = %run, "job started");
         let (_watch, coordinator) = watch_token(&session, &keys.coordinator(&run)).await?;
         let stop = stop_signal(jobs.clone(), coordinator, shutdown.clone(), id, lost_after);
-        let report = run_job(&session, &keys, host, &work, job, stop)
+        let report = run_job(&session, &keys, host, work, job, stop)
             .await
             .unwrap_or_else(|e| JobReport {
                 id,
@@ -101,8 +139,11 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
             break;
         }
     }
-    tracing::info!(host, "agent stopped");
-    Ok(())
+    drop((presence, jobs_sub, files));
+    if let Err(e) = session.close().await {
+        tracing::warn!(host, "closing the session: {e}");
+    }
+    Ok(served)
 }
 
 /// Turns true when the process is asked to stop (SIGTERM from the service manager, or Ctrl-C): a job
@@ -216,8 +257,8 @@ async fn run_job(
         }
     }
     let (written, trained, stopped) = match job.work {
-        Work::Block { manifest } => {
-            let (written, stopped) = run_share(session, host, &dir, &manifest, stop).await?;
+        Work::Block { manifest, life } => {
+            let (written, stopped) = run_share(session, host, &dir, &manifest, life, stop).await?;
             (written, None, stopped)
         }
         Work::Train(t) => {
@@ -228,7 +269,7 @@ async fn run_job(
             check_share(host, &dir, &manifest)?;
             (Vec::new(), None, None)
         }
-        Work::Stop { .. } => (Vec::new(), None, None),
+        Work::Stop { .. } | Work::Rejoin => (Vec::new(), None, None),
     };
     let outputs = written
         .into_iter()
@@ -278,26 +319,35 @@ fn check_share(host: &str, dir: &Path, manifest: &str) -> Result<()> {
     }
 }
 
-/// Runs this host's actors of `manifest` in `dir` until they finish, or until `stop` says why they
-/// must stop where they are; returns the files they wrote, and the why.
+/// Runs this host's actors of `manifest` in `dir`, in their `life` (0 at the block's start, more when
+/// the host came back mid-block: they start from what they saved), until they finish or until `stop`
+/// says why they must stop where they are; returns the files they wrote, and the why.
 async fn run_share(
     session: &aibmi_runtime::Session,
     host: &str,
     dir: &Path,
     manifest: &str,
+    life: u32,
     stop: impl std::future::Future<Output = String>,
 ) -> Result<(Vec<PathBuf>, Option<String>)> {
     let mut manifest = Manifest::parse(manifest)?;
     manifest.place_outputs(dir);
     manifest.place_inputs(dir);
+    if life > 0 {
+        crate::resume::start_from_saved(&mut manifest);
+    }
     let names = manifest.actors_of(Some(host))?;
+    let mut specs = manifest.specs(&names);
+    for spec in &mut specs {
+        spec.first_epoch = life;
+    }
     let keys_of = aibmi_proto::SessionKeys::new(&manifest.file.session)?;
     let why = std::sync::Mutex::new(None);
     let report = run_nodes_until(
         session,
         &keys_of,
         manifest.file.clock,
-        manifest.specs(&names),
+        specs,
         RestartPolicy::default(),
         async {
             let reason = stop.await;

@@ -6,11 +6,12 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use aibmi_proto::PROTOCOL_VERSION;
+use aibmi_proto::keys::CONTROL_RESUME;
+use aibmi_proto::{Header, Kind, PROTOCOL_VERSION, Resume, SessionKeys};
 use aibmi_runtime::transfer::{FileServer, fetch_file_to, serve_files, sha256_hex};
 use aibmi_runtime::{
     LabKeys, Session, Subscription, ZenohConfig, agent_alive, announce_coordinator, ask_agent,
-    open_session, publish_raw, subscribe_raw, watch_agents,
+    open_session, publish_raw, subscribe_raw, wait_until_alive, wait_until_gone, watch_agents,
 };
 
 use crate::agent::{FETCH_TIMEOUT, files_under};
@@ -18,9 +19,13 @@ use crate::error::{Result, StudyError};
 use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work};
 use crate::lab::{LabFile, TRAINING};
 use crate::manifest::{Manifest, ManifestFile};
+use crate::resume;
 
 /// The name the coordinator serves its inputs under.
 const COORDINATOR: &str = "coordinator";
+
+/// How long a share started again on a host that came back may take until its actors are up.
+const RESTART_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// How long an agent may take to answer its hello.
 const HELLO_TIMEOUT: Duration = Duration::from_secs(10);
@@ -246,8 +251,16 @@ impl Coordinator {
             out,
         )
         .await?;
-        self.run_job(&hosts, Work::Block { manifest: text }, inputs, out)
-            .await
+        self.run_job(
+            &hosts,
+            Work::Block {
+                manifest: text,
+                life: 0,
+            },
+            inputs,
+            out,
+        )
+        .await
     }
 
     /// Trains EEGNet + KF on `data` on the lab's training host; the decoder lands in `dir` (inside
@@ -286,9 +299,11 @@ impl Coordinator {
     }
 
     /// Sends `work` to every host of `hosts`, waits for their reports and fetches what they wrote into
-    /// `out`. When a host's agent leaves, the others stop their actors where they are (their files
-    /// closed and fetched) and the job fails naming the host: when it comes back, or when it is not back
-    /// within the lab's `lost_host_s`.
+    /// `out`. When a host's agent leaves, the block waits for it. When it comes back (restarted, or its
+    /// link up again) within the lab's `lost_host_s`, its share of a block starts again from what it
+    /// saved and the loop resumes ([`Coordinator::resume_share`]); when that cannot be, or the host is
+    /// not back in time, the others stop their actors where they are (their files closed and fetched)
+    /// and the job fails naming the host.
     async fn run_job(
         &mut self,
         hosts: &BTreeSet<String>,
@@ -309,6 +324,9 @@ impl Coordinator {
         for host in hosts {
             publish_raw(&self.session, &self.keys.job(host), bytes.clone()).await?;
         }
+        // the job each host runs now: a share started again runs under a new id
+        let mut ids: BTreeMap<String, u64> = hosts.iter().map(|h| (h.clone(), job.id)).collect();
+        let mut lives: BTreeMap<String, u32> = BTreeMap::new();
         let lost_after = Duration::from_secs_f64(self.lab.lost_host_s);
         let mut done: BTreeMap<String, JobReport> = BTreeMap::new();
         let mut tick = tokio::time::interval(Duration::from_millis(250));
@@ -316,7 +334,7 @@ impl Coordinator {
             tokio::select! {
                 r = self.reports.recv_async() => {
                     let Ok(r) = r else { break };
-                    if r.id != job.id || !hosts.contains(&r.host) {
+                    if ids.get(&r.host) != Some(&r.id) {
                         continue;
                     }
                     if let Some(e) = r.error.clone() {
@@ -324,7 +342,7 @@ impl Coordinator {
                         let host = r.host.clone();
                         done.insert(host.clone(), r);
                         let error = StudyError::Block(format!("host {host}: {e}"));
-                        return Err(self.abandon(job.id, hosts, Some(&host), done, out, error).await);
+                        return Err(self.abandon(&ids, Some(&host), done, out, error).await);
                     }
                     done.insert(r.host.clone(), r);
                 }
@@ -337,23 +355,25 @@ impl Coordinator {
                         && hosts.contains(&host)
                         && !done.contains_key(&host)
                     {
-                        // A restarted agent's actors would start afresh and not meet the others
-                        // mid-block; the same agent behind a link that was down lost the messages sent
-                        // meanwhile, and lock-step would wait for them for ever. Either way the block
-                        // cannot go on: it stops, and says which.
                         let away_s = at.elapsed().as_secs_f64();
                         let restarted = self.restarted(&host).await;
-                        let why = if restarted {
-                            "its agent was restarted, and a block's share does not resume mid-block"
-                        } else {
-                            "its link was down, and the messages sent meanwhile are not sent again"
-                        };
-                        // the same agent stops its share too; a new one never had it
-                        let gone = restarted.then_some(host.as_str());
-                        let error = StudyError::Block(format!(
-                            "host {host} was lost for {away_s:.1} s and came back; {why}: the block stopped"
-                        ));
-                        return Err(self.abandon(job.id, hosts, gone, done, out, error).await);
+                        let life = lives.entry(host.clone()).or_insert(0);
+                        *life += 1;
+                        match self.resume_share(&job, &host, ids[&host], restarted, *life).await {
+                            Ok(id) => {
+                                tracing::warn!(host, away_s, life = *life, "host back: its share started again from its last sync, the block goes on");
+                                ids.insert(host, id);
+                            }
+                            Err(why) => {
+                                let how = if restarted { "its agent was restarted" } else { "its link was down" };
+                                let error = StudyError::Block(format!(
+                                    "host {host} was lost for {away_s:.1} s and came back ({how}), but {why}: the block stopped"
+                                ));
+                                // a new agent never had the old share; the same one is told to stop it
+                                let gone = restarted.then_some(host.as_str());
+                                return Err(self.abandon(&ids, gone, done, out, error).await);
+                            }
+                        }
                     }
                 }
                 _ = tick.tick() => {
@@ -364,7 +384,7 @@ impl Coordinator {
                     });
                     if let Some(host) = gone {
                         let error = self.host_lost(&host);
-                        return Err(self.abandon(job.id, hosts, Some(&host), done, out, error).await);
+                        return Err(self.abandon(&ids, Some(&host), done, out, error).await);
                     }
                 }
             }
@@ -372,6 +392,114 @@ impl Coordinator {
         let reports: Vec<JobReport> = done.into_values().collect();
         self.fetch_outputs(&reports, out).await?;
         Ok(reports)
+    }
+
+    /// Starts `host`'s share of block `job` again, in its `life`-th life, after the host came back
+    /// mid-block; returns the new job's id, or why the share cannot start again. A `restarted` agent lost
+    /// its share with its process; the same agent behind a link that was down stops its share (job
+    /// `running`) first, since lock-step waits for the messages it lost, and joins the network again
+    /// with a new session (after a link flap Zenoh 1.10 misroutes the old one's data, eclipse-zenoh/zenoh#980).
+    /// The share starts from what it
+    /// saved ([`crate::resume::start_from_saved`]); once its actors are up, `control/resume` lets the
+    /// loop go on past the lost messages.
+    async fn resume_share(
+        &mut self,
+        job: &Job,
+        host: &str,
+        running: u64,
+        restarted: bool,
+        life: u32,
+    ) -> std::result::Result<u64, String> {
+        let Work::Block { manifest: text, .. } = &job.work else {
+            return Err("a training does not resume half-way".into());
+        };
+        let manifest = Manifest::parse(text).map_err(|e| e.to_string())?;
+        let names = manifest.actors_of(Some(host)).map_err(|e| e.to_string())?;
+        if let Some(why) = resume::not_resumable(&manifest, &names) {
+            return Err(why);
+        }
+        let keys = SessionKeys::new(&manifest.file.session).map_err(|e| e.to_string())?;
+        if !restarted {
+            let mut stopped = BTreeMap::new();
+            let only = BTreeMap::from([(host.to_owned(), running)]);
+            self.stop_job(&only, None, &mut stopped)
+                .await
+                .map_err(|e| format!("its share was not stopped: {e}"))?;
+            if !stopped.contains_key(host) {
+                return Err("its share did not stop within 20 s".into());
+            }
+            wait_until_gone(&self.session, &keys, &names, Duration::from_secs(10))
+                .await
+                .map_err(|left| format!("its actors {left:?} did not stop"))?;
+            self.rejoin(host).await?;
+        }
+        self.next_id += 1;
+        let again = Job {
+            id: self.next_id,
+            run: self.run.clone(),
+            work: Work::Block {
+                manifest: text.clone(),
+                life,
+            },
+            inputs: job.inputs.clone(),
+        };
+        let bytes = serde_json::to_vec(&again).map_err(|e| format!("the job as JSON: {e}"))?;
+        publish_raw(&self.session, &self.keys.job(host), bytes)
+            .await
+            .map_err(|e| e.to_string())?;
+        wait_until_alive(&self.session, &keys, &names, RESTART_TIMEOUT)
+            .await
+            .map_err(|missing| {
+                format!(
+                    "its actors {missing:?} did not start again within {} s",
+                    RESTART_TIMEOUT.as_secs()
+                )
+            })?;
+        let resume = Resume {
+            host: host.to_owned(),
+            ahead_samples: resume::ahead_samples(&manifest),
+        };
+        let bytes = aibmi_proto::encode(&Header::new(Kind::Resume, 0), &resume)
+            .map_err(|e| e.to_string())?;
+        publish_raw(&self.session, &keys.topic(&CONTROL_RESUME), bytes)
+            .await
+            .map_err(|e| e.to_string())?;
+        Ok(again.id)
+    }
+
+    /// Asks `host`'s idle agent, whose link was down, to join the network again with a new session
+    /// ([`Work::Rejoin`]), and waits until it has left and is back.
+    async fn rejoin(&mut self, host: &str) -> std::result::Result<(), String> {
+        let bytes = serde_json::to_vec(&Job {
+            id: 0,
+            run: self.run.clone(),
+            work: Work::Rejoin,
+            inputs: Vec::new(),
+        })
+        .map_err(|e| format!("a rejoin as JSON: {e}"))?;
+        publish_raw(&self.session, &self.keys.job(host), bytes)
+            .await
+            .map_err(|e| e.to_string())?;
+        let deadline = tokio::time::Instant::now() + RESTART_TIMEOUT;
+        let mut left = false;
+        loop {
+            match tokio::time::timeout_at(deadline, self.agents.recv_async()).await {
+                Ok(Ok((h, alive))) => {
+                    let back = h == host && alive && left;
+                    left |= h == host && !alive;
+                    self.note(h, alive);
+                    if back {
+                        return Ok(());
+                    }
+                }
+                _ => {
+                    return Err(format!(
+                        "its agent did not join the network again within {} s",
+                        RESTART_TIMEOUT.as_secs()
+                    ));
+                }
+            }
+        }
     }
 
     /// `host` lost for longer than the lab allows.
@@ -383,18 +511,17 @@ impl Coordinator {
         }
     }
 
-    /// Gives up job `id`: the hosts still running it (but `gone`) stop their actors where they are, what
-    /// can be fetched of everyone's files is, and `error` is returned.
+    /// Gives up a job (`ids`: each host's job id): the hosts still running it (but `gone`) stop their
+    /// actors where they are, what can be fetched of everyone's files is, and `error` is returned.
     async fn abandon(
         &mut self,
-        id: u64,
-        hosts: &BTreeSet<String>,
+        ids: &BTreeMap<String, u64>,
         gone: Option<&str>,
         mut done: BTreeMap<String, JobReport>,
         out: &Path,
         error: StudyError,
     ) -> StudyError {
-        if let Err(e) = self.stop_job(id, hosts, gone, &mut done).await {
+        if let Err(e) = self.stop_job(ids, gone, &mut done).await {
             tracing::warn!("the other hosts were not all told to stop: {e}");
         }
         let reports: Vec<JobReport> = done.into_values().collect();
@@ -458,33 +585,33 @@ impl Coordinator {
         }
     }
 
-    /// Tells every host of `hosts` but `lost` that has not reported to stop job `id`, and collects
-    /// their reports (for at most 20 s).
+    /// Tells every host of `ids` (each with the job it runs) but `lost` that has not reported to stop its
+    /// job, and collects their reports (for at most 20 s).
     async fn stop_job(
         &mut self,
-        id: u64,
-        hosts: &BTreeSet<String>,
+        ids: &BTreeMap<String, u64>,
         lost: Option<&str>,
         done: &mut BTreeMap<String, JobReport>,
     ) -> Result<()> {
-        let stop = serde_json::to_vec(&Job {
-            id: 0,
-            run: self.run.clone(),
-            work: Work::Stop { job: id },
-            inputs: Vec::new(),
-        })
-        .map_err(|e| StudyError::Format(format!("a stop as JSON: {e}")))?;
-        let running: BTreeSet<&String> = hosts
+        let running: BTreeMap<&String, u64> = ids
             .iter()
-            .filter(|h| Some(h.as_str()) != lost && !done.contains_key(*h))
+            .filter(|(h, _)| Some(h.as_str()) != lost && !done.contains_key(*h))
+            .map(|(h, id)| (h, *id))
             .collect();
-        for host in &running {
-            publish_raw(&self.session, &self.keys.job(host), stop.clone()).await?;
+        for (host, id) in &running {
+            let stop = serde_json::to_vec(&Job {
+                id: 0,
+                run: self.run.clone(),
+                work: Work::Stop { job: *id },
+                inputs: Vec::new(),
+            })
+            .map_err(|e| StudyError::Format(format!("a stop as JSON: {e}")))?;
+            publish_raw(&self.session, &self.keys.job(host), stop).await?;
         }
         let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-        while running.iter().any(|h| !done.contains_key(*h)) {
+        while running.keys().any(|h| !done.contains_key(*h)) {
             match tokio::time::timeout_at(deadline, self.reports.recv_async()).await {
-                Ok(Ok(r)) if r.id == id && running.contains(&r.host) => {
+                Ok(Ok(r)) if running.get(&r.host) == Some(&r.id) => {
                     tracing::info!(host = %r.host, why = ?r.error, "stopped");
                     done.insert(r.host.clone(), r);
                 }

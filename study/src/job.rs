@@ -23,6 +23,10 @@ pub enum Work {
     Block {
         /// The manifest (TOML): its actors placed on hosts, paths relative to the run's folder.
         manifest: String,
+        /// 0 for the block's start; n when this host came back mid-block and its share starts again
+        /// for the n-th time, from what it saved ([`crate::resume::start_from_saved`]).
+        #[serde(default)]
+        life: u32,
     },
     /// Check that this host has what its actors of a manifest need (a library, a device, an address),
     /// and fetch their inputs, before the block starts anywhere.
@@ -37,6 +41,9 @@ pub enum Work {
         /// The job to stop.
         job: u64,
     },
+    /// Leave the lab's network and join it again with a new Zenoh session (an idle agent whose link was
+    /// down: Zenoh 1.10 can misroute a session's data after its link flaps, eclipse-zenoh/zenoh#980).
+    Rejoin,
 }
 
 /// A training between blocks.

@@ -14,6 +14,7 @@ pub mod lab;
 pub mod manifest;
 pub mod plan;
 pub mod report;
+pub mod resume;
 pub mod robot;
 pub mod session;
 

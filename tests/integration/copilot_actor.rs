@@ -126,6 +126,7 @@ fn run(config: CopilotConfig, name: &str) -> Vec<(DecoderOutput, CopilotOutput)>
                 Ok(Box::new(script.lock().unwrap().take().ok_or("restarted")?) as Box<dyn Node>)
             }),
             fault_at_sample: None,
+            first_epoch: 0,
         },
     ];
     run_in_process(name, specs, 2, Duration::from_secs(60));

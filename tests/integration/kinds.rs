@@ -13,7 +13,7 @@ use aibmi_decoder::actor::DecoderConfig;
 use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_decoder::{CldaKind, DecoderKind};
 use aibmi_dsp::{DspConfig, DspKind};
-use aibmi_proto::keys::{ALL_TOPICS, CONTROL_FAULT, CONTROL_STOP};
+use aibmi_proto::keys::{ALL_TOPICS, CONTROL_FAULT, CONTROL_RESUME, CONTROL_STOP};
 use aibmi_proto::{Clock, SessionKeys, Topic};
 use aibmi_recorder::{RecorderConfig, RecorderKind};
 use aibmi_referee::robot::RobotTaskConfig;
@@ -71,7 +71,7 @@ fn expected(inputs: Inputs) -> BTreeSet<&'static str> {
     let topics: Vec<Topic> = match inputs {
         Inputs::Everything => ALL_TOPICS.to_vec(),
         Inputs::Topics(mut t) => {
-            t.extend([CONTROL_FAULT, CONTROL_STOP]);
+            t.extend([CONTROL_FAULT, CONTROL_STOP, CONTROL_RESUME]);
             t
         }
     };

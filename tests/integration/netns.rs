@@ -180,19 +180,39 @@ impl Drop for NetLab {
 /// A closed-loop center-out block of 16 radial trials on the shipped test decoder: referee and recorder,
 /// DSP and decoder, and the simulated participant's amplifier, lock-stepped.
 pub fn center_out_block(dir: &Path, session: &str) -> PathBuf {
+    write_center_out(dir, session, false)
+}
+
+/// The same block adapting: a CLDA trainer syncs the decoder at every trial's end and saves it
+/// (`co.decoder/`), so a restarted decode host starts from its last sync.
+fn adapting_center_out_block(dir: &Path, session: &str) -> PathBuf {
+    write_center_out(dir, session, true)
+}
+
+fn write_center_out(dir: &Path, session: &str, adapt: bool) -> PathBuf {
     let decoder = repo().join("tests/fixtures/decoder");
     let path = dir.join(format!("{session}.manifest.toml"));
+    let clda = if adapt {
+        format!(
+            "[actors.clda]\nkind = \"clda\"\n\
+             config = {{ decoder_dir = \"{}\", save_dir = \"co.decoder\" }}\n",
+            decoder.display()
+        )
+    } else {
+        String::new()
+    };
     std::fs::write(
         &path,
         format!(
             "session = \"{session}\"\n\
              [actors.referee]\nkind = \"referee\"\n\
-             config = {{ task = {{ kind = \"center_out\", radial_trials = 16 }}, seed = 5, trials_path = \"co.trials.jsonl\", wait_for = [\"amplifier\"] }}\n\
+             config = {{ task = {{ kind = \"center_out\", radial_trials = 16 }}, seed = 5, adapt = {adapt}, trials_path = \"co.trials.jsonl\", wait_for = [\"amplifier\"] }}\n\
              [actors.recorder]\nkind = \"recorder\"\n\
              config = {{ path = \"co.mcap\", end_topics = [\"eeg/end\", \"dsp/end\"] }}\n\
              [actors.dsp]\nkind = \"dsp\"\n\
              [actors.decoder]\nkind = \"decoder\"\n\
              config = {{ decoder_dir = \"{}\", lockstep = true }}\n\
+             {clda}\
              [actors.amplifier]\nkind = \"amplifier\"\n\
              config = {{ source = {{ type = \"sim\", seed = 5, duration_s = 3600.0, follow_task = true }}, wait_for = [\"recorder\", \"dsp\", \"decoder\"] }}\n",
             decoder.display()
@@ -200,6 +220,51 @@ pub fn center_out_block(dir: &Path, session: &str) -> PathBuf {
     )
     .unwrap();
     path
+}
+
+/// The radial trials of a block's trial file.
+fn radial_trials(out: &Path) -> usize {
+    String::from_utf8(trials(out))
+        .unwrap()
+        .lines()
+        .filter(|l| l.contains("\"kind\":\"radial\""))
+        .count()
+}
+
+/// The recording of a block that paused once for decode-pc and went on: the raw stream whole, the
+/// windows' only jump marked by the restarted DSP, the loop's ticks paused exactly once, and the
+/// resume recorded.
+fn paused_once_for_decode_pc(ins: &serde_json::Value) {
+    assert_eq!(
+        ins["raw"]["discontinuities"],
+        serde_json::json!([]),
+        "{ins}"
+    );
+    assert_eq!(
+        ins["windows"]["unmarked_gaps"],
+        serde_json::json!([]),
+        "{ins}"
+    );
+    assert_eq!(ins["windows"]["marked_gaps"], 1, "{ins}");
+    let restarts: Vec<&serde_json::Value> = ins["gaps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|g| g["reason"] == "Restart")
+        .collect();
+    assert_eq!(restarts.len(), 1, "one gap mark, the restart's: {ins}");
+    let pauses = ins["ticks"]["gaps"].as_array().unwrap();
+    assert_eq!(pauses.len(), 1, "the loop paused once: {ins}");
+    assert_eq!(ins["resumed"], serde_json::json!(["decode-pc"]), "{ins}");
+    let [from, to] = [
+        pauses[0][0].as_u64().unwrap(),
+        pauses[0][1].as_u64().unwrap(),
+    ];
+    println!(
+        "the loop paused between ticks {from} and {to} ({:.2} s of the stream); {} ticks",
+        (to - from) as f64 / 1000.0,
+        ins["ticks"]["count"]
+    );
 }
 
 fn trials(out: &Path) -> Vec<u8> {
@@ -221,13 +286,9 @@ fn a_center_out_block_on_four_hosts_in_namespaces_writes_the_single_process_tria
             .arg("--out")
             .arg(&single),
     );
-    let text = String::from_utf8(trials(&single)).unwrap();
-    let radial = text
-        .lines()
-        .filter(|l| l.contains("\"kind\":\"radial\""))
-        .count();
     assert_eq!(
-        radial, 16,
+        radial_trials(&single),
+        16,
         "16 radial trials (and the returns to the centre between them)"
     );
     let on_lab = dir.path().join("lab");
@@ -285,7 +346,48 @@ fn block_started(dir: &Path) {
 }
 
 #[test]
-fn a_link_down_for_two_seconds_is_noticed_within_a_second_and_stops_the_block_in_words() {
+fn a_decode_host_killed_and_restarted_after_two_seconds_resumes_from_its_last_sync_and_the_block_completes()
+ {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(mut lab) = NetLab::start(dir.path(), "ns-kill", 60.0) else {
+        return;
+    };
+    let block = adapting_center_out_block(dir.path(), "ns-kill");
+    let out = dir.path().join("out");
+    let run = spawn_quiet(run_on_lab(lab.aibmi_on(DISPLAY), &lab.lab, &block, &out));
+    // once the CLDA trainer on decode-pc has saved a sync, decode-pc dies (kill -9) and its service
+    // manager (the test) starts it again 2 s later
+    let saved = || {
+        glob_one(
+            &dir.path().join("hosts/decode-pc/runs"),
+            "co.decoder/decoder.toml",
+        )
+        .is_some()
+    };
+    let started = Instant::now();
+    while !saved() {
+        assert!(started.elapsed() < Duration::from_secs(60), "no sync saved");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_millis(700));
+    lab.kill_agent(DECODE);
+    std::thread::sleep(Duration::from_secs(2));
+    lab.start_agent(DECODE);
+    let result = run.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&result.stderr);
+    assert!(result.status.success(), "{err}");
+    assert!(err.contains("host back: its share started again"), "{err}");
+    let log = lab.log(DECODE);
+    assert!(
+        log.contains("restarting from the decoder saved at the last sync"),
+        "{log}"
+    );
+    assert_eq!(radial_trials(&out), 16, "the block completed");
+    paused_once_for_decode_pc(&closed_recording(&out.join("co.mcap")));
+}
+
+#[test]
+fn a_link_down_for_two_seconds_is_noticed_within_a_second_and_the_block_goes_on_after_it() {
     let dir = tempfile::tempdir().unwrap();
     let Some(lab) = NetLab::start(dir.path(), "ns-cut", 60.0) else {
         return;
@@ -295,30 +397,18 @@ fn a_link_down_for_two_seconds_is_noticed_within_a_second_and_stops_the_block_in
     let run = spawn_quiet(run_on_lab(lab.aibmi_on(DISPLAY), &lab.lab, &block, &out));
     block_started(dir.path());
     std::thread::sleep(Duration::from_millis(500));
-    let cut = Instant::now();
     let cut_at = seconds_of_day(std::time::SystemTime::now());
     lab.link(DECODE, false);
     std::thread::sleep(Duration::from_secs(2));
     lab.link(DECODE, true);
     let result = run.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&result.stderr);
-    // not a session that looks connected while nothing flows: an error soon after the link is back
-    assert!(!result.status.success(), "{err}");
-    assert!(
-        cut.elapsed() < Duration::from_secs(30),
-        "{:?}",
-        cut.elapsed()
-    );
-    let line = err
-        .lines()
-        .find(|l| l.contains("host decode-pc was lost for"))
-        .unwrap_or_else(|| panic!("{err}"));
-    assert!(
-        line.contains("its link was down, and the messages sent meanwhile are not sent again"),
-        "{line}"
-    );
-    // noticed within a second of the cut (the lab's 1 s lease), by the coordinator's log line's time
-    // (one machine: the test's clock is the coordinator's)
+    // not a session that looks connected while nothing flows: the loss is noticed, and the block
+    // goes on once the link is back
+    assert!(result.status.success(), "{err}");
+    assert!(err.contains("host back: its share started again"), "{err}");
+    // noticed within a second of the cut (the lab's 750 ms lease), by the coordinator's log line's
+    // time (one machine: the test's clock is the coordinator's)
     let lost = err
         .lines()
         .find(|l| l.contains("host lost"))
@@ -329,9 +419,17 @@ fn a_link_down_for_two_seconds_is_noticed_within_a_second_and_stops_the_block_in
         (0.0..=1.0).contains(&noticed),
         "noticed after {noticed} s: {lost}"
     );
-    // the hosts that stayed stopped where they were; display-pc's recording came back closed
-    let ins = closed_recording(&out.join("co.mcap"));
-    assert!(ins["raw"]["samples_per_channel"].as_u64().unwrap() > 0);
+    assert_eq!(radial_trials(&out), 16, "the block completed");
+    paused_once_for_decode_pc(&closed_recording(&out.join("co.mcap")));
+}
+
+/// The one file `rel` under some run folder of `runs` (`runs/<run>/rel`).
+fn glob_one(runs: &Path, rel: &str) -> Option<PathBuf> {
+    std::fs::read_dir(runs)
+        .ok()?
+        .flatten()
+        .map(|e| e.path().join(rel))
+        .find(|p| p.is_file())
 }
 
 /// Seconds since midnight (UTC) of `t`.

@@ -149,6 +149,22 @@ impl Node for AmplifierNode {
         }
     }
 
+    fn on_resume(
+        &mut self,
+        resume: &aibmi_proto::Resume,
+        _out: &mut Outbox,
+    ) -> Result<Flow, NodeError> {
+        if !self.source.follows_task() {
+            // a live or recorded stream never waited for the loop
+            return Ok(Flow::Wait);
+        }
+        self.source.release(resume.ahead_samples);
+        // a restarted DSP needs the stream's description before its first chunk
+        self.next_info = self.next_sample;
+        tracing::warn!(actor = %self.name, at = self.next_sample, ahead = resume.ahead_samples, host = %resume.host, "running ahead on the last screen after a lost host");
+        Ok(Flow::Continue)
+    }
+
     fn on_stop(&mut self, out: &mut Outbox) -> Result<Flow, NodeError> {
         Ok(self.end_stream(out, "stream ended by the operator"))
     }

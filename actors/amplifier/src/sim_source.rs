@@ -150,6 +150,13 @@ impl Source for SimSource {
             user.observe(state);
         }
     }
+
+    fn release(&mut self, samples: u64) {
+        let at = self.sim.sample_index();
+        if let Some((user, _)) = self.user.as_mut() {
+            user.release(at + samples);
+        }
+    }
 }
 
 #[cfg(test)]

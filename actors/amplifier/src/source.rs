@@ -50,4 +50,9 @@ pub trait Source: Send {
 
     /// A screen from the task referee (only called when [`Source::follows_task`]).
     fn observe(&mut self, _state: &aibmi_proto::TaskState) {}
+
+    /// The loop lost its messages (a lab host was lost and its share restarted): a source that follows
+    /// the task may deliver `samples` more samples on the newest screen it has, so that the restarted
+    /// actors get a window's worth. Others ignore it.
+    fn release(&mut self, _samples: u64) {}
 }

@@ -65,6 +65,8 @@ pub struct DecoderNode {
     /// needs is their sum.
     base_version: u64,
     syncs_seen: u64,
+    /// A share restarted on a host that came back decodes nothing before a screen told it the cursor.
+    awaiting_screen: bool,
 }
 
 impl DecoderNode {
@@ -94,14 +96,18 @@ impl DecoderNode {
             gate: LockStep::new(config.lockstep),
             base_version: m.syncs,
             syncs_seen: 0,
+            awaiting_screen: false,
             dir,
         })
     }
 
-    /// Factory for the runtime: a restart resumes with the newest synced parameters.
+    /// Factory for the runtime: a restart resumes with the newest synced parameters. A later life without
+    /// a checkpoint (a lab host's share restarted by the coordinator, its decoder directory the newest
+    /// the CLDA trainer saved) waits for the referee's screen before its first window.
     pub fn factory(config: DecoderConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
             let mut node = DecoderNode::open(&ctx.name, &config)?;
+            node.awaiting_screen = ctx.epoch > 0 && cp.is_none() && config.lockstep;
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DecoderCheckpoint>().cloned()) {
                 node.step
                     .kf_mut()
@@ -127,10 +133,8 @@ impl DecoderNode {
         loop {
             // after a sync answer, the next window waits for the new parameters
             let newest = self.pending.as_ref().map_or(self.version, |(_, v)| *v);
-            let Some(net) = self
-                .gate
-                .next(newest >= self.base_version + self.syncs_seen)
-            else {
+            let ready = !self.awaiting_screen && newest >= self.base_version + self.syncs_seen;
+            let Some(net) = self.gate.next(ready) else {
                 return Ok(());
             };
             self.gate.sent(net.end_sample);
@@ -261,6 +265,7 @@ impl Node for DecoderNode {
             }
             AnyMessage::TaskState(t) => {
                 self.cursor = *t.cursor;
+                self.awaiting_screen = false;
                 if self.gate.answered(t.end_sample) && t.sync {
                     self.syncs_seen += 1;
                 }

@@ -23,6 +23,9 @@ pub struct DspNode {
     info: Option<Arc<StreamInfo>>,
     chain: Option<Chain>,
     resume_at: Option<u64>,
+    /// A share a lab's coordinator restarted (a later life without a checkpoint): its first chunk is
+    /// marked as a gap caused by a restart, whatever sample it starts at.
+    restarted_share: bool,
 }
 
 impl DspNode {
@@ -35,6 +38,7 @@ impl DspNode {
                 info: None,
                 chain: None,
                 resume_at: None,
+                restarted_share: ctx.epoch > 0 && cp.is_none(),
             };
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DspCheckpoint>().cloned()) {
                 node.resume_at = cp.next_sample;
@@ -94,6 +98,9 @@ impl Node for DspNode {
                         chunk.n_channels,
                         info.channels.len()
                     )));
+                }
+                if std::mem::take(&mut self.restarted_share) {
+                    chain.resume_after_restart(chunk.first_sample);
                 }
                 let output = chain
                     .push(chunk.first_sample, &chunk.samples)

@@ -50,6 +50,17 @@ pub struct WindowSummary {
     pub marked_gaps: u64,
 }
 
+/// The closed loop's ticks in a recording (the decoder's outputs): where the loop paused.
+#[derive(Debug, Clone, Serialize, PartialEq, Default)]
+pub struct TickSummary {
+    /// Decoder outputs recorded.
+    pub count: u64,
+    /// The usual distance between ticks, raw samples.
+    pub stride: u64,
+    /// Jumps of more than one stride: `[previous tick, next tick]` (a lab host lost mid-block, for one).
+    pub gaps: Vec<[u64; 2]>,
+}
+
 /// Everything `aibmi record inspect` reports.
 #[derive(Debug, Clone, Serialize, PartialEq, Default)]
 pub struct Inspection {
@@ -63,6 +74,10 @@ pub struct Inspection {
     pub raw: RawSummary,
     /// The windows.
     pub windows: WindowSummary,
+    /// The decoder's ticks.
+    pub ticks: TickSummary,
+    /// Lab hosts whose share of the block was started again mid-block (`control/resume`), in order.
+    pub resumed: Vec<String>,
     /// Gap marks published by the DSP.
     pub gaps: Vec<StreamGap>,
     /// Actor lifecycle events (starts, failures, restarts).
@@ -82,6 +97,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
     let (mut first_log, mut last_log) = (u64::MAX, 0u64);
     let mut raw_next: Option<u64> = None;
     let mut window_ends: Vec<u64> = Vec::new();
+    let mut ticks: Vec<u64> = Vec::new();
     let mut rejections: BTreeMap<String, Vec<(String, String, u64)>> = BTreeMap::new();
     ins.files = recording_parts(path)
         .iter()
@@ -118,6 +134,8 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
                 ins.raw.span[1] = c.end_sample();
             }
             AnyMessage::EegWindow(w) => window_ends.push(w.end_sample),
+            AnyMessage::DecoderOutput(o) => ticks.push(o.end_sample),
+            AnyMessage::Resume(r) => ins.resumed.push(r.host.clone()),
             AnyMessage::StreamGap(g) => ins.gaps.push(g.clone()),
             AnyMessage::ActorEvent(e) => ins.actor_events.push(e.clone()),
             AnyMessage::RejectionReport(r) => {
@@ -142,28 +160,43 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
         })
         .collect();
     ins.windows = summarise_windows(&window_ends, &ins.gaps);
+    ins.ticks = summarise_ticks(&ticks);
     Ok(ins)
+}
+
+/// The most common step between consecutive increasing values (0 when there is none).
+fn usual_stride(values: &[u64]) -> u64 {
+    let mut diffs: BTreeMap<u64, u64> = BTreeMap::new();
+    for p in values.windows(2).filter(|p| p[1] > p[0]) {
+        *diffs.entry(p[1] - p[0]).or_insert(0) += 1;
+    }
+    diffs
+        .iter()
+        .max_by_key(|(_, n)| **n)
+        .map(|(d, _)| *d)
+        .unwrap_or(0)
+}
+
+fn summarise_ticks(ticks: &[u64]) -> TickSummary {
+    let stride = usual_stride(ticks);
+    TickSummary {
+        count: ticks.len() as u64,
+        stride,
+        gaps: ticks
+            .windows(2)
+            .filter(|p| p[1] > p[0] + stride)
+            .map(|p| [p[0], p[1]])
+            .collect(),
+    }
 }
 
 fn summarise_windows(ends: &[u64], gaps: &[StreamGap]) -> WindowSummary {
     let mut w = WindowSummary {
         count: ends.len() as u64,
-        in_order: true,
+        in_order: ends.windows(2).all(|p| p[1] > p[0]),
+        stride: usual_stride(ends),
         ..WindowSummary::default()
     };
-    let mut diffs: BTreeMap<u64, u64> = BTreeMap::new();
-    for p in ends.windows(2) {
-        if p[1] <= p[0] {
-            w.in_order = false;
-        } else {
-            *diffs.entry(p[1] - p[0]).or_insert(0) += 1;
-        }
-    }
-    w.stride = diffs
-        .iter()
-        .max_by_key(|(_, n)| **n)
-        .map(|(d, _)| *d)
-        .unwrap_or(0);
     for p in ends.windows(2) {
         if p[1] > p[0] + w.stride {
             if gaps
@@ -239,6 +272,26 @@ impl std::fmt::Display for Inspection {
             w.marked_gaps,
             w.unmarked_gaps.len()
         )?;
+        let t = &self.ticks;
+        if t.count > 0 {
+            writeln!(
+                f,
+                "decoder ticks: {} every {} samples, {} pauses{}",
+                t.count,
+                t.stride,
+                t.gaps.len(),
+                t.gaps
+                    .iter()
+                    .map(|[a, b]| format!(" {a}..{b}"))
+                    .collect::<String>()
+            )?;
+        }
+        for host in &self.resumed {
+            writeln!(
+                f,
+                "lab host {host} came back mid-block: its share started again"
+            )?;
+        }
         for g in &self.gaps {
             writeln!(
                 f,
@@ -256,5 +309,21 @@ impl std::fmt::Display for Inspection {
             writeln!(f, "unfinished file: {t} (everything before it was read)")?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pause_of_the_loop_is_one_tick_gap_and_a_steady_loop_has_none() {
+        let steady: Vec<u64> = (20..40).map(|t| t * 50).collect();
+        assert_eq!(summarise_ticks(&steady).gaps, Vec::<[u64; 2]>::new());
+        let mut paused = steady.clone();
+        paused.extend((70..80).map(|t| t * 50));
+        let s = summarise_ticks(&paused);
+        assert_eq!((s.count, s.stride), (30, 50));
+        assert_eq!(s.gaps, vec![[1950, 3500]]);
     }
 }

@@ -51,6 +51,14 @@ pub fn build_task(config: &RefereeConfig, clock: &Clock) -> Result<Box<dyn Task>
     })
 }
 
+/// Publishes the last screen again, stamped as it was: the restarted actors of a lost host see where the
+/// cursor is (its repeat answers nothing, and the participant counts the first one).
+pub(crate) fn show_again(last: Option<&TaskState>, out: &mut Outbox) {
+    if let Some(state) = last {
+        out.publish(&TASK_STATE, state.end_sample, state);
+    }
+}
+
 /// The referee node.
 pub struct RefereeNode {
     name: String,
@@ -61,6 +69,8 @@ pub struct RefereeNode {
     last_tick: u64,
     /// A restarted referee's first screen answers this tick (see [`RefereeNode::resuming_at`]).
     resume_at: Option<u64>,
+    /// The last screen published, shown again when the loop resumes after a lost host.
+    last_state: Option<TaskState>,
 }
 
 impl RefereeNode {
@@ -81,6 +91,7 @@ impl RefereeNode {
             file,
             last_tick: 0,
             resume_at: None,
+            last_state: None,
         })
     }
 
@@ -117,6 +128,7 @@ impl RefereeNode {
     fn tick(&mut self, tick: Tick, out: &mut Outbox) -> Result<TaskState, NodeError> {
         let state = self.task.step(tick);
         out.publish(&TASK_STATE, state.end_sample, &state);
+        self.last_state = Some(state.clone());
         if state.trial_end || state.done {
             self.write_new_records()?;
         }
@@ -173,7 +185,18 @@ impl Node for RefereeNode {
                 .warmup_samples
                 .saturating_sub(self.task.tick_samples())
         };
-        out.publish(&TASK_STATE, at, &self.task.initial(at));
+        let state = self.task.initial(at);
+        out.publish(&TASK_STATE, at, &state);
+        self.last_state = Some(state);
+        Ok(Flow::Wait)
+    }
+
+    fn on_resume(
+        &mut self,
+        _resume: &aibmi_proto::Resume,
+        out: &mut Outbox,
+    ) -> Result<Flow, NodeError> {
+        show_again(self.last_state.as_ref(), out);
         Ok(Flow::Wait)
     }
 

@@ -28,6 +28,8 @@ pub struct RobotRefereeNode {
     resume_at: Option<u64>,
     /// Raw samples per tick (the session clock's).
     tick_samples: u64,
+    /// The last screen published, shown again when the loop resumes after a lost host.
+    last_state: Option<aibmi_proto::TaskState>,
 }
 
 impl RobotRefereeNode {
@@ -53,6 +55,7 @@ impl RobotRefereeNode {
             last_tick: 0,
             arm: None,
             resume_at: None,
+            last_state: None,
         })
     }
 
@@ -88,7 +91,18 @@ impl Node for RobotRefereeNode {
             }
             None => self.config.warmup_samples.saturating_sub(tick_samples),
         };
-        out.publish(&TASK_STATE, at, &self.task.initial(at));
+        let state = self.task.initial(at);
+        out.publish(&TASK_STATE, at, &state);
+        self.last_state = Some(state);
+        Ok(Flow::Wait)
+    }
+
+    fn on_resume(
+        &mut self,
+        _resume: &aibmi_proto::Resume,
+        out: &mut Outbox,
+    ) -> Result<Flow, NodeError> {
+        crate::actor::show_again(self.last_state.as_ref(), out);
         Ok(Flow::Wait)
     }
 
@@ -118,6 +132,7 @@ impl Node for RobotRefereeNode {
                 };
                 let state = self.task.observe(&arm, d);
                 out.publish(&TASK_STATE, state.end_sample, &state);
+                self.last_state = Some(state.clone());
                 if state.trial_end || state.done {
                     self.file
                         .append(self.task.records())

@@ -118,6 +118,7 @@ pub trait ActorKind {
             ports,
             factory,
             fault_at_sample,
+            first_epoch: 0,
         }
     }
 }

@@ -135,6 +135,16 @@ pub trait Node: Send + 'static {
         Ok(Flow::Wait)
     }
 
+    /// A lab host's share was restarted and the loop goes on past the messages of the lost time (the
+    /// `control/resume` topic). The default does nothing.
+    fn on_resume(
+        &mut self,
+        _resume: &aibmi_proto::Resume,
+        _out: &mut Outbox,
+    ) -> Result<Flow, NodeError> {
+        Ok(Flow::Wait)
+    }
+
     /// Produces output without input (sources). Called when the last [`Flow`] asked for it.
     fn tick(&mut self, _out: &mut Outbox) -> Result<Flow, NodeError> {
         Ok(Flow::Wait)
@@ -174,6 +184,9 @@ pub struct NodeSpec {
     pub factory: NodeFactory,
     /// Make the actor panic when it first reaches this sample index (fault-injection tests).
     pub fault_at_sample: Option<u64>,
+    /// The life the actor starts in: 0, or more for a share a lab's coordinator restarted on a host
+    /// that came back (its nodes see `epoch > 0` and no checkpoint: their state is what was on disk).
+    pub first_epoch: u32,
 }
 
 impl std::fmt::Debug for NodeSpec {
@@ -182,6 +195,7 @@ impl std::fmt::Debug for NodeSpec {
             .field("name", &self.name)
             .field("ports", &self.ports)
             .field("fault_at_sample", &self.fault_at_sample)
+            .field("first_epoch", &self.first_epoch)
             .finish()
     }
 }

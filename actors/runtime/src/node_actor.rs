@@ -5,7 +5,9 @@ use crate::node::{
     Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeSpec, Outbox, Received,
 };
 use crate::rejections::Rejections;
-use aibmi_proto::keys::{CONTROL_FAULT, CONTROL_STOP, STATUS_REJECTIONS, topic_by_suffix};
+use aibmi_proto::keys::{
+    CONTROL_FAULT, CONTROL_RESUME, CONTROL_STOP, STATUS_REJECTIONS, topic_by_suffix,
+};
 use aibmi_proto::{AnyMessage, SessionKeys, Topic, decode_any};
 use ractor::{Actor, ActorProcessingErr, ActorRef, RpcReplyPort};
 use std::collections::HashMap;
@@ -349,6 +351,7 @@ impl Actor for NodeActor {
         if !hears_everything {
             input_keys.push(keys.topic(&CONTROL_FAULT));
             input_keys.push(keys.topic(&CONTROL_STOP));
+            input_keys.push(keys.topic(&CONTROL_RESUME));
         }
         let own_keys: Vec<String> = spec
             .ports
@@ -540,7 +543,7 @@ impl NodeActor {
             }
         };
         // Control topics are the runtime's; a node that hears everything also gets them as messages.
-        let is_control = topic == CONTROL_FAULT || topic == CONTROL_STOP;
+        let is_control = topic == CONTROL_FAULT || topic == CONTROL_STOP || topic == CONTROL_RESUME;
         let mut control_flow = Flow::Wait;
         if let AnyMessage::FaultInjection(f) = &message.body
             && f.actor == state.name
@@ -558,6 +561,15 @@ impl NodeActor {
             let flow = state
                 .node
                 .on_stop(&mut out)
+                .map_err(|e| format!("{}: {e}", state.name))?;
+            control_flow = merge(flow, state.flush(out)?);
+        }
+        if let AnyMessage::Resume(r) = &message.body {
+            tracing::warn!(actor = %state.name, host = %r.host, ahead = r.ahead_samples, "the loop resumes after a lost host");
+            let mut out = Outbox::default();
+            let flow = state
+                .node
+                .on_resume(r, &mut out)
                 .map_err(|e| format!("{}: {e}", state.name))?;
             control_flow = merge(flow, state.flush(out)?);
         }

@@ -182,7 +182,7 @@ impl Actor for Supervisor {
             let child = Child {
                 spec: spec.clone(),
                 shared,
-                epoch: 0,
+                epoch: spec.first_epoch,
                 failures: VecDeque::new(),
                 running: false,
             };
@@ -198,7 +198,7 @@ impl Actor for Supervisor {
         }
         // announced once all are up, so that a recorder among them hears every start
         for spec in &args.specs {
-            state.publish(&spec.name, 0, ActorEventKind::Started);
+            state.publish(&spec.name, spec.first_epoch, ActorEventKind::Started);
         }
         Ok(state)
     }

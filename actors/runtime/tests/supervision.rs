@@ -108,6 +108,7 @@ async fn start(
         ports: Ports::new(&[EEG_RAW], &[]),
         factory,
         fault_at_sample: None,
+        first_epoch: 0,
     }];
     let run = {
         let (s, k) = (session.clone(), keys.clone());
@@ -224,6 +225,7 @@ async fn run_ender(session_name: &str, publishes: &[Topic]) -> RunReport {
         ports: Ports::new(&[EEG_RAW], publishes),
         factory: Arc::new(|_, _| Ok(Box::new(Ender) as Box<dyn Node>)),
         fault_at_sample: None,
+        first_epoch: 0,
     }];
     let policy = RestartPolicy {
         max_restarts: 2,

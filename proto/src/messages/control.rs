@@ -29,6 +29,22 @@ impl Message for FaultInjection {
     const KIND: Kind = Kind::FaultInjection;
 }
 
+/// A lab host that was lost came back and its share of the block was restarted: the messages of the lost
+/// time are gone, so the loop goes on past them. The amplifier's simulated participant acts on the last
+/// screen for `ahead_samples` more samples (enough for a restarted DSP's first window), and the referee
+/// shows its last screen again (the restarted decoder's cursor).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Resume {
+    /// The host whose share was restarted.
+    pub host: String,
+    /// Samples the amplifier may run ahead of the screen it has.
+    pub ahead_samples: u64,
+}
+
+impl Message for Resume {
+    const KIND: Kind = Kind::Resume;
+}
+
 /// Counts of input an actor rejected, by reason label ([`crate::DecodeError::label`]), published when they change.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RejectionReport {

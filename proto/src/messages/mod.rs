@@ -8,7 +8,9 @@ mod eeg;
 mod robot;
 mod task;
 
-pub use control::{ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport};
+pub use control::{
+    ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport, Resume,
+};
 pub use copilot::CopilotOutput;
 pub use decoder::{DecoderOutput, DecoderParams};
 pub use dsp::{Artefacts, DspInfo, EegWindow, GapReason, StreamGap};
@@ -44,4 +46,5 @@ pub enum AnyMessage {
     SimWorld(SimWorld),
     Detections(Detections),
     CameraFrame(CameraFrame),
+    Resume(Resume),
 }

@@ -44,6 +44,9 @@ pub struct TaskUser {
     fixations: Fixations,
     /// How far the hand keeps from the places to avoid, in multiples of the target's radius.
     clearance: f64,
+    /// Until this sample the newest screen counts as seen even when no later one arrived (the loop lost
+    /// its messages: see [`TaskUser::release`]).
+    released_until: u64,
 }
 
 /// The eyes' rhythm in a closed-loop task: they dwell on the target and glance at the cursor, in turn.
@@ -98,7 +101,14 @@ impl TaskUser {
             rest_fraction: 0.5,
             fixations,
             clearance: 0.0,
+            released_until: 0,
         }
+    }
+
+    /// The loop lost the screens of a lost host's time: until sample `until` the user acts on the
+    /// newest screen it has, as a person looks at a frozen screen.
+    pub fn release(&mut self, until: u64) {
+        self.released_until = self.released_until.max(until);
     }
 
     /// The same user keeping `clearance` target radii from the screen's places to avoid
@@ -136,7 +146,7 @@ impl TaskUser {
     /// first screen before that), known once a screen stamped at or after `sample - lag` arrived.
     pub fn screen_at(&mut self, sample: u64) -> Option<&TaskState> {
         let when = sample.saturating_sub(self.lag_samples);
-        if self.states.back()?.end_sample < when {
+        if self.states.back()?.end_sample < when && sample >= self.released_until {
             return None;
         }
         // drop what can no longer be seen

@@ -1,0 +1,150 @@
+//! What survives a lab host's restart mid-block: which shares of a block can start again on a host that
+//! came back, what they start from (the decoder and the CLDA statistics the trainer saved at its last
+//! sync), and how far the simulated participant runs ahead so the restarted actors get their first
+//! window. Plain logic on a manifest; the coordinator and the agent act on it.
+
+use std::path::PathBuf;
+
+use crate::manifest::{ActorConfig, Manifest};
+
+/// Closed-loop ticks of margin in [`ahead_samples`], beyond one DSP window.
+const MARGIN_TICKS: u64 = 4;
+
+/// Why the share of `names` cannot restart mid-block (the state that does not survive its process), or
+/// `None` when it can: DSP, decoder, CLDA trainer, copilot, vision and view restart from what is on disk
+/// and what the others still hold.
+pub fn not_resumable(manifest: &Manifest, names: &[String]) -> Option<String> {
+    names.iter().find_map(|name| {
+        let what = match manifest.actors.get(name)? {
+            ActorConfig::Amplifier(_) => "the amplifier's place in its stream",
+            ActorConfig::Referee(_) => "the referee's block",
+            ActorConfig::Recorder(_) => "the open recording",
+            ActorConfig::Arm(_) => "the arm driver's state",
+            _ => return None,
+        };
+        Some(format!("{what} ({name}) does not survive a restart"))
+    })
+}
+
+/// Raw samples the amplifier may run ahead of the last screen when a share resumes: one DSP window
+/// (a restarted DSP's first window needs that much stream) and a few ticks.
+pub fn ahead_samples(manifest: &Manifest) -> u64 {
+    let clock = manifest.file.clock;
+    let window_ms = manifest
+        .actors
+        .values()
+        .find_map(|c| match c {
+            ActorConfig::Dsp(d) => Some(d.window_ms),
+            _ => None,
+        })
+        .unwrap_or(0.0);
+    let window = (window_ms * clock.raw_rate_hz / 1000.0).ceil() as u64;
+    window + MARGIN_TICKS * clock.tick_samples
+}
+
+/// For a share restarted mid-block: every CLDA trainer whose adapted decoder was saved (at its last
+/// sync) starts from it, and so does every decoder that started from the same directory as that
+/// trainer. Returns the actors changed. Paths are as placed on this host.
+pub fn start_from_saved(manifest: &mut Manifest) -> Vec<String> {
+    let saved: Vec<(PathBuf, PathBuf)> = manifest
+        .actors
+        .values()
+        .filter_map(|c| match c {
+            ActorConfig::Clda(t) => t
+                .save_dir
+                .clone()
+                .filter(|d| d.join("decoder.toml").is_file())
+                .map(|d| (t.decoder_dir.clone(), d)),
+            _ => None,
+        })
+        .collect();
+    let mut changed = Vec::new();
+    for (name, config) in manifest.actors.iter_mut() {
+        let dir = match config {
+            ActorConfig::Clda(t) => &mut t.decoder_dir,
+            ActorConfig::Decoder(d) => &mut d.decoder_dir,
+            _ => continue,
+        };
+        if let Some((_, to)) = saved.iter().find(|(from, _)| from == dir) {
+            tracing::warn!(actor = %name, from = %dir.display(), to = %to.display(), "restarting from the decoder saved at the last sync");
+            *dir = to.clone();
+            changed.push(name.clone());
+        }
+    }
+    changed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(save_dir: &str) -> Manifest {
+        Manifest::parse(&format!(
+            r#"
+session = "s"
+[hosts.a]
+[hosts.b]
+[actors.amp]
+kind = "amplifier"
+host = "a"
+[actors.amp.config.source]
+type = "sim"
+follow_task = true
+[actors.dsp]
+kind = "dsp"
+host = "b"
+[actors.decoder]
+kind = "decoder"
+host = "b"
+[actors.decoder.config]
+decoder_dir = "start"
+lockstep = true
+[actors.clda]
+kind = "clda"
+host = "b"
+[actors.clda.config]
+decoder_dir = "start"
+save_dir = "{save_dir}"
+[actors.referee]
+kind = "referee"
+host = "a"
+"#
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn only_a_share_without_a_stream_a_block_a_recording_or_an_arm_resumes() {
+        let m = manifest("adapted");
+        let b = m.actors_of(Some("b")).unwrap();
+        assert_eq!(not_resumable(&m, &b), None, "{b:?}");
+        let a = m.actors_of(Some("a")).unwrap();
+        let why = not_resumable(&m, &a).unwrap();
+        assert!(why.contains("amplifier") && why.contains("(amp)"), "{why}");
+    }
+
+    #[test]
+    fn the_run_ahead_is_one_window_and_four_ticks() {
+        // 1000 ms window at 1000 Hz, 50-sample ticks
+        assert_eq!(ahead_samples(&manifest("adapted")), 1000 + 4 * 50);
+    }
+
+    #[test]
+    fn decoder_and_trainer_start_from_the_saved_decoder_only_when_one_was_saved() {
+        let tmp = tempfile::tempdir().unwrap();
+        let saved = tmp.path().join("adapted");
+        let mut m = manifest(&saved.display().to_string());
+        assert!(start_from_saved(&mut m).is_empty(), "nothing saved yet");
+        std::fs::create_dir_all(&saved).unwrap();
+        std::fs::write(saved.join("decoder.toml"), "").unwrap();
+        assert_eq!(start_from_saved(&mut m), ["clda", "decoder"]);
+        for name in ["clda", "decoder"] {
+            let dir = match &m.actors[name] {
+                ActorConfig::Clda(t) => &t.decoder_dir,
+                ActorConfig::Decoder(d) => &d.decoder_dir,
+                _ => unreachable!(),
+            };
+            assert_eq!(dir, &saved, "{name}");
+        }
+    }
+}
