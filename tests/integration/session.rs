@@ -310,6 +310,49 @@ fn check_view(rrd: &Path, out: &Path, blocks: &[serde_json::Value]) {
     assert!(view.rows("events") > 100, "trial events");
 }
 
+/// A robot sequence block (one set) on the loopback lab, arm and vision on robot-pc: the same
+/// metrics.json and trial file as in one process.
+#[test]
+fn a_robot_session_on_the_loopback_lab_gives_the_single_process_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let decoder = crate::support::repo().join("tests/fixtures/decoder");
+    let robot = |out: &Path, lab: Option<&Path>| {
+        let mut cmd = aibmi();
+        cmd.arg("session");
+        if let Some(lab) = lab {
+            cmd.arg("--lab").arg(lab);
+        }
+        run_ok(cmd.args([
+            "--task",
+            "robot-sequence",
+            "--robot-sets",
+            "1",
+            "--decoder",
+            decoder.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let trials = out.join("day1/d1-b10-robot_sequence.trials.jsonl");
+        (
+            std::fs::read(out.join("metrics.json")).unwrap(),
+            std::fs::read(&trials).unwrap_or_else(|e| panic!("{}: {e}", trials.display())),
+        )
+    };
+    let single = robot(&dir.path().join("single"), None);
+    let lab = crate::lab::loopback_lab(dir.path(), "lab-robot");
+    let _agents = crate::lab::Agents::start(&lab, &dir.path().join("hosts"));
+    let on_lab = robot(&dir.path().join("lab"), Some(&lab));
+    assert!(
+        single.0 == on_lab.0,
+        "metrics.json differs:\n{}\n{}",
+        String::from_utf8_lossy(&single.0),
+        String::from_utf8_lossy(&on_lab.0)
+    );
+    assert!(single.1 == on_lab.1, "the robot block's trials differ");
+    let m: serde_json::Value = serde_json::from_slice(&on_lab.0).unwrap();
+    assert_eq!(m["robot_blocks"][0]["trials"], 1, "{m}");
+}
+
 /// A robot session on a decoder directory it is given (`--decoder`, no day-1 blocks): its metrics.json
 /// carries the robot block, and its saved view the arm, cube, cross and detection entities.
 #[test]
