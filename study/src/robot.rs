@@ -54,6 +54,9 @@ pub struct RobotSessionMetrics {
     pub training: Vec<TrainingRecord>,
     /// The robot blocks.
     pub robot_blocks: Vec<RobotBlock>,
+    /// Why the session stopped before its end (a lab host lost, for one); absent when it ran through.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<String>,
 }
 
 /// Runs day 1's decoder blocks (unless `decoder` is given) and then the robot block; returns the

@@ -381,6 +381,18 @@ fn free_out_dir(root: &Path) -> PathBuf {
         .expect("a free output directory")
 }
 
+/// A session that stopped before its end: says where the finished blocks' figures are, closes the
+/// place it ran on, and gives back why it stopped.
+async fn stopped_half_way(r: Runner, metrics: &Path, e: StudyError) -> StudyError {
+    eprintln!(
+        "the session stopped; the {} finished blocks are in {}",
+        r.blocks.len(),
+        metrics.display()
+    );
+    let _ = r.close().await;
+    e
+}
+
 /// Runs the session of `opts` to its end: every block, the trainings between them, `metrics.json` and
 /// the printed tables.
 pub async fn run(opts: &SessionOptions) -> Result<()> {
@@ -447,9 +459,10 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
             Some(_) => 1,
             None => 5 + plan.adaptation_blocks as u64 + evals,
         });
-        let (robot_blocks, _) =
-            robot::robot_day(&mut r, kind, plan.robot.clone(), opts.decoder.clone()).await?;
+        let outcome =
+            robot::robot_day(&mut r, kind, plan.robot.clone(), opts.decoder.clone()).await;
         r.bar.finish_and_clear();
+        let robot_blocks = outcome.as_ref().map(|(b, _)| b.clone()).unwrap_or_default();
         let metrics = robot::RobotSessionMetrics {
             schema: 1,
             profile: opts.profile.clone(),
@@ -457,11 +470,15 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
             blocks: r.blocks.clone(),
             training: r.training.clone(),
             robot_blocks: robot_blocks.clone(),
+            stopped: outcome.as_ref().err().map(ToString::to_string),
         };
         let path = out.join("metrics.json");
         write_json(&path, &metrics)?;
         report::print_blocks(&r.blocks);
         robot::print_robot(&robot_blocks);
+        if let Err(e) = outcome {
+            return Err(stopped_half_way(r, &path, e).await);
+        }
         println!(
             "\nsession finished in {:.0} s; metrics: {}",
             started.elapsed().as_secs_f64(),
@@ -488,13 +505,7 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
     report::print_blocks(&r.blocks);
     report::print_days(&day_summary);
     if let Err(e) = outcome {
-        eprintln!(
-            "the session stopped; the {} finished blocks are in {}",
-            r.blocks.len(),
-            path.display()
-        );
-        let _ = r.close().await;
-        return Err(e);
+        return Err(stopped_half_way(r, &path, e).await);
     }
     let wall = started.elapsed().as_secs_f64();
     println!(

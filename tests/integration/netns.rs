@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 
 const HOSTS: [&str; 4] = ["amp-pc", "decode-pc", "robot-pc", "display-pc"];
 const DECODE: usize = 1;
+const ROBOT: usize = 2;
 const DISPLAY: usize = 3;
 
 fn ip(args: &str) {
@@ -330,6 +331,57 @@ fn a_host_killed_for_good_stops_the_block_after_the_timeout_with_its_name() {
         "{}",
         lab.log(DISPLAY)
     );
+}
+
+#[test]
+fn the_robot_host_killed_for_good_stops_a_robot_session_cleanly_after_the_timeout() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(mut lab) = NetLab::start(dir.path(), "ns-robot-gone", 3.0) else {
+        return;
+    };
+    let out = dir.path().join("out");
+    let mut session = lab.aibmi_on(DISPLAY);
+    session
+        .args(["session", "--lab"])
+        .arg(&lab.lab)
+        .args(["--task", "robot-sequence", "--robot-sets", "3", "--decoder"])
+        .arg(repo().join("tests/fixtures/decoder"))
+        .arg("--out")
+        .arg(&out);
+    let run = spawn_quiet(session);
+    // once display-pc records the robot block, robot-pc (arm and vision) dies and stays away
+    let block = "day1/d1-b10-robot_sequence.mcap";
+    let started = Instant::now();
+    while glob_one(&dir.path().join("hosts/display-pc/runs"), block).is_none() {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no robot block"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_secs(1));
+    stops_for_a_lost_host(
+        run,
+        || lab.kill_agent(ROBOT),
+        "host robot-pc (endpoints [\"tcp/10.77.0.3:7447\"]) was lost",
+    );
+    // the metrics of the finished blocks (none before this robot block) and why the session stopped
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(
+        m["stopped"].as_str().unwrap().contains("host robot-pc"),
+        "{m}"
+    );
+    assert_eq!(m["robot_blocks"], serde_json::json!([]), "{m}");
+    // display-pc's recording, closed and readable, with the arm's ticks up to the loss
+    let ins = closed_recording(&out.join(block));
+    let arm = ins["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["key"].as_str().unwrap().ends_with("/arm/status"))
+        .unwrap_or_else(|| panic!("no arm status recorded: {ins}"));
+    assert!(arm["messages"].as_u64().unwrap() > 10, "{arm}");
 }
 
 /// Waits until display-pc's agent has a run folder: the block's actors are under way.
