@@ -299,6 +299,22 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// The closed loop's latency per stage in real time (p50, p99, max), in one process and, with
+    /// `--lab`, on the lab's hosts in the same run.
+    Latency {
+        /// A lab file: also run the loop on its hosts' agents (the recorder on the amplifier's host).
+        #[arg(long)]
+        lab: Option<PathBuf>,
+        /// The decoder directory (default: tests/fixtures/decoder).
+        #[arg(long)]
+        decoder: Option<PathBuf>,
+        /// Seconds of stream per run.
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+        /// Where the runs' files go (default: a temporary folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Closed-loop center-out blocks in lock-step, in simulated seconds per wall second.
     Loop {
         /// The decoder directory.
@@ -451,6 +467,23 @@ async fn main() -> std::process::ExitCode {
                 blocks,
                 !no_adapt,
                 view,
+            )
+            .await
+        }
+        Command::Bench {
+            command:
+                BenchCommand::Latency {
+                    lab,
+                    decoder,
+                    seconds,
+                    out,
+                },
+        } => {
+            commands::bench_latency::run(
+                lab.as_deref(),
+                decoder.as_deref(),
+                seconds,
+                out.as_deref(),
             )
             .await
         }

@@ -11,6 +11,7 @@ pub mod error;
 pub mod job;
 pub mod kinds;
 pub mod lab;
+pub mod latency;
 pub mod manifest;
 pub mod plan;
 pub mod report;

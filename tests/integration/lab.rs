@@ -393,3 +393,65 @@ fn an_agent_told_to_stop_closes_its_recording_and_exits() {
         started.elapsed()
     );
 }
+
+/// Checks `aibmi bench latency --lab` output: each stage's p50, p99 and max in one process and on the
+/// lab (p50 <= p99 <= max), the p99 ratio they give, and at least `ticks` ticks timed in each run.
+pub fn a_whole_latency_table(stdout: &str, ticks: usize) {
+    let mut rows = 0;
+    for stage in ["DSP:", "decoder:", "referee:", "total:"] {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(stage))
+            .unwrap_or_else(|| panic!("no {stage} row:\n{stdout}"));
+        let n: Vec<f64> = line
+            .split_whitespace()
+            .filter_map(|t| t.trim_end_matches('x').parse().ok())
+            .collect();
+        assert_eq!(n.len(), 7, "{line}");
+        for cell in [&n[0..3], &n[3..6]] {
+            assert!(
+                cell[0] > 0.0 && cell[0] <= cell[1] && cell[1] <= cell[2],
+                "{line}"
+            );
+        }
+        let ratio = n[4] / n[1];
+        assert!((ratio - n[6]).abs() <= 0.01 + 0.01 * ratio, "{line}");
+        rows += 1;
+    }
+    assert_eq!(rows, 4);
+    let counts: Vec<usize> = stdout
+        .lines()
+        .find(|l| l.starts_with("ticks timed:"))
+        .unwrap_or_else(|| panic!("{stdout}"))
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    assert_eq!(counts.len(), 2, "{stdout}");
+    assert!(
+        counts.iter().all(|&c| c >= ticks),
+        "{counts:?} ticks:\n{stdout}"
+    );
+}
+
+#[test]
+fn the_latency_benchmark_times_every_stage_in_one_process_and_on_the_lab_in_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-latency");
+    let _agents = Agents::start(&lab, &dir.path().join("hosts"));
+    let out = aibmi()
+        .args(["bench", "latency", "--seconds", "4", "--lab"])
+        .arg(&lab)
+        .arg("--out")
+        .arg(dir.path().join("bench"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("{stdout}");
+    // 4 s of stream at 20 ticks a second, less the first window's second
+    a_whole_latency_table(&stdout, 50);
+}

@@ -3,7 +3,9 @@
 //! (kill -9) or drops off the network (its link down) as a lab PC would. Needs root (CI runs as root);
 //! without it each test says so and passes nothing off as tested.
 
-use crate::lab::{closed_recording, run_on_lab, spawn_quiet, stops_for_a_lost_host};
+use crate::lab::{
+    a_whole_latency_table, closed_recording, run_on_lab, spawn_quiet, stops_for_a_lost_host,
+};
 use crate::support::{aibmi, repo, run_ok};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -382,6 +384,30 @@ fn the_robot_host_killed_for_good_stops_a_robot_session_cleanly_after_the_timeou
         .find(|t| t["key"].as_str().unwrap().ends_with("/arm/status"))
         .unwrap_or_else(|| panic!("no arm status recorded: {ins}"));
     assert!(arm["messages"].as_u64().unwrap() > 10, "{arm}");
+}
+
+#[test]
+fn the_latency_benchmark_across_namespaces_prints_each_stage_beside_one_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(lab) = NetLab::start(dir.path(), "ns-latency", 60.0) else {
+        return;
+    };
+    let out = lab
+        .aibmi_on(DISPLAY)
+        .args(["bench", "latency", "--seconds", "10", "--lab"])
+        .arg(&lab.lab)
+        .arg("--out")
+        .arg(dir.path().join("bench"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("{stdout}");
+    a_whole_latency_table(&stdout, 150);
 }
 
 /// Waits until display-pc's agent has a run folder: the block's actors are under way.

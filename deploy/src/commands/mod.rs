@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod bench;
 pub mod bench_copilot;
 pub mod bench_decoder;
+pub mod bench_latency;
 pub mod bench_loop;
 pub mod dsp;
 pub mod eval;
