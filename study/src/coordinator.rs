@@ -67,6 +67,8 @@ pub struct Coordinator {
     agents: flume::Receiver<(String, bool)>,
     _watch: Subscription,
     reports: flume::Receiver<JobReport>,
+    /// Puts back the reports a stop did not wait for, for the job loop to read.
+    report_again: flume::Sender<JobReport>,
     _report_subs: Vec<Subscription>,
     bar: Option<indicatif::ProgressBar>,
     _presence: aibmi_runtime::Token,
@@ -151,6 +153,7 @@ impl Coordinator {
             agents,
             _watch: watch,
             reports,
+            report_again: tx.clone(),
             _report_subs: report_subs,
             bar: None,
             _presence: presence,
@@ -609,15 +612,20 @@ impl Coordinator {
             publish_raw(&self.session, &self.keys.job(host), stop).await?;
         }
         let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        let mut others = Vec::new();
         while running.keys().any(|h| !done.contains_key(*h)) {
             match tokio::time::timeout_at(deadline, self.reports.recv_async()).await {
                 Ok(Ok(r)) if running.get(&r.host) == Some(&r.id) => {
                     tracing::info!(host = %r.host, why = ?r.error, "stopped");
                     done.insert(r.host.clone(), r);
                 }
-                Ok(Ok(_)) => {}
+                // another host's report (one that failed while a share was restarted): the job loop's
+                Ok(Ok(r)) => others.push(r),
                 _ => break,
             }
+        }
+        for r in others {
+            let _ = self.report_again.send(r);
         }
         Ok(())
     }

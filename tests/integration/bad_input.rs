@@ -179,8 +179,8 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
     );
     assert_eq!(total("recorder", "wrong_version"), ALL_TOPICS.len() as u64);
     assert_eq!(total("recorder", "wrong_kind"), 1);
-    // the DSP hears its three inputs and the two control topics
-    let dsp_topics = 5;
+    // the DSP hears its three inputs and the three control topics
+    let dsp_topics = 6;
     assert_eq!(total("dsp", "wrong_version"), dsp_topics);
     assert_eq!(total("dsp", "garbage"), 2 * dsp_topics);
     assert_eq!(total("dsp", "truncated"), dsp_topics);

@@ -235,16 +235,25 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
     let _agents = Agents::start(&lab, &hosts);
     let block = streaming_block(dir.path(), "lab-orphan", 60.0);
     let mut coordinator = spawn_quiet(run_on_lab(aibmi(), &lab, &block, &dir.path().join("out")));
-    std::thread::sleep(Duration::from_secs(6));
-    coordinator.kill().unwrap();
-    coordinator.wait().unwrap();
-    // within the timeout (and the grace to close files), display-pc's recorder has finished its file
     let recording = || -> Option<PathBuf> {
         let runs = std::fs::read_dir(hosts.join("display-pc").join("runs")).ok()?;
         runs.flatten()
             .map(|r| r.path().join("block.mcap"))
             .find(|p| p.is_file())
     };
+    // 3 s into the block (its recording begun), the coordinator dies
+    let started = Instant::now();
+    while recording().is_none() {
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "no block started"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_secs(3));
+    coordinator.kill().unwrap();
+    coordinator.wait().unwrap();
+    // within the timeout (and the grace to close files), display-pc's recorder has finished its file
     let deadline = Instant::now() + Duration::from_secs(20);
     let finished = loop {
         let done = recording().and_then(|p| {
@@ -265,9 +274,10 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
         );
         std::thread::sleep(Duration::from_millis(500));
     };
-    // the stream ran on (nothing paused it) until the agents stopped the job: the 6 s, the 3 s timeout
+    // the stream ran on (nothing paused it) until the agents stopped the job: the 3 s, then the 3 s
+    // timeout
     let kept_s = finished["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
-    assert!((6.0..25.0).contains(&kept_s), "{kept_s} s kept: {finished}");
+    assert!((5.5..25.0).contains(&kept_s), "{kept_s} s kept: {finished}");
     // the same agents take the next coordinator's job
     let out = dir.path().join("again");
     let next = streaming_block(dir.path(), "lab-orphan2", 2.0);
