@@ -12,7 +12,9 @@ const HOSTS: [&str; 4] = ["amp-pc", "decode-pc", "robot-pc", "display-pc"];
 /// others'.
 pub fn loopback_lab(dir: &Path, name: &str) -> PathBuf {
     let ports: Vec<u16> = HOSTS.iter().map(|_| free_port()).collect();
-    let mut text = format!("lab = \"{name}\"\ncoordinator = \"display-pc\"\n");
+    // a 2 s lease: the whole suite's processes share two cores here, and a 750 ms lease (the shipped
+    // labs') can run out on a starved link; the namespace tests time the 750 ms detection
+    let mut text = format!("lab = \"{name}\"\ncoordinator = \"display-pc\"\nlease_ms = 2000\n");
     for (i, host) in HOSTS.iter().enumerate() {
         let others: Vec<String> = (0..HOSTS.len())
             .filter(|&j| j != i)
