@@ -9,7 +9,7 @@ use aibmi_proto::PROTOCOL_VERSION;
 use aibmi_runtime::transfer::{fetch_file_to, serve_files, sha256_hex};
 use aibmi_runtime::{
     AgentHello, LabKeys, RestartPolicy, ZenohConfig, announce_agent, open_session, publish_raw,
-    refuse_second_agent, run_nodes_until, subscribe_raw, watch_token,
+    refuse_second_agent, run_nodes_until, subscribe_raw, token_alive, watch_token,
 };
 
 use aibmi_learn::train_decoder::train_decoder;
@@ -119,8 +119,14 @@ async fn serve(
         }
         let (id, run) = (job.id, job.run.clone());
         tracing::info!(host, job = id, run = %run, "job started");
-        let (_watch, coordinator) = watch_token(&session, &keys.coordinator(&run)).await?;
-        let stop = stop_signal(jobs.clone(), coordinator, shutdown.clone(), id, lost_after);
+        let token = keys.coordinator(&run);
+        let (_watch, coordinator) = watch_token(&session, &token).await?;
+        let watch = CoordinatorWatch {
+            session: session.clone(),
+            token,
+            changes: coordinator,
+        };
+        let stop = stop_signal(jobs.clone(), watch, shutdown.clone(), id, lost_after);
         let report = run_job(&session, &keys, host, work, job, stop)
             .await
             .unwrap_or_else(|e| JobReport {
@@ -171,12 +177,21 @@ fn shutdown_signal() -> tokio::sync::watch::Receiver<bool> {
     rx
 }
 
+/// How an agent follows its job's coordinator: a watch of its liveliness token, and the session to ask
+/// for the token again before giving up on it.
+struct CoordinatorWatch {
+    session: aibmi_runtime::Session,
+    token: String,
+    changes: flume::Receiver<bool>,
+}
+
 /// Completes when the running job `id` must stop, with why: the coordinator asked, its coordinator
-/// has been gone for `lost_after` (its process ended or its link is down), or the agent is stopping. Other jobs meanwhile are
-/// refused: an agent runs one at a time.
+/// has been gone for `lost_after` (its process ended or its link is down), or the agent is stopping.
+/// Other jobs meanwhile are refused: an agent runs one at a time. Before a gone coordinator stops the
+/// job, its token is asked for once more: after a link flap a watch may miss its return.
 async fn stop_signal(
     jobs: flume::Receiver<(String, Vec<u8>)>,
-    coordinator: flume::Receiver<bool>,
+    watch: CoordinatorWatch,
     mut shutdown: tokio::sync::watch::Receiver<bool>,
     id: u64,
     lost_after: Duration,
@@ -196,7 +211,7 @@ async fn stop_signal(
                     Err(e) => tracing::warn!("a job that is not one was refused: {e}"),
                 }
             }
-            alive = coordinator.recv_async(), if watching => match alive {
+            alive = watch.changes.recv_async(), if watching => match alive {
                 Ok(true) => gone = None,
                 Ok(false) => {
                     tracing::warn!(job = id, "the coordinator left the network");
@@ -206,6 +221,11 @@ async fn stop_signal(
             },
             _ = tick.tick() => {
                 if gone.is_some_and(|at| at.elapsed() >= lost_after) {
+                    if token_alive(&watch.session, &watch.token, Duration::from_secs(1)).await.unwrap_or(false) {
+                        tracing::warn!(job = id, "the coordinator answers after all: its return was not heard");
+                        gone = None;
+                        continue;
+                    }
                     tracing::error!(job = id, "the coordinator has been gone for {} s: stopping the job", lost_after.as_secs_f64());
                     return format!("its coordinator was gone for {} s", lost_after.as_secs_f64());
                 }

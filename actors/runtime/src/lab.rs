@@ -87,12 +87,22 @@ pub async fn agent_alive(
     host: &str,
     timeout: Duration,
 ) -> Result<bool, RuntimeError> {
+    token_alive(session, &keys.agent(host), timeout).await
+}
+
+/// True when some peer holds the liveliness token `key` now, asked within `timeout` (a query: it does
+/// not depend on a watch having heard every change).
+pub async fn token_alive(
+    session: &zenoh::Session,
+    key: &str,
+    timeout: Duration,
+) -> Result<bool, RuntimeError> {
     let replies = session
         .liveliness()
-        .get(keys.agent(host))
+        .get(key)
         .timeout(timeout)
         .await
-        .map_err(|e| RuntimeError::Zenoh(format!("asking for {host}'s agent: {e}")))?;
+        .map_err(|e| RuntimeError::Zenoh(format!("asking for {key}: {e}")))?;
     while let Ok(reply) = replies.recv_async().await {
         if reply.result().is_ok() {
             return Ok(true);

@@ -35,7 +35,7 @@ pub use error::{BuildError, RuntimeError};
 pub use kind::{ActorKind, Ports};
 pub use lab::{
     AgentHello, AgentPresence, LabKeys, agent_alive, announce_agent, announce_coordinator,
-    ask_agent, refuse_second_agent, watch_agents, watch_token,
+    ask_agent, refuse_second_agent, token_alive, watch_agents, watch_token,
 };
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
 pub use lockstep::LockStep;
