@@ -270,6 +270,26 @@ mod tests {
     }
 
     #[test]
+    fn a_released_user_acts_on_the_last_screen_until_the_release_ends_then_waits_again() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut u = TaskUser::new(350, 0.0, 1000, Fixations::default());
+        u.observe(&state(1000, [0.0, 0.0], false));
+        assert_eq!(
+            u.act(&mut rng, 1400),
+            Seen::NotYet,
+            "needs a screen of 1050"
+        );
+        // the loop lost its screens: 1200 more samples on the screen of 1000
+        u.release(1400 + 1200);
+        assert!(matches!(u.act(&mut rng, 1400), Seen::Act(i) if i.class == MotorClass::RightHand));
+        assert!(matches!(u.act(&mut rng, 2599), Seen::Act(_)));
+        assert_eq!(u.act(&mut rng, 2600), Seen::NotYet, "the release is over");
+        // a new screen ends the wait as usual
+        u.observe(&state(2300, [0.0, 0.0], false));
+        assert!(matches!(u.act(&mut rng, 2600), Seen::Act(_)));
+    }
+
+    #[test]
     fn a_user_resting_inside_zero_keeps_steering_at_the_centre() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         // 0.05 past the target's centre, well inside its 0.3 radius
