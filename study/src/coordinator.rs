@@ -27,6 +27,20 @@ const COORDINATOR: &str = "coordinator";
 /// How long a share started again on a host that came back may take until its actors are up.
 const RESTART_TIMEOUT: Duration = Duration::from_secs(60);
 
+/// How long the coordinator lets a restarted share's subscriptions reach the other hosts before the
+/// loop resumes.
+const SUBSCRIPTIONS_SETTLE: Duration = Duration::from_millis(500);
+
+/// What the job loop handles next.
+enum Event {
+    /// A host's report.
+    Report(JobReport),
+    /// An agent came (`true`) or went.
+    Agent(String, bool),
+    /// Time to look at the hosts that are away.
+    Tick,
+}
+
 /// How long an agent may take to answer its hello.
 const HELLO_TIMEOUT: Duration = Duration::from_secs(10);
 
@@ -69,6 +83,8 @@ pub struct Coordinator {
     reports: flume::Receiver<JobReport>,
     /// Puts back the reports a stop did not wait for, for the job loop to read.
     report_again: flume::Sender<JobReport>,
+    /// Agents' comings and goings a rejoin saw for other hosts, for the job loop to handle.
+    held_events: std::collections::VecDeque<(String, bool)>,
     _report_subs: Vec<Subscription>,
     bar: Option<indicatif::ProgressBar>,
     _presence: aibmi_runtime::Token,
@@ -154,6 +170,7 @@ impl Coordinator {
             _watch: watch,
             reports,
             report_again: tx.clone(),
+            held_events: Default::default(),
             _report_subs: report_subs,
             bar: None,
             _presence: presence,
@@ -334,9 +351,23 @@ impl Coordinator {
         let mut done: BTreeMap<String, JobReport> = BTreeMap::new();
         let mut tick = tokio::time::interval(Duration::from_millis(250));
         while done.len() < hosts.len() {
-            tokio::select! {
-                r = self.reports.recv_async() => {
-                    let Ok(r) = r else { break };
+            // agents' comings and goings held back while a share was restarted come first
+            let event = match self.held_events.pop_front() {
+                Some((host, alive)) => Event::Agent(host, alive),
+                None => tokio::select! {
+                    r = self.reports.recv_async() => match r {
+                        Ok(r) => Event::Report(r),
+                        Err(_) => break,
+                    },
+                    e = self.agents.recv_async() => match e {
+                        Ok((host, alive)) => Event::Agent(host, alive),
+                        Err(_) => continue,
+                    },
+                    _ = tick.tick() => Event::Tick,
+                },
+            };
+            match event {
+                Event::Report(r) => {
                     if ids.get(&r.host) != Some(&r.id) {
                         continue;
                     }
@@ -349,8 +380,7 @@ impl Coordinator {
                     }
                     done.insert(r.host.clone(), r);
                 }
-                event = self.agents.recv_async() => {
-                    let Ok((host, alive)) = event else { continue };
+                Event::Agent(host, alive) => {
                     let was = self.states.get(&host).copied();
                     self.note(host.clone(), alive);
                     self.show_hosts();
@@ -359,33 +389,42 @@ impl Coordinator {
                         && !done.contains_key(&host)
                     {
                         let away_s = at.elapsed().as_secs_f64();
-                        let restarted = self.restarted(&host).await;
                         let life = lives.entry(host.clone()).or_insert(0);
                         *life += 1;
-                        match self.resume_share(&job, &host, ids[&host], restarted, *life).await {
-                            Ok(id) => {
-                                tracing::warn!(host, away_s, life = *life, "host back: its share started again from its last sync, the block goes on");
-                                ids.insert(host, id);
-                            }
-                            Err(why) => {
-                                let how = if restarted { "its agent was restarted" } else { "its link was down" };
-                                let error = StudyError::Block(format!(
-                                    "host {host} was lost for {away_s:.1} s and came back ({how}), but {why}: the block stopped"
-                                ));
-                                // a new agent never had the old share; the same one is told to stop it
-                                let gone = restarted.then_some(host.as_str());
-                                return Err(self.abandon(&ids, gone, done, out, error).await);
-                            }
+                        let life = *life;
+                        if let Err(why) = self.resume_share(&job, &host, &mut ids, life).await {
+                            let error = StudyError::Block(format!(
+                                "host {host} was lost for {away_s:.1} s and came back, but {why}: the block stopped"
+                            ));
+                            return Err(self.abandon(&ids, None, done, out, error).await);
                         }
+                        tracing::warn!(
+                            host,
+                            away_s,
+                            life,
+                            "host back: its share started again from its last sync, the block goes on"
+                        );
                     }
                 }
-                _ = tick.tick() => {
+                Event::Tick => {
                     self.show_hosts();
                     let gone = self.states.iter().find_map(|(h, s)| match s {
                         HostState::Lost(at) if at.elapsed() >= lost_after => Some(h.clone()),
                         _ => None,
                     });
                     if let Some(host) = gone {
+                        // the watch may have missed its return (after a link flap): ask once more
+                        if agent_alive(&self.session, &self.keys, &host, Duration::from_secs(1))
+                            .await
+                            .unwrap_or(false)
+                        {
+                            tracing::warn!(
+                                host,
+                                "its agent answers after all: its return was not heard"
+                            );
+                            self.held_events.push_back((host, true));
+                            continue;
+                        }
                         let error = self.host_lost(&host);
                         return Err(self.abandon(&ids, Some(&host), done, out, error).await);
                     }
@@ -398,23 +437,24 @@ impl Coordinator {
     }
 
     /// Starts `host`'s share of block `job` again, in its `life`-th life, after the host came back
-    /// mid-block; returns the new job's id, or why the share cannot start again. A `restarted` agent lost
-    /// its share with its process; the same agent behind a link that was down stops its share (job
-    /// `running`) first, since lock-step waits for the messages it lost, and joins the network again
-    /// with a new session (after a link flap Zenoh 1.10 misroutes the old one's data, eclipse-zenoh/zenoh#980).
-    /// The share starts from what it
-    /// saved ([`crate::resume::start_from_saved`]); once its actors are up, `control/resume` lets the
-    /// loop go on past the lost messages.
+    /// mid-block, and puts the new job's id in `ids`; or says why the share cannot start again. An
+    /// agent whose share's actors are still alive (the same agent behind a link that was down) stops
+    /// its share first, since lock-step waits for the messages it lost, and joins the network again
+    /// with a new session (after a link flap Zenoh 1.10 misroutes the old one's data,
+    /// eclipse-zenoh/zenoh#980); a restarted agent lost its share with its process. The share starts
+    /// from what it saved ([`crate::resume::start_from_saved`]); once its actors are up,
+    /// `control/resume` lets the loop go on past the lost messages.
     async fn resume_share(
         &mut self,
         job: &Job,
         host: &str,
-        running: u64,
-        restarted: bool,
+        ids: &mut BTreeMap<String, u64>,
         life: u32,
-    ) -> std::result::Result<u64, String> {
+    ) -> std::result::Result<(), String> {
         let Work::Block { manifest: text, .. } = &job.work else {
-            return Err("a training does not resume half-way".into());
+            return Err(
+                "only a block's share starts again mid-way, not a check or a training".into(),
+            );
         };
         let manifest = Manifest::parse(text).map_err(|e| e.to_string())?;
         let names = manifest.actors_of(Some(host)).map_err(|e| e.to_string())?;
@@ -422,18 +462,28 @@ impl Coordinator {
             return Err(why);
         }
         let keys = SessionKeys::new(&manifest.file.session).map_err(|e| e.to_string())?;
-        if !restarted {
+        // its hello says whether it is the same process; when it does not answer, whether the share's
+        // actors are still there does
+        let same_agent = match self.restarted(host).await {
+            Some(restarted) => !restarted,
+            None => wait_until_gone(&self.session, &keys, &names, Duration::from_secs(2))
+                .await
+                .is_err(),
+        };
+        if same_agent {
             let mut stopped = BTreeMap::new();
-            let only = BTreeMap::from([(host.to_owned(), running)]);
+            let only = BTreeMap::from([(host.to_owned(), ids[host])]);
             self.stop_job(&only, None, &mut stopped)
                 .await
                 .map_err(|e| format!("its share was not stopped: {e}"))?;
             if !stopped.contains_key(host) {
                 return Err("its share did not stop within 20 s".into());
             }
-            wait_until_gone(&self.session, &keys, &names, Duration::from_secs(10))
-                .await
-                .map_err(|left| format!("its actors {left:?} did not stop"))?;
+        }
+        wait_until_gone(&self.session, &keys, &names, Duration::from_secs(10))
+            .await
+            .map_err(|left| format!("its actors {left:?} did not stop"))?;
+        if same_agent {
             self.rejoin(host).await?;
         }
         self.next_id += 1;
@@ -450,6 +500,8 @@ impl Coordinator {
         publish_raw(&self.session, &self.keys.job(host), bytes)
             .await
             .map_err(|e| e.to_string())?;
+        // from now on the host runs the new job: a failure below stops that one
+        ids.insert(host.to_owned(), again.id);
         wait_until_alive(&self.session, &keys, &names, RESTART_TIMEOUT)
             .await
             .map_err(|missing| {
@@ -458,6 +510,9 @@ impl Coordinator {
                     RESTART_TIMEOUT.as_secs()
                 )
             })?;
+        // the restarted actors' subscriptions reach the other hosts on their own links: a moment for
+        // them to arrive before the loop goes on
+        tokio::time::sleep(SUBSCRIPTIONS_SETTLE).await;
         let resume = Resume {
             host: host.to_owned(),
             ahead_samples: resume::ahead_samples(&manifest),
@@ -467,7 +522,7 @@ impl Coordinator {
         publish_raw(&self.session, &keys.topic(&CONTROL_RESUME), bytes)
             .await
             .map_err(|e| e.to_string())?;
-        Ok(again.id)
+        Ok(())
     }
 
     /// Asks `host`'s idle agent, whose link was down, to join the network again with a new session
@@ -487,14 +542,16 @@ impl Coordinator {
         let mut left = false;
         loop {
             match tokio::time::timeout_at(deadline, self.agents.recv_async()).await {
-                Ok(Ok((h, alive))) => {
-                    let back = h == host && alive && left;
-                    left |= h == host && !alive;
+                Ok(Ok((h, alive))) if h == host => {
+                    let back = alive && left;
+                    left |= !alive;
                     self.note(h, alive);
                     if back {
                         return Ok(());
                     }
                 }
+                // another host's coming or going: the job loop's to handle
+                Ok(Ok(other)) => self.held_events.push_back(other),
                 _ => {
                     return Err(format!(
                         "its agent did not join the network again within {} s",
@@ -561,15 +618,16 @@ impl Coordinator {
     }
 
     /// True when `host`'s agent is another process than the one that took the job (it was restarted, and
-    /// its share of the job died with the old one); false when the same agent is back (its link was down).
-    async fn restarted(&mut self, host: &str) -> bool {
+    /// its share of the job died with the old one); false when the same agent is back (its link was down);
+    /// `None` when it does not answer its hello within 2 s.
+    async fn restarted(&mut self, host: &str) -> Option<bool> {
         match ask_agent(&self.session, &self.keys, host, Duration::from_secs(2)).await {
             Ok(Some(hello)) => {
                 let same = self.pids.get(host) == Some(&hello.pid);
                 self.pids.insert(host.to_owned(), hello.pid);
-                !same
+                Some(!same)
             }
-            _ => true,
+            _ => None,
         }
     }
 

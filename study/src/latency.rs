@@ -143,6 +143,12 @@ pub fn measure(path: &Path) -> Result<Latency> {
         hop(&|t| ms(t[2], t[3])),
         hop(&|t| ms(t[0], t[3])),
     ];
+    if complete.is_empty() {
+        return Err(StudyError::Block(format!(
+            "{}: no tick has its chunk, window, output and screen (a run too short for one window?)",
+            path.display()
+        )));
+    }
     Ok(Latency {
         ticks: complete.len(),
         hops: hops.into_iter().filter_map(Spread::of).collect(),

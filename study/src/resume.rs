@@ -11,8 +11,8 @@ use crate::manifest::{ActorConfig, Manifest};
 const MARGIN_TICKS: u64 = 4;
 
 /// Why the share of `names` cannot restart mid-block (the state that does not survive its process), or
-/// `None` when it can: DSP, decoder, CLDA trainer, copilot, vision and view restart from what is on disk
-/// and what the others still hold.
+/// `None` when it can: DSP, decoder, CLDA trainer, copilot, vision and a live view restart from what is
+/// on disk and what the others still hold.
 pub fn not_resumable(manifest: &Manifest, names: &[String]) -> Option<String> {
     names.iter().find_map(|name| {
         let what = match manifest.actors.get(name)? {
@@ -20,6 +20,9 @@ pub fn not_resumable(manifest: &Manifest, names: &[String]) -> Option<String> {
             ActorConfig::Referee(_) => "the referee's block",
             ActorConfig::Recorder(_) => "the open recording",
             ActorConfig::Arm(_) => "the arm driver's state",
+            ActorConfig::Viz(v) if matches!(v.target, aibmi_viz::RerunTarget::Save { .. }) => {
+                "the view's open file"
+            }
             _ => return None,
         };
         Some(format!("{what} ({name}) does not survive a restart"))

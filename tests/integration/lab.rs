@@ -279,7 +279,8 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
     // the stream ran on (nothing paused it) until the agents stopped the job: the 3 s, then the 3 s
     // timeout
     let kept_s = finished["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
-    assert!((5.5..25.0).contains(&kept_s), "{kept_s} s kept: {finished}");
+    // (less the amplifier's wait for its peers after the recording opened)
+    assert!((4.5..25.0).contains(&kept_s), "{kept_s} s kept: {finished}");
     // the same agents take the next coordinator's job
     let out = dir.path().join("again");
     let next = streaming_block(dir.path(), "lab-orphan2", 2.0);

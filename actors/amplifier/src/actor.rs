@@ -154,13 +154,13 @@ impl Node for AmplifierNode {
         resume: &aibmi_proto::Resume,
         _out: &mut Outbox,
     ) -> Result<Flow, NodeError> {
+        // a restarted DSP needs the stream's description before its first chunk
+        self.next_info = self.next_sample;
         if !self.source.follows_task() {
             // a live or recorded stream never waited for the loop
             return Ok(Flow::Wait);
         }
         self.source.release(resume.ahead_samples);
-        // a restarted DSP needs the stream's description before its first chunk
-        self.next_info = self.next_sample;
         tracing::warn!(actor = %self.name, at = self.next_sample, ahead = resume.ahead_samples, host = %resume.host, "running ahead on the last screen after a lost host");
         Ok(Flow::Continue)
     }

@@ -101,13 +101,13 @@ impl DecoderNode {
         })
     }
 
-    /// Factory for the runtime: a restart resumes with the newest synced parameters. A later life without
-    /// a checkpoint (a lab host's share restarted by the coordinator, its decoder directory the newest
-    /// the CLDA trainer saved) waits for the referee's screen before its first window.
+    /// Factory for the runtime: a restart resumes with the newest synced parameters. A share a lab's
+    /// coordinator restarted ([`NodeContext::resumed_share`]: its decoder directory the newest the CLDA
+    /// trainer saved) waits for the referee's screen before its first window.
     pub fn factory(config: DecoderConfig) -> NodeFactory {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
             let mut node = DecoderNode::open(&ctx.name, &config)?;
-            node.awaiting_screen = ctx.epoch > 0 && cp.is_none() && config.lockstep;
+            node.awaiting_screen = ctx.resumed_share && config.lockstep;
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DecoderCheckpoint>().cloned()) {
                 node.step
                     .kf_mut()

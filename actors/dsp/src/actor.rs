@@ -23,7 +23,7 @@ pub struct DspNode {
     info: Option<Arc<StreamInfo>>,
     chain: Option<Chain>,
     resume_at: Option<u64>,
-    /// A share a lab's coordinator restarted (a later life without a checkpoint): its first chunk is
+    /// A share a lab's coordinator restarted ([`NodeContext::resumed_share`]): its first chunk is
     /// marked as a gap caused by a restart, whatever sample it starts at.
     restarted_share: bool,
 }
@@ -38,7 +38,7 @@ impl DspNode {
                 info: None,
                 chain: None,
                 resume_at: None,
-                restarted_share: ctx.epoch > 0 && cp.is_none(),
+                restarted_share: ctx.resumed_share,
             };
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DspCheckpoint>().cloned()) {
                 node.resume_at = cp.next_sample;

@@ -108,6 +108,10 @@ pub struct NodeContext {
     /// (the one it failed on, lost, if it failed in `on_message`). A node that peers wait on can answer
     /// it, so that a lock-step goes on (the referee does). `None` on first start.
     pub last_sample: Option<u64>,
+    /// True in the first life of a share that a lab's coordinator started again mid-block (its host
+    /// came back): the node has no checkpoint, its state is what was on disk, and the loop resumes
+    /// past the lost messages ([`Node::on_resume`]).
+    pub resumed_share: bool,
 }
 
 /// An actor's algorithm behind the runtime. Implementations are plain synchronous code.

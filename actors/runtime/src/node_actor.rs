@@ -338,6 +338,7 @@ impl Actor for NodeActor {
             clock,
             epoch,
             last_sample: if epoch > 0 { last_sample } else { None },
+            resumed_share: spec.first_epoch > 0 && epoch == spec.first_epoch,
         };
         let node =
             (spec.factory)(&context, checkpoint).map_err(|e| format!("{}: {e}", spec.name))?;

@@ -58,7 +58,8 @@ fn print_table(single: &Latency, on_lab: Option<&Latency>, lab: Option<&str>) {
     for (i, name) in HOPS.iter().enumerate() {
         let one = &single.hops[i];
         let (there, ratio) = match on_lab.and_then(|l| l.hops.get(i)) {
-            Some(l) => (cell(l), format!("{:.2}x", l.p99 / one.p99)),
+            Some(l) if one.p99 > 0.0 => (cell(l), format!("{:.2}x", l.p99 / one.p99)),
+            Some(l) => (cell(l), "-".into()),
             None => (String::new(), String::new()),
         };
         println!("{name:<62} {:>28} {there:>32} {ratio:>10}", cell(one));
