@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use aibmi_proto::keys::CONTROL_RESUME;
+use aibmi_proto::keys::{CONTROL_RESUME, TASK_STATE};
 use aibmi_proto::{Header, Kind, PROTOCOL_VERSION, Resume, SessionKeys};
 use aibmi_runtime::transfer::{FileServer, fetch_file_to, serve_files, sha256_hex};
 use aibmi_runtime::{
@@ -30,6 +30,12 @@ const RESTART_TIMEOUT: Duration = Duration::from_secs(60);
 /// How long the coordinator lets a restarted share's subscriptions reach the other hosts before the
 /// loop resumes.
 const SUBSCRIPTIONS_SETTLE: Duration = Duration::from_millis(500);
+
+/// How long the coordinator waits for the loop to move after `control/resume` before sending it again.
+const RESUME_PROGRESS: Duration = Duration::from_secs(3);
+
+/// How many times `control/resume` is sent before the block stops.
+const RESUME_ATTEMPTS: u32 = 5;
 
 /// What the job loop handles next.
 enum Event {
@@ -510,19 +516,48 @@ impl Coordinator {
                     RESTART_TIMEOUT.as_secs()
                 )
             })?;
+        // the loop has moved once the referee's screens move on (its repeated last screen is one)
+        let (_screens_sub, screens) = subscribe_raw(&self.session, &keys.topic(&TASK_STATE))
+            .await
+            .map_err(|e| e.to_string())?;
         // the restarted actors' subscriptions reach the other hosts on their own links: a moment for
         // them to arrive before the loop goes on
         tokio::time::sleep(SUBSCRIPTIONS_SETTLE).await;
+        while screens.try_recv().is_ok() {}
         let resume = Resume {
             host: host.to_owned(),
             ahead_samples: resume::ahead_samples(&manifest),
         };
         let bytes = aibmi_proto::encode(&Header::new(Kind::Resume, 0), &resume)
             .map_err(|e| e.to_string())?;
-        publish_raw(&self.session, &keys.topic(&CONTROL_RESUME), bytes)
-            .await
-            .map_err(|e| e.to_string())?;
-        Ok(())
+        // a resume that met a subscription not yet known everywhere is sent again (a participant's
+        // release and the referee's repeated screen are safe to repeat)
+        let mut seen = BTreeSet::new();
+        for attempt in 1..=RESUME_ATTEMPTS {
+            publish_raw(&self.session, &keys.topic(&CONTROL_RESUME), bytes.clone())
+                .await
+                .map_err(|e| e.to_string())?;
+            let deadline = tokio::time::Instant::now() + RESUME_PROGRESS;
+            while let Ok(Ok((_, screen))) =
+                tokio::time::timeout_at(deadline, screens.recv_async()).await
+            {
+                if let Ok(h) = aibmi_proto::decode_header(&screen) {
+                    seen.insert(h.sample_index);
+                }
+                if seen.len() >= 2 {
+                    return Ok(());
+                }
+            }
+            tracing::warn!(
+                host,
+                attempt,
+                "the loop has not moved since control/resume: sending it again"
+            );
+        }
+        Err(format!(
+            "the loop did not move again within {} s of its resume",
+            (RESUME_PROGRESS * RESUME_ATTEMPTS).as_secs()
+        ))
     }
 
     /// Asks `host`'s idle agent, whose link was down, to join the network again with a new session
