@@ -312,6 +312,22 @@ pub enum Place {
     Lab(Box<Coordinator>),
 }
 
+/// Runs every actor of `manifest` in this process on `session` until they finish; fails naming `what`
+/// (`block NAME`) when an actor failed too often.
+pub async fn run_in_process(session: &Session, manifest: &Manifest, what: &str) -> Result<()> {
+    let keys = SessionKeys::new(&manifest.file.session)?;
+    let names: Vec<String> = manifest.actors.keys().cloned().collect();
+    let specs = manifest.specs(&names);
+    let clock = manifest.file.clock;
+    let report = run_nodes(session, &keys, clock, specs, RestartPolicy::default()).await?;
+    match report.gave_up {
+        Some(actor) => Err(StudyError::Block(format!(
+            "{what}: actor {actor} failed too often"
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Runs `spec` to its end from its manifest, in this process or on the lab's hosts.
 pub async fn run_block(
     place: &mut Place,
@@ -323,16 +339,7 @@ pub async fn run_block(
     let clock = manifest.file.clock;
     match place {
         Place::Local(session) => {
-            let keys = SessionKeys::new(&manifest.file.session)?;
-            let names: Vec<String> = manifest.actors.keys().cloned().collect();
-            let specs = manifest.specs(&names);
-            let report = run_nodes(session, &keys, clock, specs, RestartPolicy::default()).await?;
-            if let Some(actor) = report.gave_up {
-                return Err(StudyError::Block(format!(
-                    "block {}: actor {actor} failed too often",
-                    spec.name
-                )));
-            }
+            run_in_process(session, &manifest, &format!("block {}", spec.name)).await?;
         }
         Place::Lab(coordinator) => {
             coordinator

@@ -9,9 +9,9 @@ use std::path::Path;
 
 use aibmi_proto::AnyMessage;
 
-use aibmi_proto::SessionKeys;
-use aibmi_runtime::{RestartPolicy, ZenohConfig, open_session, run_nodes};
+use aibmi_runtime::{ZenohConfig, open_session};
 
+use crate::block::run_in_process;
 use crate::coordinator::run_on_lab;
 use crate::error::{Result, StudyError};
 use crate::lab::LabFile;
@@ -179,20 +179,9 @@ pub async fn bench(
     m.place_outputs(&here);
     eprintln!("{seconds} s of the loop in real time, in this process");
     let session = open_session(&ZenohConfig::default()).await?;
-    let keys = SessionKeys::new(&m.file.session)?;
-    let names: Vec<String> = m.actors.keys().cloned().collect();
-    let report = run_nodes(
-        &session,
-        &keys,
-        m.file.clock,
-        m.specs(&names),
-        RestartPolicy::default(),
-    )
-    .await?;
+    let ran = run_in_process(&session, &m, "the latency block").await;
     let _ = session.close().await;
-    if let Some(actor) = report.gave_up {
-        return Err(StudyError::Block(format!("actor {actor} failed too often")));
-    }
+    ran?;
     let single = measure(&here.join(RECORDING))?;
     let Some(lab) = lab else {
         return Ok((single, None));

@@ -1,7 +1,7 @@
 //! A lab of four hosts on this machine: an agent per host as its own process on loopback ports, and a
 //! manifest run through them with each actor on its kind's host.
 
-use crate::support::{aibmi, free_port, run_ok};
+use crate::support::{aibmi, bench_latency, free_port, in_some_run, run_ok, wait_until};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -237,21 +237,12 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
     let _agents = Agents::start(&lab, &hosts);
     let block = streaming_block(dir.path(), "lab-orphan", 60.0);
     let mut coordinator = spawn_quiet(run_on_lab(aibmi(), &lab, &block, &dir.path().join("out")));
-    let recording = || -> Option<PathBuf> {
-        let runs = std::fs::read_dir(hosts.join("display-pc").join("runs")).ok()?;
-        runs.flatten()
-            .map(|r| r.path().join("block.mcap"))
-            .find(|p| p.is_file())
-    };
+    let runs = hosts.join("display-pc").join("runs");
+    let recording = || in_some_run(&runs, "block.mcap");
     // 3 s into the block (its recording begun), the coordinator dies
-    let started = Instant::now();
-    while recording().is_none() {
-        assert!(
-            started.elapsed() < Duration::from_secs(30),
-            "no block started"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_until("a block started", Duration::from_secs(30), || {
+        recording().is_some()
+    });
     std::thread::sleep(Duration::from_secs(3));
     coordinator.kill().unwrap();
     coordinator.wait().unwrap();
@@ -451,20 +442,7 @@ fn the_latency_benchmark_times_every_stage_in_one_process_and_on_the_lab_in_one_
     let dir = tempfile::tempdir().unwrap();
     let lab = loopback_lab(dir.path(), "lab-latency");
     let _agents = Agents::start(&lab, &dir.path().join("hosts"));
-    let out = aibmi()
-        .args(["bench", "latency", "--seconds", "4", "--lab"])
-        .arg(&lab)
-        .arg("--out")
-        .arg(dir.path().join("bench"))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    println!("{stdout}");
+    let stdout = bench_latency(aibmi(), &lab, 4, &dir.path().join("bench"));
     // 4 s of stream at 20 ticks a second, less the first window's second
     a_whole_latency_table(&stdout, 50);
 }

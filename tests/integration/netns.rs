@@ -6,11 +6,11 @@
 use crate::lab::{
     a_whole_latency_table, closed_recording, run_on_lab, spawn_quiet, stops_for_a_lost_host,
 };
-use crate::support::{aibmi, repo, run_ok};
+use crate::support::{aibmi, bench_latency, in_some_run, repo, run_ok, wait_until};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const HOSTS: [&str; 4] = ["amp-pc", "decode-pc", "robot-pc", "display-pc"];
 const DECODE: usize = 1;
@@ -353,14 +353,10 @@ fn the_robot_host_killed_for_good_stops_a_robot_session_cleanly_after_the_timeou
     let run = spawn_quiet(session);
     // once display-pc records the robot block, robot-pc (arm and vision) dies and stays away
     let block = "day1/d1-b10-robot_sequence.mcap";
-    let started = Instant::now();
-    while glob_one(&dir.path().join("hosts/display-pc/runs"), block).is_none() {
-        assert!(
-            started.elapsed() < Duration::from_secs(60),
-            "no robot block"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    let runs = dir.path().join("hosts/display-pc/runs");
+    wait_until("a robot block started", Duration::from_secs(60), || {
+        in_some_run(&runs, block).is_some()
+    });
     std::thread::sleep(Duration::from_secs(1));
     stops_for_a_lost_host(
         run,
@@ -392,35 +388,21 @@ fn the_latency_benchmark_across_namespaces_prints_each_stage_beside_one_process(
     let Some(lab) = NetLab::start(dir.path(), "ns-latency", 60.0) else {
         return;
     };
-    let out = lab
-        .aibmi_on(DISPLAY)
-        .args(["bench", "latency", "--seconds", "10", "--lab"])
-        .arg(&lab.lab)
-        .arg("--out")
-        .arg(dir.path().join("bench"))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let stdout = bench_latency(
+        lab.aibmi_on(DISPLAY),
+        &lab.lab,
+        10,
+        &dir.path().join("bench"),
     );
-    println!("{stdout}");
     a_whole_latency_table(&stdout, 150);
 }
 
 /// Waits until display-pc's agent has a run folder: the block's actors are under way.
 fn block_started(dir: &Path) {
     let runs = dir.join("hosts/display-pc/runs");
-    let started = Instant::now();
-    while !std::fs::read_dir(&runs).is_ok_and(|mut d| d.next().is_some()) {
-        assert!(
-            started.elapsed() < Duration::from_secs(30),
-            "no block started"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_until("a block started", Duration::from_secs(30), || {
+        std::fs::read_dir(&runs).is_ok_and(|mut d| d.next().is_some())
+    });
 }
 
 #[test]
@@ -435,18 +417,10 @@ fn a_decode_host_killed_and_restarted_after_two_seconds_resumes_from_its_last_sy
     let run = spawn_quiet(run_on_lab(lab.aibmi_on(DISPLAY), &lab.lab, &block, &out));
     // once the CLDA trainer on decode-pc has saved a sync, decode-pc dies (kill -9) and its service
     // manager (the test) starts it again 2 s later
-    let saved = || {
-        glob_one(
-            &dir.path().join("hosts/decode-pc/runs"),
-            "co.decoder/decoder.toml",
-        )
-        .is_some()
-    };
-    let started = Instant::now();
-    while !saved() {
-        assert!(started.elapsed() < Duration::from_secs(60), "no sync saved");
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    let runs = dir.path().join("hosts/decode-pc/runs");
+    wait_until("a sync saved", Duration::from_secs(60), || {
+        in_some_run(&runs, "co.decoder/decoder.toml").is_some()
+    });
     std::thread::sleep(Duration::from_millis(700));
     lab.kill_agent(DECODE);
     std::thread::sleep(Duration::from_secs(2));
@@ -499,15 +473,6 @@ fn a_link_down_for_two_seconds_is_noticed_within_a_second_and_the_block_goes_on_
     );
     assert_eq!(radial_trials(&out), 16, "the block completed");
     paused_once_for_decode_pc(&closed_recording(&out.join("co.mcap")));
-}
-
-/// The one file `rel` under some run folder of `runs` (`runs/<run>/rel`).
-fn glob_one(runs: &Path, rel: &str) -> Option<PathBuf> {
-    std::fs::read_dir(runs)
-        .ok()?
-        .flatten()
-        .map(|e| e.path().join(rel))
-        .find(|p| p.is_file())
 }
 
 /// Seconds since midnight (UTC) of `t`.

@@ -139,3 +139,43 @@ pub fn run_in_process(
     assert!(report.gave_up.is_none(), "{report:?}");
     report
 }
+
+/// Waits until `done` holds, checking every 50 ms; fails saying `what` never happened after `timeout`.
+pub fn wait_until(what: &str, timeout: std::time::Duration, mut done: impl FnMut() -> bool) {
+    let started = std::time::Instant::now();
+    while !done() {
+        assert!(started.elapsed() < timeout, "{what} within {timeout:?}");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+/// The one file `rel` under some run folder of an agent's `runs` (`runs/<run>/rel`).
+pub fn in_some_run(runs: &Path, rel: &str) -> Option<PathBuf> {
+    std::fs::read_dir(runs)
+        .ok()?
+        .flatten()
+        .map(|e| e.path().join(rel))
+        .find(|p| p.is_file())
+}
+
+/// `aibmi bench latency --lab LAB --seconds S --out OUT` run by `cmd` (an `aibmi` command, perhaps in a
+/// namespace); its stdout, printed, once it succeeded.
+pub fn bench_latency(mut cmd: Command, lab: &Path, seconds: u32, out: &Path) -> String {
+    let o = cmd
+        .args([
+            "bench",
+            "latency",
+            "--seconds",
+            &seconds.to_string(),
+            "--lab",
+        ])
+        .arg(lab)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    println!("{stdout}");
+    stdout
+}
