@@ -29,6 +29,16 @@ pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), FileError> {
     std::fs::write(path, bytes).map_err(|e| FileError::new(path, &e))
 }
 
+/// Replaces the file at `path` with `bytes` whole or not at all: they are written beside it and renamed
+/// over it, so a process killed mid-write leaves the previous file (not half of each).
+pub fn replace(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), FileError> {
+    let mut beside = path.as_os_str().to_owned();
+    beside.push(".part");
+    let beside = std::path::PathBuf::from(beside);
+    write(&beside, bytes)?;
+    std::fs::rename(&beside, path).map_err(|e| FileError::new(path, &e))
+}
+
 /// A file that could not be read or written: which, and why in words.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{path}: {reason}")]
@@ -52,6 +62,22 @@ impl FileError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_replaced_file_holds_the_new_bytes_and_nothing_is_left_beside_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state.json");
+        replace(&path, "old").unwrap();
+        replace(&path, "new").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["state.json"]);
+        let e = replace(&dir.path().join("no/such/dir/x"), "x").unwrap_err();
+        assert!(e.to_string().contains("no such file"), "{e}");
+    }
 
     #[test]
     fn a_missing_file_is_named_and_said_in_words() {

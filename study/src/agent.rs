@@ -351,6 +351,7 @@ async fn run_share(
     stop: impl std::future::Future<Output = String>,
 ) -> Result<(Vec<PathBuf>, Option<String>)> {
     let mut manifest = Manifest::parse(manifest)?;
+    crate::resume::keep_arm_state(&mut manifest);
     manifest.place_outputs(dir);
     manifest.place_inputs(dir);
     if life > 0 {

@@ -526,7 +526,7 @@ impl Coordinator {
         while screens.try_recv().is_ok() {}
         let resume = Resume {
             host: host.to_owned(),
-            ahead_samples: resume::ahead_samples(&manifest),
+            ahead_samples: resume::ahead_samples(&manifest, &names),
         };
         let bytes = aibmi_proto::encode(&Header::new(Kind::Resume, 0), &resume)
             .map_err(|e| e.to_string())?;

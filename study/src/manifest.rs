@@ -211,6 +211,7 @@ impl Manifest {
                 ActorConfig::Recorder(r) => place(&mut r.path),
                 ActorConfig::Referee(r) => r.trials_path.iter_mut().for_each(place),
                 ActorConfig::Clda(c) => c.save_dir.iter_mut().for_each(place),
+                ActorConfig::Arm(a) => a.state_path.iter_mut().for_each(place),
                 ActorConfig::Viz(v) => {
                     if let aibmi_viz::RerunTarget::Save { path } = &mut v.target {
                         place(path);

@@ -1,7 +1,7 @@
 //! What survives a lab host's restart mid-block: which shares of a block can start again on a host that
 //! came back, what they start from (the decoder and the CLDA statistics the trainer saved at its last
-//! sync), and how far the simulated participant runs ahead so the restarted actors get their first
-//! window. Plain logic on a manifest; the coordinator and the agent act on it.
+//! sync, the arm's state file), and how far the simulated participant runs ahead so the restarted
+//! actors get their first window. Plain logic on a manifest; the coordinator and the agent act on it.
 
 use std::path::PathBuf;
 
@@ -11,15 +11,15 @@ use crate::manifest::{ActorConfig, Manifest};
 const MARGIN_TICKS: u64 = 4;
 
 /// Why the share of `names` cannot restart mid-block (the state that does not survive its process), or
-/// `None` when it can: DSP, decoder, CLDA trainer, copilot, vision and a live view restart from what is
-/// on disk and what the others still hold.
+/// `None` when it can: DSP, decoder, CLDA trainer, copilot, vision, the arm (from the state file its
+/// agent gives it, [`keep_arm_state`]) and a live view restart from what is on disk and what the others
+/// still hold.
 pub fn not_resumable(manifest: &Manifest, names: &[String]) -> Option<String> {
     names.iter().find_map(|name| {
         let what = match manifest.actors.get(name)? {
             ActorConfig::Amplifier(_) => "the amplifier's place in its stream",
             ActorConfig::Referee(_) => "the referee's block",
             ActorConfig::Recorder(_) => "the open recording",
-            ActorConfig::Arm(_) => "the arm driver's state",
             ActorConfig::Viz(v) if matches!(v.target, aibmi_viz::RerunTarget::Save { .. }) => {
                 "the view's open file"
             }
@@ -29,20 +29,46 @@ pub fn not_resumable(manifest: &Manifest, names: &[String]) -> Option<String> {
     })
 }
 
-/// Raw samples the amplifier may run ahead of the last screen when a share resumes: one DSP window
-/// (a restarted DSP's first window needs that much stream) and a few ticks.
-pub fn ahead_samples(manifest: &Manifest) -> u64 {
+/// Raw samples the amplifier may run ahead of the last screen when the share of `names` resumes: one
+/// DSP window and a few ticks for a restarted DSP (its first window needs that much stream), a few
+/// ticks for a restarted decoder, trainer or copilot (the windows they lost), and none for a share
+/// that takes no stream (an arm and its camera: the referee sends the tick's command again).
+pub fn ahead_samples(manifest: &Manifest, names: &[String]) -> u64 {
     let clock = manifest.file.clock;
-    let window_ms = manifest
-        .actors
-        .values()
-        .find_map(|c| match c {
-            ActorConfig::Dsp(d) => Some(d.window_ms),
-            _ => None,
-        })
-        .unwrap_or(0.0);
-    let window = (window_ms * clock.raw_rate_hz / 1000.0).ceil() as u64;
-    window + MARGIN_TICKS * clock.tick_samples
+    let share = || names.iter().filter_map(|n| manifest.actors.get(n));
+    let window_ms = share().find_map(|c| match c {
+        ActorConfig::Dsp(d) => Some(d.window_ms),
+        _ => None,
+    });
+    let streamed = share().any(|c| {
+        matches!(
+            c,
+            ActorConfig::Dsp(_)
+                | ActorConfig::Decoder(_)
+                | ActorConfig::Clda(_)
+                | ActorConfig::Copilot(_)
+        )
+    });
+    let window = (window_ms.unwrap_or(0.0) * clock.raw_rate_hz / 1000.0).ceil() as u64;
+    if streamed {
+        window + MARGIN_TICKS * clock.tick_samples
+    } else {
+        0
+    }
+}
+
+/// Gives every arm of `manifest` without one a state file, `SESSION.NAME.arm-state.json` (an output:
+/// placed in the agent's run folder), so that a share started again mid-block goes on where its arm
+/// stood.
+pub fn keep_arm_state(manifest: &mut Manifest) {
+    let session = manifest.file.session.clone();
+    for (name, config) in manifest.actors.iter_mut() {
+        if let ActorConfig::Arm(a) = config
+            && a.state_path.is_none()
+        {
+            a.state_path = Some(PathBuf::from(format!("{session}.{name}.arm-state.json")));
+        }
+    }
 }
 
 /// For a share restarted mid-block: every CLDA trainer whose adapted decoder was saved (at its last
@@ -127,9 +153,40 @@ host = "a"
     }
 
     #[test]
-    fn the_run_ahead_is_one_window_and_four_ticks() {
+    fn the_run_ahead_is_one_window_and_four_ticks_for_a_dsp_and_none_without_a_stream() {
+        let m = manifest("adapted");
+        let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect::<Vec<_>>();
         // 1000 ms window at 1000 Hz, 50-sample ticks
-        assert_eq!(ahead_samples(&manifest("adapted")), 1000 + 4 * 50);
+        assert_eq!(
+            ahead_samples(&m, &names(&["dsp", "decoder"])),
+            1000 + 4 * 50
+        );
+        assert_eq!(ahead_samples(&m, &names(&["decoder"])), 4 * 50);
+        assert_eq!(ahead_samples(&m, &names(&["referee"])), 0);
+    }
+
+    #[test]
+    fn every_arm_gets_a_state_file_of_its_session_and_name_and_keeps_its_own() {
+        let mut m = Manifest::parse(
+            r#"
+session = "b10"
+[actors.arm]
+kind = "arm"
+[actors.left]
+kind = "arm"
+[actors.left.config]
+state_path = "/var/lab/left.json"
+"#,
+        )
+        .unwrap();
+        keep_arm_state(&mut m);
+        let path = |n: &str| match &m.actors[n] {
+            ActorConfig::Arm(a) => a.state_path.clone().unwrap(),
+            _ => unreachable!(),
+        };
+        assert_eq!(path("arm"), PathBuf::from("b10.arm.arm-state.json"));
+        assert_eq!(path("left"), PathBuf::from("/var/lab/left.json"));
+        assert_eq!(not_resumable(&m, &["arm".into(), "left".into()]), None);
     }
 
     #[test]

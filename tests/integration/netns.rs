@@ -342,21 +342,9 @@ fn the_robot_host_killed_for_good_stops_a_robot_session_cleanly_after_the_timeou
         return;
     };
     let out = dir.path().join("out");
-    let mut session = lab.aibmi_on(DISPLAY);
-    session
-        .args(["session", "--lab"])
-        .arg(&lab.lab)
-        .args(["--task", "robot-sequence", "--robot-sets", "3", "--decoder"])
-        .arg(repo().join("tests/fixtures/decoder"))
-        .arg("--out")
-        .arg(&out);
-    let run = spawn_quiet(session);
+    let run = spawn_quiet(robot_session(&lab, &out));
     // once display-pc records the robot block, robot-pc (arm and vision) dies and stays away
-    let block = "day1/d1-b10-robot_sequence.mcap";
-    let runs = dir.path().join("hosts/display-pc/runs");
-    wait_until("a robot block started", Duration::from_secs(60), || {
-        in_some_run(&runs, block).is_some()
-    });
+    robot_block_started(dir.path());
     std::thread::sleep(Duration::from_secs(1));
     stops_for_a_lost_host(
         run,
@@ -364,15 +352,14 @@ fn the_robot_host_killed_for_good_stops_a_robot_session_cleanly_after_the_timeou
         "host robot-pc (endpoints [\"tcp/10.77.0.3:7447\"]) was lost",
     );
     // the metrics of the finished blocks (none before this robot block) and why the session stopped
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let m = metrics(&out);
     assert!(
         m["stopped"].as_str().unwrap().contains("host robot-pc"),
         "{m}"
     );
     assert_eq!(m["robot_blocks"], serde_json::json!([]), "{m}");
     // display-pc's recording, closed and readable, with the arm's ticks up to the loss
-    let ins = closed_recording(&out.join(block));
+    let ins = closed_recording(&out.join(ROBOT_BLOCK));
     let arm = ins["topics"]
         .as_array()
         .unwrap()
@@ -380,6 +367,150 @@ fn the_robot_host_killed_for_good_stops_a_robot_session_cleanly_after_the_timeou
         .find(|t| t["key"].as_str().unwrap().ends_with("/arm/status"))
         .unwrap_or_else(|| panic!("no arm status recorded: {ins}"));
     assert!(arm["messages"].as_u64().unwrap() > 10, "{arm}");
+}
+
+/// The robot block of [`robot_session`], as display-pc records it.
+const ROBOT_BLOCK: &str = "day1/d1-b10-robot_sequence.mcap";
+
+/// A study day of one robot-sequence block of 3 sets on `lab`, with the shipped test decoder, into
+/// `out`.
+fn robot_session(lab: &NetLab, out: &Path) -> Command {
+    let mut session = lab.aibmi_on(DISPLAY);
+    session
+        .args(["session", "--lab"])
+        .arg(&lab.lab)
+        .args(["--task", "robot-sequence", "--robot-sets", "3", "--decoder"])
+        .arg(repo().join("tests/fixtures/decoder"))
+        .arg("--out")
+        .arg(out);
+    session
+}
+
+/// Waits until display-pc records the robot block.
+fn robot_block_started(dir: &Path) {
+    let runs = dir.join("hosts/display-pc/runs");
+    wait_until("a robot block started", Duration::from_secs(60), || {
+        in_some_run(&runs, ROBOT_BLOCK).is_some()
+    });
+}
+
+fn metrics(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap()
+}
+
+/// A robot session that lost robot-pc once and went on: it ran through, the robot block's metrics
+/// are there, and its recording is whole: robot-pc's share resumed once, no tick missing on any topic,
+/// the raw stream contiguous, and the arm stopped where it stood while the loop waited (its status after
+/// the longest pause is one tick's step at most from the one before). Returns the recording's
+/// inspection.
+fn robot_block_went_on(result: std::process::Output, out: &Path) -> serde_json::Value {
+    let err = String::from_utf8_lossy(&result.stderr);
+    assert!(result.status.success(), "{err}");
+    assert!(err.contains("host back: its share started again"), "{err}");
+    let m = metrics(out);
+    assert!(m["stopped"].is_null(), "{m}");
+    assert_eq!(m["robot_blocks"].as_array().unwrap().len(), 1, "{m}");
+    let path = out.join(ROBOT_BLOCK);
+    let ins = closed_recording(&path);
+    assert_eq!(ins["resumed"], serde_json::json!(["robot-pc"]), "{ins}");
+    assert_eq!(
+        ins["raw"]["discontinuities"],
+        serde_json::json!([]),
+        "{ins}"
+    );
+    for t in ins["topics"].as_array().unwrap() {
+        assert_eq!(t["holes"], serde_json::json!([]), "ticks missing: {t}");
+    }
+    let mut statuses: Vec<(u64, [f64; 3])> = Vec::new();
+    aibmi_recorder::reader::read_recording(&path, |m| {
+        if let aibmi_proto::AnyMessage::ArmStatus(s) = &m.message.body {
+            statuses.push((m.log_time_ns, s.position));
+        }
+    })
+    .unwrap();
+    // where the loop waited longest: the arm's status after it is at most one step of a 50 ms tick at
+    // the 5 cm/s limit (horizontal, or a grasp motion's vertical 5 cm/s) from the one before
+    let gap = |i: usize| statuses[i + 1].0 - statuses[i].0;
+    let at = (0..statuses.len() - 1).max_by_key(|&i| gap(i)).unwrap();
+    let longest = gap(at);
+    let moved = (0..3)
+        .map(|j| (statuses[at + 1].1[j] - statuses[at].1[j]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved <= 0.05 * 0.05 + 1e-9,
+        "the arm moved {moved} m across the pause"
+    );
+    println!(
+        "the arm's statuses paused {:.2} s at status {at} of {}, and went on from where it stood",
+        longest as f64 / 1e9,
+        statuses.len()
+    );
+    ins
+}
+
+#[test]
+fn a_robot_host_killed_and_restarted_after_two_seconds_goes_on_where_its_arm_stood() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(mut lab) = NetLab::start(dir.path(), "ns-robot-kill", 60.0) else {
+        return;
+    };
+    let out = dir.path().join("out");
+    let run = spawn_quiet(robot_session(&lab, &out));
+    robot_block_started(dir.path());
+    std::thread::sleep(Duration::from_millis(1500));
+    lab.kill_agent(ROBOT);
+    std::thread::sleep(Duration::from_secs(2));
+    lab.start_agent(ROBOT);
+    let ins = robot_block_went_on(run.wait_with_output().unwrap(), &out);
+    let log = lab.log(ROBOT);
+    assert!(log.contains("the arm goes on where it stood"), "{log}");
+    assert!(ins["silences"].as_array().unwrap().len() == 1, "{ins}");
+}
+
+#[test]
+fn a_robot_host_cut_off_for_two_seconds_waits_where_it_stood_and_the_report_names_the_cut() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(lab) = NetLab::start(dir.path(), "ns-robot-cut", 60.0) else {
+        return;
+    };
+    let out = dir.path().join("out");
+    let run = spawn_quiet(robot_session(&lab, &out));
+    robot_block_started(dir.path());
+    std::thread::sleep(Duration::from_millis(1500));
+    let cut_at = unix_s(std::time::SystemTime::now());
+    lab.link(ROBOT, false);
+    std::thread::sleep(Duration::from_secs(2));
+    let up_at = unix_s(std::time::SystemTime::now());
+    lab.link(ROBOT, true);
+    let ins = robot_block_went_on(run.wait_with_output().unwrap(), &out);
+    // one silence, from the cut to after the link was back, and robot-pc's topics in it
+    let silences = ins["silences"].as_array().unwrap();
+    assert_eq!(silences.len(), 1, "{ins}");
+    let first = ins["first_unix_s"].as_f64().unwrap();
+    let [from, to] = ["from_s", "to_s"].map(|k| first + silences[0][k].as_f64().unwrap());
+    println!(
+        "cut {:.3}..{:.3} s, recorded silence {:.3}..{:.3} s (from the cut)",
+        0.0,
+        up_at - cut_at,
+        from - cut_at,
+        to - cut_at
+    );
+    assert!(
+        from <= cut_at + 0.2 && from >= cut_at - 1.0,
+        "{from} vs cut {cut_at}"
+    );
+    assert!(to >= up_at, "{to} vs link up {up_at}");
+    let keys = silences[0]["keys"].to_string();
+    for topic in ["/arm/status", "/vision/detections", "/sim/world"] {
+        assert!(keys.contains(topic), "{topic} not in {keys}");
+    }
+}
+
+/// Seconds since 1970 of `t`.
+fn unix_s(t: std::time::SystemTime) -> f64 {
+    t.duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
 }
 
 #[test]
@@ -477,11 +608,7 @@ fn a_link_down_for_two_seconds_is_noticed_within_a_second_and_the_block_goes_on_
 
 /// Seconds since midnight (UTC) of `t`.
 fn seconds_of_day(t: std::time::SystemTime) -> f64 {
-    let since = t
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_secs_f64();
-    since % 86_400.0
+    unix_s(t) % 86_400.0
 }
 
 /// Seconds since midnight (UTC) of a log line's timestamp (`2026-12-21T09:23:03.123456Z ...`, colours

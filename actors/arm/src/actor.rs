@@ -3,18 +3,20 @@
 //! clock is the command's sample index, so the deadman and every motion run on the amplifier's time.
 //! A real arm keeps a wall-clock deadman of its own inside its backend.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use aibmi_proto::keys::{ARM_STATUS, SIM_WORLD};
 use aibmi_proto::{AnyMessage, ArmAction, ArmCommand, ArmStatus, Clock, SimWorld, WorldObject};
 use aibmi_runtime::{
-    BuildError, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    BuildError, Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
 };
 
 use crate::config::{ArmConfig, BackendKind};
 use crate::driver::{ArmBackend, ArmDriver, ArmError, Gripper};
 use crate::envelope::Limit;
 use crate::layout::Layout;
+use crate::saved::{Answer, SavedArm};
 use crate::sim::SimPanda;
 
 /// Class and colour indices (aibmi_proto's `CLASSES`, `COLOURS`) of the layout's cubes and crosses.
@@ -33,6 +35,10 @@ pub struct ArmNode {
     crosses: Vec<[f64; 2]>,
     rate: f64,
     tick_s: f64,
+    /// The last command answered: one sent again gets the same answer.
+    answer: Option<Answer>,
+    /// Where the state is kept after every command (a lab share's arm).
+    state_path: Option<PathBuf>,
 }
 
 impl ArmNode {
@@ -56,14 +62,43 @@ impl ArmNode {
             crosses: layout.crosses,
             rate: clock.raw_rate_hz,
             tick_s: clock.tick_s(),
+            answer: None,
+            state_path: config.state_path.clone(),
         })
     }
 
-    /// Factory for the runtime. A restarted simulated arm starts over at home on the paired layout
-    /// (the referee's next reset puts its table back); a real one reconnects where it stands.
+    /// The node going on from `saved`: the simulated arm and its table where they were, and the last
+    /// answer (a real arm is where it stands).
+    pub fn resumed(mut self, saved: &SavedArm) -> ArmNode {
+        if let (Arm::Sim(d), Some(sim)) = (&mut self.arm, &saved.sim) {
+            *d = sim.clone();
+        }
+        self.crosses = saved.crosses.clone();
+        self.answer = saved.answer.clone();
+        self
+    }
+
+    /// Factory for the runtime. A restarted arm goes on from its previous life's state (a supervisor's
+    /// restart), or from its state file in the first life of a lab share that started again; otherwise
+    /// a simulated arm starts at home on the paired layout, and a real one connects where it stands.
     pub fn factory(config: ArmConfig) -> NodeFactory {
-        Arc::new(move |ctx: &NodeContext, _| {
-            Ok(Box::new(ArmNode::new(&ctx.name, &config, &ctx.clock)?) as Box<dyn Node>)
+        Arc::new(move |ctx: &NodeContext, checkpoint| {
+            let node = ArmNode::new(&ctx.name, &config, &ctx.clock)?;
+            let saved = match (checkpoint, &config.state_path) {
+                (Some(cp), _) => cp.downcast::<SavedArm>().ok(),
+                (None, Some(path)) if ctx.resumed_share => Some(Arc::new(
+                    SavedArm::load(path).map_err(|e| BuildError(format!("{}: {e}", ctx.name)))?,
+                )),
+                _ => None,
+            };
+            Ok(Box::new(match saved {
+                Some(saved) => {
+                    let at = saved.answer.as_ref().map(|a| a.end_sample);
+                    tracing::warn!(actor = %ctx.name, at, "the arm goes on where it stood");
+                    node.resumed(&saved)
+                }
+                None => node,
+            }) as Box<dyn Node>)
         })
     }
 
@@ -72,6 +107,17 @@ impl ArmNode {
             return None;
         };
         Some(world(d.backend(), &self.crosses, end_sample))
+    }
+
+    fn saved(&self) -> SavedArm {
+        SavedArm {
+            sim: match &self.arm {
+                Arm::Sim(d) => Some(d.clone()),
+                Arm::Real(_) => None,
+            },
+            crosses: self.crosses.clone(),
+            answer: self.answer.clone(),
+        }
     }
 }
 
@@ -174,6 +220,25 @@ impl Node for ArmNode {
             AnyMessage::EndOfStream(_) => return Ok(Flow::Done),
             other => return Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
         };
+        if let Some(answer) = self
+            .answer
+            .as_ref()
+            .filter(|a| c.end_sample <= a.end_sample)
+        {
+            // a command sent again when the loop resumed: the arm moved for it already
+            if answer.end_sample == c.end_sample {
+                tracing::info!(actor = %self.name, sample = c.end_sample, "a command sent again gets its first answer");
+                if let Some(w) = &answer.world {
+                    out.publish(&SIM_WORLD, c.end_sample, w);
+                }
+                out.publish(&ARM_STATUS, c.end_sample, &answer.status);
+                return Ok(Flow::Wait);
+            }
+            return Err(NodeError::Rejected(format!(
+                "a command for sample {} after the one for {}",
+                c.end_sample, answer.end_sample
+            )));
+        }
         if let ArmAction::Reset { crosses, .. } = &c.action {
             self.crosses = crosses.iter().map(|&c| c.into()).collect();
         }
@@ -186,11 +251,27 @@ impl Node for ArmNode {
         if let Some(r) = &status.refused {
             tracing::warn!(actor = %self.name, sample = c.end_sample, "arm command refused: {r}");
         }
-        if let Some(w) = self.world(c.end_sample) {
-            out.publish(&SIM_WORLD, c.end_sample, &w);
+        self.answer = Some(Answer {
+            end_sample: c.end_sample,
+            world: self.world(c.end_sample),
+            status,
+        });
+        // kept before it is told: an answer lost with this process is given again from the file
+        if let Some(path) = &self.state_path {
+            self.saved().save(path).map_err(|e| {
+                NodeError::Fatal(format!("{}: keeping the arm's state: {e}", self.name))
+            })?;
         }
-        out.publish(&ARM_STATUS, c.end_sample, &status);
+        let answer = self.answer.as_ref().expect("just answered");
+        if let Some(w) = &answer.world {
+            out.publish(&SIM_WORLD, c.end_sample, w);
+        }
+        out.publish(&ARM_STATUS, c.end_sample, &answer.status);
         Ok(Flow::Wait)
+    }
+
+    fn checkpoint(&self) -> Option<Checkpoint> {
+        Some(Arc::new(self.saved()))
     }
 }
 
@@ -218,5 +299,106 @@ impl ArmBackend for Box<dyn ArmBackend + Send> {
         blocks: &[crate::Vec2],
     ) -> Result<bool, crate::driver::ArmError> {
         (**self).reset(home, blocks)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aibmi_proto::Table;
+    use aibmi_proto::keys::ARM_COMMAND;
+    use aibmi_runtime::deliver;
+
+    fn command(end_sample: u64, vx: f64) -> ArmCommand {
+        ArmCommand {
+            end_sample,
+            velocity: Table([vx, 0.0]),
+            action: ArmAction::None,
+            eligible: Vec::new(),
+        }
+    }
+
+    /// The arm's status in what `node` published for `c`.
+    fn status(node: &mut ArmNode, c: &ArmCommand) -> ArmStatus {
+        let (_, out) = deliver(node, &ARM_COMMAND, c.end_sample, c).unwrap();
+        let published = out.decoded().unwrap();
+        assert_eq!(
+            published.iter().map(|(t, _)| *t).collect::<Vec<_>>(),
+            ["sim/world", "arm/status"]
+        );
+        match &published[1].1.body {
+            AnyMessage::ArmStatus(s) => s.clone(),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    fn node(config: &ArmConfig) -> ArmNode {
+        ArmNode::new("arm", config, &Clock::default()).unwrap()
+    }
+
+    #[test]
+    fn a_command_sent_again_gets_its_first_answer_and_the_arm_does_not_move_twice() {
+        let mut arm = node(&ArmConfig::default());
+        let first = status(&mut arm, &command(50, 0.04));
+        let moved = first.position[0] - ArmConfig::default().sim.home[0];
+        assert!(
+            (moved - 0.04 * 0.05).abs() < 1e-9,
+            "one tick at 4 cm/s: {moved}"
+        );
+        assert_eq!(status(&mut arm, &command(50, 0.04)), first, "sent again");
+        let second = status(&mut arm, &command(100, 0.04));
+        assert!((second.position[0] - first.position[0] - 0.002).abs() < 1e-9);
+        let old = deliver(&mut arm, &ARM_COMMAND, 50, &command(50, 0.04));
+        assert!(
+            matches!(old, Err(NodeError::Rejected(ref why)) if why.contains("after the one for 100")),
+            "{old:?}"
+        );
+    }
+
+    #[test]
+    fn a_resumed_share_s_arm_goes_on_from_its_state_file_where_it_stood() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = ArmConfig {
+            state_path: Some(dir.path().join("arm.json")),
+            ..ArmConfig::default()
+        };
+        let mut arm = node(&config);
+        let mut last = None;
+        for k in 1..=10 {
+            last = Some(status(&mut arm, &command(k * 50, 0.05)));
+        }
+        let last = last.unwrap();
+        drop(arm);
+        let ctx = |resumed_share| NodeContext {
+            name: "arm".into(),
+            session: "s".into(),
+            clock: Clock::default(),
+            epoch: 1,
+            last_sample: None,
+            resumed_share,
+        };
+        let factory = ArmNode::factory(config);
+        // its process died after answering 500: the next life answers 500 as before, then moves on from there
+        let mut back = factory(&ctx(true), None).unwrap();
+        let (_, out) = deliver(back.as_mut(), &ARM_COMMAND, 500, &command(500, 0.05)).unwrap();
+        let AnyMessage::ArmStatus(again) = &out.decoded().unwrap()[1].1.body else {
+            panic!()
+        };
+        assert_eq!(again, &last);
+        let (_, out) = deliver(back.as_mut(), &ARM_COMMAND, 550, &command(550, 0.05)).unwrap();
+        let AnyMessage::ArmStatus(next) = &out.decoded().unwrap()[1].1.body else {
+            panic!()
+        };
+        assert!(
+            (next.position[0] - last.position[0] - 0.0025).abs() < 1e-9,
+            "{next:?}"
+        );
+        // a share that starts the block does not read an old file: it starts at home
+        let mut fresh = factory(&ctx(false), None).unwrap();
+        let (_, out) = deliver(fresh.as_mut(), &ARM_COMMAND, 50, &command(50, 0.0)).unwrap();
+        let AnyMessage::ArmStatus(home) = &out.decoded().unwrap()[1].1.body else {
+            panic!()
+        };
+        assert_eq!(home.position[..2], ArmConfig::default().sim.home[..2]);
     }
 }

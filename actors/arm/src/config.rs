@@ -35,6 +35,11 @@ pub struct ArmConfig {
     pub tick_s: Option<f64>,
     /// The real arm's connection (read when `backend = "franka"`).
     pub franka: Option<toml::Table>,
+    /// Where the arm keeps its state after every command ([`crate::saved`]), so that a driver started
+    /// again on a lab host that came back goes on where the arm stood. A lab's agent sets it for every
+    /// arm it runs; without it, a share with a simulated arm cannot start again mid-block.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub state_path: Option<std::path::PathBuf>,
 }
 
 impl Default for ArmConfig {
@@ -46,6 +51,7 @@ impl Default for ArmConfig {
             sample_rate_hz: None,
             tick_s: None,
             franka: None,
+            state_path: None,
         }
     }
 }

@@ -3,11 +3,13 @@
 //! simulated Panda in [`crate::sim`], or a real arm). Picks and places first fly to their spot through
 //! the same envelope, then run the backend's grasp motion.
 
+use serde::{Deserialize, Serialize};
+
 use crate::Vec2;
 use crate::envelope::{Envelope, EnvelopeConfig, Limit, Limited};
 
 /// The gripper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Gripper {
     /// Open.
     Open,
@@ -65,7 +67,7 @@ pub trait ArmBackend {
 }
 
 /// What follows a flight.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Then {
     Pick,
     Place,
@@ -73,14 +75,15 @@ enum Then {
 }
 
 /// A pick or a place the driver is carrying out.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Task {
     Fly { to: Vec2, then: Then },
     Grasping,
 }
 
-/// The driver.
-#[derive(Debug)]
+/// The driver. A simulated arm's driver is saved whole ([`crate::saved`]): the simulation is the
+/// table's truth.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ArmDriver<B: ArmBackend> {
     envelope: Envelope,
     backend: B,

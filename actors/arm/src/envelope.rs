@@ -59,7 +59,7 @@ pub struct Limited {
 }
 
 /// The envelope: the limits and the last valid command.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Envelope {
     cfg: EnvelopeConfig,
     last: Option<(f64, Vec2)>,

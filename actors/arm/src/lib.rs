@@ -14,6 +14,7 @@ pub mod envelope;
 pub mod franka;
 pub mod kind;
 mod real;
+pub mod saved;
 pub mod sim;
 pub mod zlaw;
 

@@ -38,14 +38,14 @@ impl Default for SimConfig {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Phase {
     Down,
     Gripper { left_s: f64, close: bool },
     Up,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Motion {
     pick: bool,
     phase: Phase,
@@ -53,7 +53,7 @@ struct Motion {
 }
 
 /// The simulated arm and its blocks.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SimPanda {
     cfg: SimConfig,
     position: [f64; 3],

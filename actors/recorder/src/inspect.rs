@@ -18,6 +18,23 @@ pub struct TopicSummary {
     pub messages: u64,
     /// Smallest and largest sample index in the headers.
     pub sample_range: [u64; 2],
+    /// For a topic with one message every tick: the ticks missing, as `[previous, next]` sample
+    /// indices around each hole.
+    pub holes: Vec<[u64; 2]>,
+}
+
+/// A stretch of receive time in which topics that carry a message every tick (or every chunk) went
+/// silent, all at once or overlapping: the loop paused (a lab host lost mid-block, for one).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Silence {
+    /// Seconds from the recording's first message to the last message before the silence.
+    pub from_s: f64,
+    /// Seconds from the recording's first message to the first message after it.
+    pub to_s: f64,
+    /// The largest sample index heard before it.
+    pub at_sample: u64,
+    /// The keys that fell silent.
+    pub keys: Vec<String>,
 }
 
 /// The raw EEG stream in a recording.
@@ -70,6 +87,10 @@ pub struct Inspection {
     pub messages: u64,
     /// Receive-time span, seconds.
     pub wall_span_s: f64,
+    /// Receive time of the first message, seconds since 1970 (UTC).
+    pub first_unix_s: f64,
+    /// Where the topics that carry a message every tick went silent for [`SILENCE_S`] or more.
+    pub silences: Vec<Silence>,
     /// The raw stream.
     pub raw: RawSummary,
     /// The windows.
@@ -90,6 +111,25 @@ pub struct Inspection {
     pub damaged_tail: Option<String>,
 }
 
+/// Receive time without a message on a topic that carries one every tick (or chunk) that counts as a
+/// silence: far beyond a tick (50 ms) or a lock-step hiccup, well within a lost host's lease and return.
+pub const SILENCE_S: f64 = 1.0;
+
+/// True for the kinds that carry one message every tick (or every raw chunk or window).
+fn every_tick(m: &AnyMessage) -> bool {
+    matches!(
+        m,
+        AnyMessage::RawChunk(_)
+            | AnyMessage::EegWindow(_)
+            | AnyMessage::DecoderOutput(_)
+            | AnyMessage::TaskState(_)
+            | AnyMessage::ArmCommand(_)
+            | AnyMessage::ArmStatus(_)
+            | AnyMessage::SimWorld(_)
+            | AnyMessage::Detections(_)
+    )
+}
+
 /// Reads the whole recording and summarises it.
 pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
     let mut ins = Inspection::default();
@@ -98,6 +138,8 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
     let mut raw_next: Option<u64> = None;
     let mut window_ends: Vec<u64> = Vec::new();
     let mut ticks: Vec<u64> = Vec::new();
+    // per key with a message every tick: (receive time, sample index)
+    let mut regular: BTreeMap<String, Vec<(u64, u64)>> = BTreeMap::new();
     let mut rejections: BTreeMap<String, Vec<(String, String, u64)>> = BTreeMap::new();
     ins.files = recording_parts(path)
         .iter()
@@ -113,7 +155,14 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
             kind: format!("{:?}", m.message.header.kind),
             messages: 0,
             sample_range: [s, s],
+            holes: Vec::new(),
         });
+        if every_tick(&m.message.body) {
+            regular
+                .entry(m.key.clone())
+                .or_default()
+                .push((m.log_time_ns, s));
+        }
         t.messages += 1;
         t.sample_range = [t.sample_range[0].min(s), t.sample_range[1].max(s)];
         match &m.message.body {
@@ -161,7 +210,61 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
         .collect();
     ins.windows = summarise_windows(&window_ends, &ins.gaps);
     ins.ticks = summarise_ticks(&ticks);
+    for t in &mut ins.topics {
+        let Some(heard) = regular.get(&t.key) else {
+            continue;
+        };
+        // raw chunks and windows have their own checks (discontinuities, marked gaps)
+        if matches!(t.kind.as_str(), "RawChunk" | "EegWindow") {
+            continue;
+        }
+        let mut samples: Vec<u64> = heard.iter().map(|(_, s)| *s).collect();
+        samples.sort_unstable();
+        samples.dedup();
+        t.holes = summarise_ticks(&samples).gaps;
+    }
+    if ins.messages > 0 {
+        ins.first_unix_s = first_log as f64 / 1e9;
+        ins.silences = silences(&regular, first_log);
+    }
     Ok(ins)
+}
+
+/// The silences of [`SILENCE_S`] or more on each key of `heard` (receive times and sample indices),
+/// overlapping ones merged into one, in time order; times from `first_ns`.
+fn silences(heard: &BTreeMap<String, Vec<(u64, u64)>>, first_ns: u64) -> Vec<Silence> {
+    let at_s = |ns: u64| ns.saturating_sub(first_ns) as f64 / 1e9;
+    let mut each: Vec<Silence> = Vec::new();
+    for (key, times) in heard {
+        let mut times = times.clone();
+        times.sort_unstable();
+        for p in times.windows(2) {
+            if at_s(p[1].0) - at_s(p[0].0) >= SILENCE_S {
+                each.push(Silence {
+                    from_s: at_s(p[0].0),
+                    to_s: at_s(p[1].0),
+                    at_sample: p[0].1,
+                    keys: vec![key.clone()],
+                });
+            }
+        }
+    }
+    each.sort_by(|a, b| a.from_s.total_cmp(&b.from_s));
+    let mut merged: Vec<Silence> = Vec::new();
+    for s in each {
+        match merged.last_mut() {
+            Some(m) if s.from_s <= m.to_s => {
+                m.from_s = m.from_s.min(s.from_s);
+                m.to_s = m.to_s.max(s.to_s);
+                m.at_sample = m.at_sample.max(s.at_sample);
+                m.keys.extend(s.keys);
+                m.keys.sort();
+                m.keys.dedup();
+            }
+            _ => merged.push(s),
+        }
+    }
+    merged
 }
 
 /// The most common step between consecutive increasing values (0 when there is none).
@@ -286,6 +389,28 @@ impl std::fmt::Display for Inspection {
                     .collect::<String>()
             )?;
         }
+        for t in self.topics.iter().filter(|t| !t.holes.is_empty()) {
+            writeln!(
+                f,
+                "{}: {} ticks missing{}",
+                t.key,
+                t.holes.len(),
+                t.holes
+                    .iter()
+                    .map(|[a, b]| format!(" {a}..{b}"))
+                    .collect::<String>()
+            )?;
+        }
+        for s in &self.silences {
+            writeln!(
+                f,
+                "silent for {:.1} s from {:.1} s (after sample {}): {}",
+                s.to_s - s.from_s,
+                s.from_s,
+                s.at_sample,
+                s.keys.join(", ")
+            )?;
+        }
         for host in &self.resumed {
             writeln!(
                 f,
@@ -315,6 +440,25 @@ impl std::fmt::Display for Inspection {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn topics_silent_together_are_one_silence_and_a_steady_topic_none() {
+        let s = 1_000_000_000u64;
+        let ticks = |from: u64, to: u64| (from..to).map(move |k| (k * s / 20, k * 50));
+        // 50 ms ticks; robot-pc's status stops at 2 s and comes back at 5 s, the commands at 2.05 s
+        let status: Vec<_> = ticks(0, 40).chain(ticks(100, 120)).collect();
+        let commands: Vec<_> = ticks(0, 41).chain(ticks(100, 120)).collect();
+        let heard = BTreeMap::from([
+            ("arm/status".to_string(), status),
+            ("arm/command".to_string(), commands),
+            ("eeg/raw".to_string(), ticks(0, 120).collect()),
+        ]);
+        let got = silences(&heard, 0);
+        assert_eq!(got.len(), 1, "{got:?}");
+        assert_eq!(got[0].keys, ["arm/command", "arm/status"]);
+        assert!((got[0].from_s - 1.95).abs() < 1e-9 && (got[0].to_s - 5.0).abs() < 1e-9);
+        assert_eq!(got[0].at_sample, 2000);
+    }
 
     #[test]
     fn a_pause_of_the_loop_is_one_tick_gap_and_a_steady_loop_has_none() {

@@ -40,7 +40,8 @@ pub use lab::{
 pub use liveliness::{alive_actors, wait_until_alive, wait_until_gone};
 pub use lockstep::LockStep;
 pub use node::{
-    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Received,
+    Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox,
+    Received, deliver,
 };
 pub use part_file::{newest_part, next_part, part_path};
 pub use session::{ZenohConfig, open_session};

@@ -91,6 +91,47 @@ impl Outbox {
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
+
+    /// The queued messages, decoded, with their topics' suffixes (for a node's tests); a message the
+    /// node could not queue is an error.
+    pub fn decoded(&self) -> Result<Vec<(&'static str, Envelope<AnyMessage>)>, String> {
+        if let Some(e) = &self.error {
+            return Err(e.clone());
+        }
+        self.items
+            .iter()
+            .map(|(topic, _, bytes)| {
+                aibmi_proto::decode_any(bytes)
+                    .map(|m| (topic.suffix, m))
+                    .map_err(|e| e.to_string())
+            })
+            .collect()
+    }
+}
+
+/// Hands `body` on `topic` at `sample_index` to `node` as the runtime would, outside it (for testing a
+/// node alone, without Zenoh); returns the node's flow and what it published.
+pub fn deliver<T: Message>(
+    node: &mut dyn Node,
+    topic: &Topic,
+    sample_index: u64,
+    body: &T,
+) -> Result<(Flow, Outbox), NodeError> {
+    let bytes = aibmi_proto::encode(&aibmi_proto::Header::new(T::KIND, sample_index), body)
+        .map_err(|e| NodeError::Fatal(e.to_string()))?;
+    let message = aibmi_proto::decode_any(&bytes).map_err(|e| NodeError::Fatal(e.to_string()))?;
+    let key = format!("test/{}", topic.suffix);
+    let mut out = Outbox::default();
+    let flow = node.on_message(
+        &Received {
+            key: &key,
+            topic: *topic,
+            bytes: &bytes,
+            message: &message,
+        },
+        &mut out,
+    )?;
+    Ok((flow, out))
 }
 
 /// What a node is told about itself when it is built.

@@ -44,6 +44,9 @@ pub struct VisionNode {
     boxes: Vec<DetectionBox>,
     detect_ms: f32,
     frames: u64,
+    /// The last detections published: an arm status sent again (the loop resumed after a lost host)
+    /// gets them again, and the tracker does not see one tick twice.
+    last: Option<Detections>,
     /// Raw samples per closed-loop tick (the session clock's).
     tick_samples: u64,
 }
@@ -82,6 +85,7 @@ impl VisionNode {
             boxes: Vec::new(),
             detect_ms: 0.0,
             frames: 0,
+            last: None,
         })
     }
 
@@ -154,6 +158,7 @@ impl VisionNode {
             detect_ms: self.detect_ms,
         };
         out.publish(&VISION_DETECTIONS, s.end_sample, &msg);
+        self.last = Some(msg);
     }
 }
 
@@ -249,7 +254,19 @@ impl Node for VisionNode {
                 }
                 self.truth = Some(scene_of(w));
             }
-            AnyMessage::ArmStatus(s) => self.tick(s, out),
+            AnyMessage::ArmStatus(s) => match &self.last {
+                Some(last) if last.end_sample == s.end_sample => {
+                    tracing::info!(actor = %self.name, sample = s.end_sample, "an arm status sent again gets its first detections");
+                    out.publish(&VISION_DETECTIONS, s.end_sample, last);
+                }
+                Some(last) if last.end_sample > s.end_sample => {
+                    return Err(NodeError::Rejected(format!(
+                        "an arm status for sample {} after the one for {}",
+                        s.end_sample, last.end_sample
+                    )));
+                }
+                _ => self.tick(s, out),
+            },
             AnyMessage::EndOfStream(_) => return Ok(Flow::Done),
             other => return Err(NodeError::Rejected(format!("unexpected message {other:?}"))),
         }
