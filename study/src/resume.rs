@@ -143,7 +143,7 @@ host = "a"
     }
 
     #[test]
-    fn only_a_share_without_a_stream_a_block_a_recording_or_an_arm_resumes() {
+    fn only_a_share_without_the_stream_the_block_or_the_recording_resumes() {
         let m = manifest("adapted");
         let b = m.actors_of(Some("b")).unwrap();
         assert_eq!(not_resumable(&m, &b), None, "{b:?}");
@@ -167,24 +167,22 @@ host = "a"
 
     #[test]
     fn every_arm_gets_a_state_file_of_its_session_and_name_and_keeps_its_own() {
-        let mut m = Manifest::parse(
-            r#"
-session = "b10"
-[actors.arm]
-kind = "arm"
-[actors.left]
-kind = "arm"
-[actors.left.config]
-state_path = "/var/lab/left.json"
-"#,
-        )
-        .unwrap();
+        let mut m = manifest("adapted");
+        let own = aibmi_arm::ArmConfig {
+            state_path: Some(PathBuf::from("/var/lab/left.json")),
+            ..aibmi_arm::ArmConfig::default()
+        };
+        m.actors.insert(
+            "arm".into(),
+            ActorConfig::Arm(aibmi_arm::ArmConfig::default()),
+        );
+        m.actors.insert("left".into(), ActorConfig::Arm(own));
         keep_arm_state(&mut m);
         let path = |n: &str| match &m.actors[n] {
             ActorConfig::Arm(a) => a.state_path.clone().unwrap(),
             _ => unreachable!(),
         };
-        assert_eq!(path("arm"), PathBuf::from("b10.arm.arm-state.json"));
+        assert_eq!(path("arm"), PathBuf::from("s.arm.arm-state.json"));
         assert_eq!(path("left"), PathBuf::from("/var/lab/left.json"));
         assert_eq!(not_resumable(&m, &["arm".into(), "left".into()]), None);
     }
