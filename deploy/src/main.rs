@@ -105,6 +105,11 @@ enum Command {
         #[command(subcommand)]
         command: LslCommand,
     },
+    /// A lab's set-up: its certificates.
+    Lab {
+        #[command(subcommand)]
+        command: LabCommand,
+    },
     /// Train models.
     Train {
         #[command(subcommand)]
@@ -357,6 +362,23 @@ enum BenchCommand {
 }
 
 #[derive(Subcommand, Debug)]
+enum LabCommand {
+    /// Make the lab's CA and a certificate per host (CN = the host's name, SANs = its addresses), for
+    /// mutual TLS between the hosts (the lab file's `[security]`).
+    Certs {
+        /// The lab file.
+        #[arg(long)]
+        lab: PathBuf,
+        /// The certificate folder (`ca.pem`, `ca.key`, `HOST.pem`, `HOST.key`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace this host's certificate only, under the CA already in `--out`.
+        #[arg(long)]
+        renew: Option<String>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
 enum LslCommand {
     /// Resolve a stream, pull frames and print what arrived.
     Pull {
@@ -410,6 +432,9 @@ async fn main() -> std::process::ExitCode {
             lab: None,
         } => commands::run::run(&manifest, None, &out, duration_s).await,
         Command::Agent { lab, host, work } => commands::lab::agent(&lab, &host, &work).await,
+        Command::Lab {
+            command: LabCommand::Certs { lab, out, renew },
+        } => commands::lab::certs(&lab, &out, renew.as_deref()),
         Command::Kinds { json } => print_kinds(json),
         Command::Node {
             manifest,

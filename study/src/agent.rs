@@ -43,10 +43,17 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
     // before binding the host's endpoints (an agent already there holds them): a peer that only
     // connects, to the host's own endpoints and its peers', asks whether the host has an agent
     let zenoh = lab.zenoh_of(host).unwrap_or_default();
+    tracing::info!(
+        host,
+        zenoh = aibmi_runtime::ZENOH_FEATURES,
+        tls = zenoh.tls.is_some(),
+        "agent starting"
+    );
     let probe = open_session(&ZenohConfig {
         listen: Vec::new(),
         connect: zenoh.listen.iter().chain(&zenoh.connect).cloned().collect(),
         lease_ms: zenoh.lease_ms,
+        tls: zenoh.tls.clone(),
     })
     .await?;
     let refused = refuse_second_agent(&probe, &keys, &hello, Duration::from_secs(1)).await;

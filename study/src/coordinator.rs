@@ -114,6 +114,7 @@ impl Coordinator {
                 .flat_map(|h| h.zenoh.listen.iter().cloned())
                 .collect(),
             lease_ms: Some(lab.lease_ms),
+            tls: lab.zenoh_of(&lab.coordinator).and_then(|z| z.tls),
         };
         let session = open_session(&zenoh).await?;
         std::fs::create_dir_all(&stage).map_err(|e| aibmi_proto::FileError::new(&stage, &e))?;

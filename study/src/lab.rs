@@ -3,7 +3,7 @@
 //! with its own endpoints.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -33,6 +33,18 @@ pub struct LabFile {
     pub hosts: BTreeMap<String, HostEntry>,
     /// Which host runs each kind of actor (`dsp = "decode-pc"`), and the trainings (`training`).
     pub place: BTreeMap<String, String>,
+    /// Mutual TLS on every link, when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub security: Option<Security>,
+}
+
+/// A secured lab: every link is mutual TLS on the lab's certificates (`aibmi lab certs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Security {
+    /// The folder of the lab's certificates, relative to the lab file's folder: `ca.pem`, and on each
+    /// host its own `HOST.pem` and `HOST.key`.
+    pub certs: PathBuf,
 }
 
 fn default_lost_host_s() -> f64 {
@@ -76,6 +88,21 @@ impl LabFile {
                 )));
             }
         }
+        if lab.security.is_some() {
+            for (host, entry) in &lab.hosts {
+                let z = &entry.zenoh;
+                if let Some(e) = z
+                    .listen
+                    .iter()
+                    .chain(&z.connect)
+                    .find(|e| !e.starts_with("tls/"))
+                {
+                    return Err(StudyError::Manifest(format!(
+                        "host {host}: endpoint {e}: with [security] every endpoint is tls/"
+                    )));
+                }
+            }
+        }
         if lab.lease_ms < 100 {
             return Err(StudyError::Manifest(format!(
                 "lease_ms = {}: at least 100 ms",
@@ -94,13 +121,27 @@ impl LabFile {
     /// Reads and checks a lab file.
     pub fn load(path: &Path) -> Result<LabFile> {
         let text = aibmi_proto::files::read_text(path)?;
-        LabFile::parse(&text).map_err(|e| StudyError::within(format!("in {}", path.display()), e))
+        let mut lab = LabFile::parse(&text)
+            .map_err(|e| StudyError::within(format!("in {}", path.display()), e))?;
+        if let Some(s) = &mut lab.security
+            && s.certs.is_relative()
+        {
+            s.certs = path.parent().unwrap_or(Path::new(".")).join(&s.certs);
+        }
+        Ok(lab)
     }
 
     /// `host`'s Zenoh peer: its endpoints, with the lab's lease unless it sets its own.
     pub fn zenoh_of(&self, host: &str) -> Option<aibmi_runtime::ZenohConfig> {
         self.hosts.get(host).map(|h| aibmi_runtime::ZenohConfig {
             lease_ms: h.zenoh.lease_ms.or(Some(self.lease_ms)),
+            tls: h.zenoh.tls.clone().or_else(|| {
+                self.security.as_ref().map(|s| aibmi_runtime::TlsFiles {
+                    ca: s.certs.join(crate::certs::CA_CERT),
+                    certificate: crate::certs::host_cert(&s.certs, host),
+                    key: crate::certs::host_key(&s.certs, host),
+                })
+            }),
             ..h.zenoh.clone()
         })
     }
@@ -134,7 +175,7 @@ mod tests {
 
     #[test]
     fn the_shipped_labs_place_every_kind_on_its_host() {
-        for name in ["four-hosts.toml", "loopback.toml"] {
+        for name in ["four-hosts.toml", "loopback.toml", "loopback-tls.toml"] {
             let lab = LabFile::load(&shipped(name)).unwrap();
             assert_eq!(lab.hosts.len(), 4, "{name}");
             assert_eq!(lab.coordinator, "display-pc");
@@ -147,6 +188,32 @@ mod tests {
             // every host's peer gets the lab's 750 ms lease
             assert_eq!(lab.zenoh_of("robot-pc").unwrap().lease_ms, Some(750));
         }
+    }
+
+    #[test]
+    fn a_secured_lab_gives_each_host_its_own_certificate_beside_the_lab_file_and_takes_only_tls() {
+        let lab = LabFile::load(&shipped("loopback-tls.toml")).unwrap();
+        let tls = lab.zenoh_of("robot-pc").unwrap().tls.unwrap();
+        let certs = shipped("certs/loopback-tls");
+        assert_eq!(tls.ca, certs.join("ca.pem"));
+        assert_eq!(tls.certificate, certs.join("robot-pc.pem"));
+        assert_eq!(tls.key, certs.join("robot-pc.key"));
+        assert!(
+            LabFile::load(&shipped("loopback.toml"))
+                .unwrap()
+                .zenoh_of("robot-pc")
+                .unwrap()
+                .tls
+                .is_none()
+        );
+        let text = std::fs::read_to_string(shipped("loopback-tls.toml")).unwrap();
+        let e = LabFile::parse(&text.replacen("tls/127.0.0.1:7473", "tcp/127.0.0.1:7473", 1))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("endpoint tcp/127.0.0.1:7473") && e.contains("every endpoint is tls/"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 pub mod agent;
 pub mod block;
+pub mod certs;
 pub mod coordinator;
 pub mod error;
 pub mod job;

@@ -78,7 +78,7 @@ fn agent(lab: &Path, host: &str, work: &Path) -> Child {
 
 /// A block of the simulated amplifier on amp-pc (paced in real time, `seconds` long), the DSP on
 /// decode-pc and the recorder on display-pc.
-fn streaming_block(dir: &Path, session: &str, seconds: f64) -> PathBuf {
+pub fn streaming_block(dir: &Path, session: &str, seconds: f64) -> PathBuf {
     let path = dir.join(format!("{session}.manifest.toml"));
     std::fs::write(
         &path,

@@ -15,6 +15,7 @@ mod fault_injection;
 mod kf_reference;
 mod kinds;
 mod lab;
+mod lab_tls;
 mod lsl;
 mod netns;
 mod referee_restart;

@@ -313,7 +313,7 @@ fn check_view(rrd: &Path, out: &Path, blocks: &[serde_json::Value]) {
 /// A robot sequence block (one set) on the loopback lab, arm and vision on robot-pc: the same
 /// metrics.json and trial file as in one process.
 #[test]
-fn a_robot_session_on_the_loopback_lab_gives_the_single_process_metrics() {
+fn a_robot_session_on_the_loopback_lab_over_mutual_tls_gives_the_single_process_metrics() {
     let dir = tempfile::tempdir().unwrap();
     let decoder = crate::support::repo().join("tests/fixtures/decoder");
     let robot = |out: &Path, lab: Option<&Path>| {
@@ -339,7 +339,8 @@ fn a_robot_session_on_the_loopback_lab_gives_the_single_process_metrics() {
         )
     };
     let single = robot(&dir.path().join("single"), None);
-    let lab = crate::lab::loopback_lab(dir.path(), "lab-robot");
+    // the short day on the plain loopback lab is a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics
+    let lab = crate::lab_tls::loopback_tls_lab(dir.path(), "lab-robot");
     let _agents = crate::lab::Agents::start(&lab, &dir.path().join("hosts"));
     let on_lab = robot(&dir.path().join("lab"), Some(&lab));
     assert!(

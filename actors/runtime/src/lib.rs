@@ -44,7 +44,7 @@ pub use node::{
     Received, deliver,
 };
 pub use part_file::{newest_part, next_part, part_path};
-pub use session::{ZenohConfig, open_session};
+pub use session::{TlsFiles, ZENOH_FEATURES, ZenohConfig, linked_peers, open_session};
 pub use supervisor::{RestartPolicy, RunReport, run_nodes, run_nodes_until};
 
 /// Re-exported so that tests and tools can publish raw bytes without depending on Zenoh themselves.

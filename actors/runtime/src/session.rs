@@ -1,7 +1,12 @@
 //! Opening a Zenoh session as a peer, with the project's defaults (loopback, no multicast scouting).
 
+use std::path::{Path, PathBuf};
+
 use crate::RuntimeError;
 use serde::{Deserialize, Serialize};
+
+/// The Zenoh build's features (its transports), for the logs.
+pub const ZENOH_FEATURES: &str = zenoh::FEATURES;
 
 /// Where a process's Zenoh peer listens and whom it connects to.
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -15,6 +20,70 @@ pub struct ZenohConfig {
     /// behind it counted gone: Zenoh's lease (its default, 10 s, when not given).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lease_ms: Option<u64>,
+    /// Mutual TLS on every link (a secured lab): only `tls/` endpoints are taken then, and a peer is
+    /// accepted only with a certificate of the same CA (and one for the address it is reached at).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tls: Option<TlsFiles>,
+}
+
+/// A host's files for mutual TLS (PEM): the lab's CA, its certificate and its private key.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsFiles {
+    /// The lab CA's certificate: a peer's certificate must be signed by it.
+    pub ca: PathBuf,
+    /// This host's certificate (common name: the host's name).
+    pub certificate: PathBuf,
+    /// This host's private key.
+    pub key: PathBuf,
+}
+
+/// Refuses `endpoints` that do not match the session's security: with TLS on only `tls/`, without it
+/// no `tls/` (it would need certificates).
+fn check_endpoints(config: &ZenohConfig) -> Result<(), RuntimeError> {
+    for (key, endpoints) in [("listen", &config.listen), ("connect", &config.connect)] {
+        for e in endpoints {
+            let tls = e.starts_with("tls/");
+            let reason = match (config.tls.is_some(), tls) {
+                (true, false) => format!("{e}: with TLS on, only tls/ endpoints are taken"),
+                (false, true) => format!(
+                    "{e}: a tls/ endpoint needs the host's certificates (the lab's [security])"
+                ),
+                _ => continue,
+            };
+            return Err(RuntimeError::ZenohConfig {
+                key: key.into(),
+                reason,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Zenoh's TLS settings for `tls`, after checking that each file can be read.
+fn tls_settings(tls: &TlsFiles) -> Result<Vec<(&'static str, String)>, RuntimeError> {
+    let path = |what: &str, p: &Path| {
+        std::fs::File::open(p)
+            .map(|_| serde_json::to_string(&p.display().to_string()).unwrap_or_default())
+            .map_err(|e| RuntimeError::ZenohConfig {
+                key: format!("tls {what}"),
+                reason: aibmi_proto::FileError::new(p, &e).to_string(),
+            })
+    };
+    let (ca, cert, key) = (
+        path("ca", &tls.ca)?,
+        path("certificate", &tls.certificate)?,
+        path("key", &tls.key)?,
+    );
+    Ok(vec![
+        ("transport/link/tls/root_ca_certificate", ca),
+        ("transport/link/tls/listen_certificate", cert.clone()),
+        ("transport/link/tls/listen_private_key", key.clone()),
+        ("transport/link/tls/connect_certificate", cert),
+        ("transport/link/tls/connect_private_key", key),
+        ("transport/link/tls/enable_mtls", "true".into()),
+        ("transport/link/tls/verify_name_on_connect", "true".into()),
+    ])
 }
 
 fn json_list(v: &[String]) -> String {
@@ -31,7 +100,13 @@ pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, Runtim
             reason: e.to_string(),
         })
     };
+    check_endpoints(config)?;
     set(&mut c, "mode", "\"peer\"")?;
+    if let Some(tls) = &config.tls {
+        for (key, value) in tls_settings(tls)? {
+            set(&mut c, key, &value)?;
+        }
+    }
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "listen/endpoints", &json_list(&config.listen))?;
     set(&mut c, "connect/endpoints", &json_list(&config.connect))?;
@@ -56,4 +131,50 @@ pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, Runtim
     zenoh::open(c)
         .await
         .map_err(|e| RuntimeError::Open(e.to_string()))
+}
+
+/// The Zenoh ids of the peers `session` has a link to now.
+pub async fn linked_peers(session: &zenoh::Session) -> Vec<String> {
+    session
+        .info()
+        .peers_zid()
+        .await
+        .map(|z| z.to_string())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn endpoints_must_match_the_session_s_security() {
+        let tls = TlsFiles {
+            ca: "ca.pem".into(),
+            certificate: "h.pem".into(),
+            key: "h.key".into(),
+        };
+        let config = |endpoint: &str, tls: Option<TlsFiles>| ZenohConfig {
+            connect: vec![endpoint.into()],
+            tls,
+            ..ZenohConfig::default()
+        };
+        assert!(check_endpoints(&config("tls/10.0.0.1:7447", Some(tls.clone()))).is_ok());
+        assert!(check_endpoints(&config("tcp/10.0.0.1:7447", None)).is_ok());
+        let e = check_endpoints(&config("tcp/10.0.0.1:7447", Some(tls.clone()))).unwrap_err();
+        assert!(
+            e.to_string().contains("tcp/10.0.0.1:7447: with TLS on"),
+            "{e}"
+        );
+        let e = check_endpoints(&config("tls/10.0.0.1:7447", None)).unwrap_err();
+        assert!(
+            e.to_string().contains("needs the host's certificates"),
+            "{e}"
+        );
+        let e = tls_settings(&tls).unwrap_err().to_string();
+        assert!(
+            e.contains("tls ca") && e.contains("ca.pem: no such file"),
+            "{e}"
+        );
+    }
 }

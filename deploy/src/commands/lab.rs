@@ -1,4 +1,5 @@
-//! `aibmi agent` and `aibmi run --lab`: a lab's host agents, and a manifest run through them.
+//! `aibmi agent`, `aibmi run --lab` and `aibmi lab certs`: a lab's host agents, a manifest run through
+//! them, and the lab's certificates.
 
 use std::path::Path;
 
@@ -21,5 +22,31 @@ pub async fn run(lab: &Path, manifest: &Path, out: &Path) -> Result<()> {
             println!("  {}", out.join(&f.path).display());
         }
     }
+    Ok(())
+}
+
+/// Makes the lab's CA and host certificates in `out` (or renews one host's) and says what goes where.
+pub fn certs(lab: &Path, out: &Path, renew: Option<&str>) -> Result<()> {
+    let lab = LabFile::load(lab)?;
+    let issued = aibmi_study::certs::issue(&lab, out, renew)?;
+    if let Some(ca) = &issued.ca {
+        println!(
+            "lab CA: {} (its key {}: keep it on this PC only)",
+            ca.display(),
+            out.join(aibmi_study::certs::CA_KEY).display()
+        );
+    }
+    for (host, cert, key, names) in &issued.hosts {
+        println!(
+            "{host}: {} and {} (valid for {})",
+            cert.display(),
+            key.display(),
+            names.join(", ")
+        );
+    }
+    println!(
+        "copy to each PC, into the folder its lab file's [security] certs names: {} and its own HOST.pem and HOST.key",
+        aibmi_study::certs::CA_CERT
+    );
     Ok(())
 }

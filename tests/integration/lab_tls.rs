@@ -1,0 +1,127 @@
+//! A secured lab on this machine: the four loopback hosts with mutual TLS on every link, on the
+//! certificates `aibmi lab certs` made; and peers without a lab certificate, refused.
+
+use crate::lab::{Agents, closed_recording, loopback_lab, run_on_lab, streaming_block};
+use crate::support::{aibmi, run_ok};
+use aibmi_runtime::{TlsFiles, ZenohConfig, linked_peers, open_session};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// [`loopback_lab`] with mutual TLS (`tls/` endpoints, `[security] certs = "certs"`), and its
+/// certificates made by `aibmi lab certs` in `DIR/certs`.
+pub fn loopback_tls_lab(dir: &Path, name: &str) -> PathBuf {
+    let lab = loopback_lab(dir, name);
+    let text = std::fs::read_to_string(&lab)
+        .unwrap()
+        .replace("\"tcp/", "\"tls/");
+    std::fs::write(&lab, format!("{text}[security]\ncerts = \"certs\"\n")).unwrap();
+    let out = run_ok(
+        aibmi()
+            .args(["lab", "certs", "--lab"])
+            .arg(&lab)
+            .arg("--out")
+            .arg(dir.join("certs")),
+    );
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        said.contains("display-pc: ") && said.contains("127.0.0.1"),
+        "{said}"
+    );
+    lab
+}
+
+#[test]
+fn a_block_runs_over_mutual_tls_on_the_lab_s_certificates() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_tls_lab(dir.path(), "lab-tls");
+    let _agents = Agents::start(&lab, &dir.path().join("hosts"));
+    let block = streaming_block(dir.path(), "lab-tls", 2.0);
+    let out = dir.path().join("out");
+    run_ok(&mut run_on_lab(aibmi(), &lab, &block, &out));
+    let ins = closed_recording(&out.join("block.mcap"));
+    assert_eq!(ins["raw"]["samples_per_channel"], 2000, "{ins}");
+    assert_eq!(
+        ins["raw"]["discontinuities"],
+        serde_json::json!([]),
+        "{ins}"
+    );
+}
+
+/// How many peers a session connecting to `endpoint` with `tls` has a link to after 3 s.
+fn peers_reached(endpoint: &str, tls: TlsFiles) -> usize {
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    runtime.block_on(async {
+        let session = open_session(&ZenohConfig {
+            connect: vec![endpoint.to_owned()],
+            tls: Some(tls),
+            ..ZenohConfig::default()
+        })
+        .await
+        .unwrap();
+        tokio::time::sleep(Duration::from_secs(3)).await;
+        let n = linked_peers(&session).await.len();
+        let _ = session.close().await;
+        n
+    })
+}
+
+#[test]
+fn a_peer_with_a_certificate_of_another_ca_named_like_a_lab_host_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_tls_lab(dir.path(), "lab-tls-refused");
+    let _agents = Agents::start(&lab, &dir.path().join("hosts"));
+    let file = aibmi_study::lab::LabFile::load(&lab).unwrap();
+    let amp = file.hosts["amp-pc"].zenoh.listen[0].clone();
+    let certs = dir.path().join("certs");
+    // another CA's certificate for display-pc (the referee's host), as an intruder would make one
+    let other = dir.path().join("other-ca");
+    aibmi_study::certs::issue(&file, &other, None).unwrap();
+    let files = |ca: &Path, of: &Path| TlsFiles {
+        ca: ca.join("ca.pem"),
+        certificate: of.join("display-pc.pem"),
+        key: of.join("display-pc.key"),
+    };
+    // the lab's own certificate reaches amp-pc (and, told of them, the other hosts): the test can tell
+    // a refusal from a lab that is down
+    let reached = peers_reached(&amp, files(&certs, &certs));
+    assert!((1..=4).contains(&reached), "{reached}");
+    // trusting the lab's CA, but with the other CA's certificate: amp-pc refuses it
+    assert_eq!(peers_reached(&amp, files(&certs, &other)), 0);
+    // wholly the other CA's: it does not trust amp-pc either
+    assert_eq!(peers_reached(&amp, files(&other, &other)), 0);
+}
+
+#[test]
+fn a_secured_lab_refuses_a_tcp_endpoint_and_an_agent_without_its_key_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_tls_lab(dir.path(), "lab-tls-bad");
+    // a tcp/ endpoint in a secured lab
+    let text = std::fs::read_to_string(&lab).unwrap();
+    let plain = dir.path().join("plain.toml");
+    std::fs::write(&plain, text.replacen("\"tls/", "\"tcp/", 1)).unwrap();
+    let err = agent_refused(&plain, "amp-pc", dir.path());
+    assert!(
+        err.contains("endpoint tcp/127.0.0.1:") && err.contains("every endpoint is tls/"),
+        "{err}"
+    );
+    // robot-pc's key missing
+    std::fs::remove_file(dir.path().join("certs/robot-pc.key")).unwrap();
+    let err = agent_refused(&lab, "robot-pc", dir.path());
+    assert!(
+        err.contains("tls key") && err.contains("robot-pc.key: no such file"),
+        "{err}"
+    );
+}
+
+/// Starts `host`'s agent of `lab` and expects it to refuse to start; returns what it said.
+fn agent_refused(lab: &Path, host: &str, dir: &Path) -> String {
+    let run = aibmi()
+        .args(["agent", "--lab"])
+        .arg(lab)
+        .args(["--host", host, "--work"])
+        .arg(dir.join("w"))
+        .output()
+        .unwrap();
+    assert!(!run.status.success(), "the agent started");
+    String::from_utf8_lossy(&run.stderr).into_owned()
+}
