@@ -49,6 +49,9 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
         tls = zenoh.tls.is_some(),
         "agent starting"
     );
+    if let Some(tls) = &zenoh.tls {
+        crate::certs::check_host_files(tls, host)?;
+    }
     let probe = open_session(&ZenohConfig {
         listen: Vec::new(),
         connect: zenoh.listen.iter().chain(&zenoh.connect).cloned().collect(),

@@ -169,6 +169,66 @@ fn write_key(path: &Path, pem: &str) -> Result<()> {
     Ok(())
 }
 
+/// Checks `host`'s TLS files before it joins the lab: each readable, the certificate valid now, signed
+/// by the lab's CA and made for `host` (its common name), and the key the certificate's own. Fails
+/// naming the file and the reason (a TLS handshake that fails later says neither).
+pub fn check_host_files(tls: &aibmi_runtime::TlsFiles, host: &str) -> Result<()> {
+    let bad = |p: &Path, why: String| certs_error(format!("{}: {why}", p.display()));
+    let ca_pem = std::fs::read(&tls.ca).map_err(|e| aibmi_proto::FileError::new(&tls.ca, &e))?;
+    let cert_pem = std::fs::read(&tls.certificate)
+        .map_err(|e| aibmi_proto::FileError::new(&tls.certificate, &e))?;
+    let key_pem = aibmi_proto::files::read_text(&tls.key)?;
+    let pem = |p: &Path, bytes: &[u8]| {
+        x509_parser::pem::parse_x509_pem(bytes)
+            .map(|(_, pem)| pem)
+            .map_err(|e| bad(p, format!("not a PEM certificate: {e}")))
+    };
+    let (ca_pem, cert_pem) = (pem(&tls.ca, &ca_pem)?, pem(&tls.certificate, &cert_pem)?);
+    let ca = ca_pem
+        .parse_x509()
+        .map_err(|e| bad(&tls.ca, format!("not a certificate: {e}")))?;
+    let cert = cert_pem
+        .parse_x509()
+        .map_err(|e| bad(&tls.certificate, format!("not a certificate: {e}")))?;
+    let now = x509_parser::time::ASN1Time::now();
+    for (path, c) in [(&tls.ca, &ca), (&tls.certificate, &cert)] {
+        let v = c.validity();
+        if now > v.not_after {
+            return Err(bad(path, format!("expired on {}", v.not_after)));
+        }
+        if now < v.not_before {
+            return Err(bad(path, format!("not valid before {}", v.not_before)));
+        }
+    }
+    cert.verify_signature(Some(ca.public_key())).map_err(|_| {
+        bad(
+            &tls.certificate,
+            format!("not signed by the lab's CA ({})", tls.ca.display()),
+        )
+    })?;
+    let cn = cert
+        .subject()
+        .iter_common_name()
+        .next()
+        .and_then(|c| c.as_str().ok())
+        .unwrap_or("");
+    if cn != host {
+        return Err(bad(
+            &tls.certificate,
+            format!("made for host {cn:?}, not {host}"),
+        ));
+    }
+    let key = KeyPair::from_pem(&key_pem)
+        .map_err(|e| bad(&tls.key, format!("not a private key: {e}")))?;
+    if key.public_key_raw() != &cert.public_key().subject_public_key.data[..] {
+        return Err(bad(
+            &tls.key,
+            format!("not the key of {}", tls.certificate.display()),
+        ));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -263,5 +323,55 @@ mod tests {
         let empty = tempfile::tempdir().unwrap();
         let e = issue(&lab(), empty.path(), Some("robot-pc")).unwrap_err();
         assert!(e.to_string().contains("ca.key: no such file"), "{e}");
+    }
+
+    fn files(ca: &Path, of: &Path, cert_host: &str, key_host: &str) -> aibmi_runtime::TlsFiles {
+        aibmi_runtime::TlsFiles {
+            ca: ca.join(CA_CERT),
+            certificate: host_cert(of, cert_host),
+            key: host_key(of, key_host),
+        }
+    }
+
+    #[test]
+    fn a_host_s_files_are_checked_for_their_ca_their_host_their_key_and_their_dates() {
+        let (dir, other) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let (d, o) = (dir.path(), other.path());
+        issue(&lab(), d, None).unwrap();
+        issue(&lab(), o, None).unwrap();
+        check_host_files(&files(d, d, "robot-pc", "robot-pc"), "robot-pc").unwrap();
+        let refused = |tls: aibmi_runtime::TlsFiles, host: &str| {
+            check_host_files(&tls, host).unwrap_err().to_string()
+        };
+        let e = refused(files(d, o, "robot-pc", "robot-pc"), "robot-pc");
+        assert!(
+            e.contains("robot-pc.pem: not signed by the lab's CA"),
+            "{e}"
+        );
+        let e = refused(files(d, d, "amp-pc", "amp-pc"), "robot-pc");
+        assert!(e.contains("made for host \"amp-pc\", not robot-pc"), "{e}");
+        let e = refused(files(d, d, "robot-pc", "amp-pc"), "robot-pc");
+        assert!(e.contains("amp-pc.key: not the key of"), "{e}");
+        std::fs::remove_file(host_key(d, "robot-pc")).unwrap();
+        let e = refused(files(d, d, "robot-pc", "robot-pc"), "robot-pc");
+        assert!(e.contains("robot-pc.key: no such file"), "{e}");
+        // a certificate that ran out yesterday, from the lab's own CA
+        let ca_key = KeyPair::from_pem(&std::fs::read_to_string(d.join(CA_KEY)).unwrap()).unwrap();
+        let issuer =
+            Issuer::from_ca_cert_pem(&std::fs::read_to_string(d.join(CA_CERT)).unwrap(), ca_key)
+                .unwrap();
+        let key = KeyPair::generate().unwrap();
+        let mut params = CertificateParams::new(vec!["robot-pc".to_string()]).unwrap();
+        params
+            .distinguished_name
+            .push(DnType::CommonName, "robot-pc");
+        let now = time::OffsetDateTime::now_utc();
+        params.not_before = now - time::Duration::days(30);
+        params.not_after = now - time::Duration::days(1);
+        let cert = params.signed_by(&key, &issuer).unwrap();
+        std::fs::write(host_cert(d, "robot-pc"), cert.pem()).unwrap();
+        std::fs::write(host_key(d, "robot-pc"), key.serialize_pem()).unwrap();
+        let e = refused(files(d, d, "robot-pc", "robot-pc"), "robot-pc");
+        assert!(e.contains("robot-pc.pem: expired on"), "{e}");
     }
 }

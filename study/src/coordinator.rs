@@ -116,6 +116,9 @@ impl Coordinator {
             lease_ms: Some(lab.lease_ms),
             tls: lab.zenoh_of(&lab.coordinator).and_then(|z| z.tls),
         };
+        if let Some(tls) = &zenoh.tls {
+            crate::certs::check_host_files(tls, &lab.coordinator)?;
+        }
         let session = open_session(&zenoh).await?;
         std::fs::create_dir_all(&stage).map_err(|e| aibmi_proto::FileError::new(&stage, &e))?;
         let served = serve_files(&session, &keys.files(COORDINATOR), stage.clone()).await?;

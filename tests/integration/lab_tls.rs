@@ -107,10 +107,7 @@ fn a_secured_lab_refuses_a_tcp_endpoint_and_an_agent_without_its_key_names_the_f
     // robot-pc's key missing
     std::fs::remove_file(dir.path().join("certs/robot-pc.key")).unwrap();
     let err = agent_refused(&lab, "robot-pc", dir.path());
-    assert!(
-        err.contains("tls key") && err.contains("robot-pc.key: no such file"),
-        "{err}"
-    );
+    assert!(err.contains("robot-pc.key: no such file"), "{err}");
 }
 
 /// Starts `host`'s agent of `lab` and expects it to refuse to start; returns what it said.
