@@ -308,8 +308,9 @@ enum BenchCommand {
     /// `--lab`, on the lab's hosts in the same run.
     Latency {
         /// A lab file: also run the loop on its hosts' agents (the recorder on the amplifier's host).
+        /// Repeat it to run each in turn (a lab without and with TLS: the second's cost is printed).
         #[arg(long)]
-        lab: Option<PathBuf>,
+        lab: Vec<PathBuf>,
         /// The decoder directory (default: tests/fixtures/decoder).
         #[arg(long)]
         decoder: Option<PathBuf>,
@@ -503,15 +504,7 @@ async fn main() -> std::process::ExitCode {
                     seconds,
                     out,
                 },
-        } => {
-            commands::bench_latency::run(
-                lab.as_deref(),
-                decoder.as_deref(),
-                seconds,
-                out.as_deref(),
-            )
-            .await
-        }
+        } => commands::bench_latency::run(&lab, decoder.as_deref(), seconds, out.as_deref()).await,
         Command::Bench {
             command: BenchCommand::Dsp { seconds, no_scipy },
         } => commands::bench::dsp(seconds, !no_scipy),

@@ -162,15 +162,15 @@ fn write(dir: &Path, session: &str, decoder: &Path, seconds: f64) -> Result<std:
     Ok(path)
 }
 
-/// Runs the block for `seconds` of stream in this process, then, with `lab`, on the lab's hosts (its
-/// recorder on the amplifier's host, wherever the lab places recorders); returns both latencies.
-/// The block's files go under `out` (`one-process/`, `lab/`).
+/// Runs the block for `seconds` of stream in this process, then on each of `labs` in turn (its recorder
+/// on the amplifier's host, wherever the lab places recorders); returns the latency in one process and
+/// on each lab. The block's files go under `out` (`one-process/`, `lab-<name>/`).
 pub async fn bench(
     decoder: &Path,
     seconds: f64,
     out: &Path,
-    lab: Option<&LabFile>,
-) -> Result<(Latency, Option<Latency>)> {
+    labs: &[LabFile],
+) -> Result<(Latency, Vec<Latency>)> {
     std::fs::create_dir_all(out).map_err(|e| aibmi_proto::FileError::new(out, &e))?;
     let decoder =
         std::path::absolute(decoder).map_err(|e| aibmi_proto::FileError::new(decoder, &e))?;
@@ -183,19 +183,26 @@ pub async fn bench(
     let _ = session.close().await;
     ran?;
     let single = measure(&here.join(RECORDING))?;
-    let Some(lab) = lab else {
-        return Ok((single, None));
-    };
-    let mut lab = lab.clone();
-    let amp = lab.host_of("amplifier").to_owned();
-    eprintln!(
-        "{seconds} s of the loop in real time, on lab {} (the recorder on {amp})",
-        lab.lab
-    );
-    lab.place.insert("recorder".into(), amp);
-    let there = out.join("lab");
-    run_on_lab(&lab, &write(out, "latency-lab", &decoder, seconds)?, &there).await?;
-    Ok((single, Some(measure(&there.join(RECORDING))?)))
+    let mut on_labs = Vec::new();
+    for lab in labs {
+        let mut lab = lab.clone();
+        let amp = lab.host_of("amplifier").to_owned();
+        eprintln!(
+            "{seconds} s of the loop in real time, on lab {} (the recorder on {amp}{})",
+            lab.lab,
+            if lab.security.is_some() {
+                ", mutual TLS"
+            } else {
+                ""
+            }
+        );
+        lab.place.insert("recorder".into(), amp);
+        let there = out.join(format!("lab-{}", lab.lab));
+        let session = format!("latency-{}", lab.lab);
+        run_on_lab(&lab, &write(out, &session, &decoder, seconds)?, &there).await?;
+        on_labs.push(measure(&there.join(RECORDING))?);
+    }
+    Ok((single, on_labs))
 }
 
 #[cfg(test)]

@@ -398,9 +398,10 @@ fn an_agent_told_to_stop_closes_its_recording_and_exits() {
     );
 }
 
-/// Checks `aibmi bench latency --lab` output: each stage's p50, p99 and max in one process and on the
-/// lab (p50 <= p99 <= max), the p99 ratio they give, and at least `ticks` ticks timed in each run.
-pub fn a_whole_latency_table(stdout: &str, ticks: usize) {
+/// Checks `aibmi bench latency --lab` output for `labs` labs: each stage's p50, p99 and max in one
+/// process and on each lab (p50 <= p99 <= max), the p99 ratio they give, and at least `ticks` ticks
+/// timed in each run.
+pub fn a_whole_latency_table(stdout: &str, ticks: usize, labs: usize) {
     let mut rows = 0;
     for stage in ["DSP:", "decoder:", "referee:", "total:"] {
         let line = stdout
@@ -411,15 +412,17 @@ pub fn a_whole_latency_table(stdout: &str, ticks: usize) {
             .split_whitespace()
             .filter_map(|t| t.trim_end_matches('x').parse().ok())
             .collect();
-        assert_eq!(n.len(), 7, "{line}");
-        for cell in [&n[0..3], &n[3..6]] {
+        assert_eq!(n.len(), 3 + 4 * labs, "{line}");
+        for cell in n[3..].chunks(4).map(|c| &c[..3]).chain([&n[0..3]]) {
             assert!(
                 cell[0] > 0.0 && cell[0] <= cell[1] && cell[1] <= cell[2],
                 "{line}"
             );
         }
-        let ratio = n[4] / n[1];
-        assert!((ratio - n[6]).abs() <= 0.01 + 0.01 * ratio, "{line}");
+        for lab in n[3..].chunks(4) {
+            let ratio = lab[1] / n[1];
+            assert!((ratio - lab[3]).abs() <= 0.01 + 0.01 * ratio, "{line}");
+        }
         rows += 1;
     }
     assert_eq!(rows, 4);
@@ -430,7 +433,7 @@ pub fn a_whole_latency_table(stdout: &str, ticks: usize) {
         .split(|c: char| !c.is_ascii_digit())
         .filter_map(|t| t.parse().ok())
         .collect();
-    assert_eq!(counts.len(), 2, "{stdout}");
+    assert_eq!(counts.len(), 1 + labs, "{stdout}");
     assert!(
         counts.iter().all(|&c| c >= ticks),
         "{counts:?} ticks:\n{stdout}"
@@ -438,11 +441,21 @@ pub fn a_whole_latency_table(stdout: &str, ticks: usize) {
 }
 
 #[test]
-fn the_latency_benchmark_times_every_stage_in_one_process_and_on_the_lab_in_one_run() {
+fn the_latency_benchmark_times_every_stage_in_one_process_and_on_two_labs_with_tls_s_cost() {
     let dir = tempfile::tempdir().unwrap();
-    let lab = loopback_lab(dir.path(), "lab-latency");
-    let _agents = Agents::start(&lab, &dir.path().join("hosts"));
-    let stdout = bench_latency(aibmi(), &lab, 4, &dir.path().join("bench"));
+    let plain = loopback_lab(dir.path(), "lab-latency");
+    let tls = crate::lab_tls::loopback_tls_lab(&dir.path().join("tls"), "lab-latency-tls");
+    let _agents = Agents::start(&plain, &dir.path().join("hosts"));
+    let _tls_agents = Agents::start(&tls, &dir.path().join("tls-hosts"));
+    let stdout = bench_latency(aibmi(), &[&plain, &tls], 4, &dir.path().join("bench"));
     // 4 s of stream at 20 ticks a second, less the first window's second
-    a_whole_latency_table(&stdout, 50);
+    a_whole_latency_table(&stdout, 50, 2);
+    let cost = stdout
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("total p99 on lab lab-latency-tls (TLS) / on lab lab-latency: ")
+        })
+        .unwrap_or_else(|| panic!("no TLS cost:\n{stdout}"));
+    let cost: f64 = cost.trim_end_matches('x').parse().unwrap();
+    assert!(cost > 0.0, "{cost}");
 }

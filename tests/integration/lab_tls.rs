@@ -47,13 +47,13 @@ fn a_block_runs_over_mutual_tls_on_the_lab_s_certificates() {
     );
 }
 
-/// How many peers a session connecting to `endpoint` with `tls` has a link to after 3 s.
-fn peers_reached(endpoint: &str, tls: TlsFiles) -> usize {
+/// How many peers a session connecting to `endpoint` with `tls` (or none) has a link to after 3 s.
+fn peers_reached(endpoint: &str, tls: Option<TlsFiles>) -> usize {
     let runtime = tokio::runtime::Runtime::new().unwrap();
     runtime.block_on(async {
         let session = open_session(&ZenohConfig {
             connect: vec![endpoint.to_owned()],
-            tls: Some(tls),
+            tls,
             ..ZenohConfig::default()
         })
         .await
@@ -66,7 +66,7 @@ fn peers_reached(endpoint: &str, tls: TlsFiles) -> usize {
 }
 
 #[test]
-fn a_peer_with_a_certificate_of_another_ca_named_like_a_lab_host_is_refused() {
+fn a_peer_without_a_lab_certificate_gets_no_link_even_one_named_like_a_lab_host() {
     let dir = tempfile::tempdir().unwrap();
     let lab = loopback_tls_lab(dir.path(), "lab-tls-refused");
     let _agents = Agents::start(&lab, &dir.path().join("hosts"));
@@ -76,10 +76,12 @@ fn a_peer_with_a_certificate_of_another_ca_named_like_a_lab_host_is_refused() {
     // another CA's certificate for display-pc (the referee's host), as an intruder would make one
     let other = dir.path().join("other-ca");
     aibmi_study::certs::issue(&file, &other, None).unwrap();
-    let files = |ca: &Path, of: &Path| TlsFiles {
-        ca: ca.join("ca.pem"),
-        certificate: of.join("display-pc.pem"),
-        key: of.join("display-pc.key"),
+    let files = |ca: &Path, of: &Path| {
+        Some(TlsFiles {
+            ca: ca.join("ca.pem"),
+            certificate: of.join("display-pc.pem"),
+            key: of.join("display-pc.key"),
+        })
     };
     // the lab's own certificate reaches amp-pc (and, told of them, the other hosts): the test can tell
     // a refusal from a lab that is down
@@ -89,6 +91,9 @@ fn a_peer_with_a_certificate_of_another_ca_named_like_a_lab_host_is_refused() {
     assert_eq!(peers_reached(&amp, files(&certs, &other)), 0);
     // wholly the other CA's: it does not trust amp-pc either
     assert_eq!(peers_reached(&amp, files(&other, &other)), 0);
+    // no certificate at all: plain TCP to amp-pc's TLS port
+    let plain = amp.replacen("tls/", "tcp/", 1);
+    assert_eq!(peers_reached(&plain, None), 0);
 }
 
 #[test]

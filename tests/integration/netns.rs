@@ -521,11 +521,11 @@ fn the_latency_benchmark_across_namespaces_prints_each_stage_beside_one_process(
     };
     let stdout = bench_latency(
         lab.aibmi_on(DISPLAY),
-        &lab.lab,
+        &[&lab.lab],
         10,
         &dir.path().join("bench"),
     );
-    a_whole_latency_table(&stdout, 150);
+    a_whole_latency_table(&stdout, 150, 1);
 }
 
 /// Waits until display-pc's agent has a run folder: the block's actors are under way.

@@ -158,22 +158,14 @@ pub fn in_some_run(runs: &Path, rel: &str) -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-/// `aibmi bench latency --lab LAB --seconds S --out OUT` run by `cmd` (an `aibmi` command, perhaps in a
-/// namespace); its stdout, printed, once it succeeded.
-pub fn bench_latency(mut cmd: Command, lab: &Path, seconds: u32, out: &Path) -> String {
-    let o = cmd
-        .args([
-            "bench",
-            "latency",
-            "--seconds",
-            &seconds.to_string(),
-            "--lab",
-        ])
-        .arg(lab)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
+/// `aibmi bench latency --lab LAB... --seconds S --out OUT` run by `cmd` (an `aibmi` command, perhaps in
+/// a namespace) on each of `labs`; its stdout, printed, once it succeeded.
+pub fn bench_latency(mut cmd: Command, labs: &[&Path], seconds: u32, out: &Path) -> String {
+    cmd.args(["bench", "latency", "--seconds", &seconds.to_string()]);
+    for lab in labs {
+        cmd.arg("--lab").arg(lab);
+    }
+    let o = cmd.arg("--out").arg(out).output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     println!("{stdout}");

@@ -1,5 +1,7 @@
-//! `aibmi bench latency [--lab LAB.toml]`: the closed loop's latency per tick and per stage, in real time,
-//! in one process and on a lab's hosts in the same run, with the lab's p99 as a ratio of one process's.
+//! `aibmi bench latency [--lab LAB.toml ...]`: the closed loop's latency per tick and per stage, in real
+//! time, in one process and on each lab's hosts in the same run, with each lab's p99 as a ratio of one
+//! process's; with two labs (the same hosts without and with TLS, say), the second's p99 as a ratio of
+//! the first's too.
 
 use std::path::{Path, PathBuf};
 
@@ -9,12 +11,15 @@ use anyhow::Result;
 
 /// Runs the benchmark and prints its table.
 pub async fn run(
-    lab: Option<&Path>,
+    labs: &[PathBuf],
     decoder: Option<&Path>,
     seconds: f64,
     out: Option<&Path>,
 ) -> Result<()> {
-    let lab = lab.map(LabFile::load).transpose()?;
+    let labs = labs
+        .iter()
+        .map(|l| LabFile::load(l))
+        .collect::<Result<Vec<_>, _>>()?;
     let decoder = match decoder {
         Some(d) => d.to_path_buf(),
         None => super::repo_file("tests/fixtures/decoder/decoder.toml")?
@@ -26,16 +31,20 @@ pub async fn run(
         || std::env::temp_dir().join(format!("aibmi-bench-latency-{}", std::process::id())),
         PathBuf::from,
     );
-    let (single, on_lab) = bench(&decoder, seconds, &out, lab.as_ref()).await?;
+    let (single, on_labs) = bench(&decoder, seconds, &out, &labs).await?;
     println!(
         "closed-loop latency, real time, {seconds} s of stream (decoder {}), ms on the amplifier's host's clock",
         decoder.display()
     );
-    print_table(
-        &single,
-        on_lab.as_ref(),
-        lab.as_ref().map(|l| l.lab.as_str()),
-    );
+    let named: Vec<(String, Latency)> = labs
+        .iter()
+        .zip(on_labs)
+        .map(|(l, m)| {
+            let tls = if l.security.is_some() { " (TLS)" } else { "" };
+            (format!("lab {}{tls}", l.lab), m)
+        })
+        .collect();
+    print_table(&single, &named);
     println!("recordings in {}", out.display());
     Ok(())
 }
@@ -44,29 +53,41 @@ fn cell(s: &Spread) -> String {
     format!("{:.3} / {:.3} / {:.3}", s.p50, s.p99, s.max)
 }
 
-fn print_table(single: &Latency, on_lab: Option<&Latency>, lab: Option<&str>) {
-    let lab_head = lab
-        .map(|l| format!("lab {l} p50 / p99 / max"))
-        .unwrap_or_default();
-    println!(
-        "{:<62} {:>28} {:>32} {:>10}",
-        "stage",
-        "one process p50 / p99 / max",
-        lab_head,
-        if lab.is_some() { "p99 ratio" } else { "" }
-    );
-    for (i, name) in HOPS.iter().enumerate() {
-        let one = &single.hops[i];
-        let (there, ratio) = match on_lab.and_then(|l| l.hops.get(i)) {
-            Some(l) if one.p99 > 0.0 => (cell(l), format!("{:.2}x", l.p99 / one.p99)),
-            Some(l) => (cell(l), "-".into()),
-            None => (String::new(), String::new()),
-        };
-        println!("{name:<62} {:>28} {there:>32} {ratio:>10}", cell(one));
+fn print_table(single: &Latency, labs: &[(String, Latency)]) {
+    let mut head = format!("{:<62} {:>28}", "stage", "one process p50 / p99 / max");
+    for (name, _) in labs {
+        head.push_str(&format!(
+            " {:>32} {:>10}",
+            format!("{name} p50 / p99 / max"),
+            "p99 ratio"
+        ));
     }
-    println!(
-        "ticks timed: {} in one process{}",
-        single.ticks,
-        on_lab.map_or(String::new(), |l| format!(", {} on the lab", l.ticks))
-    );
+    println!("{head}");
+    for (i, stage) in HOPS.iter().enumerate() {
+        let one = &single.hops[i];
+        let mut row = format!("{stage:<62} {:>28}", cell(one));
+        for (_, lab) in labs {
+            let l = &lab.hops[i];
+            let ratio = if one.p99 > 0.0 {
+                format!("{:.2}x", l.p99 / one.p99)
+            } else {
+                "-".into()
+            };
+            row.push_str(&format!(" {:>32} {ratio:>10}", cell(l)));
+        }
+        println!("{row}");
+    }
+    let mut ticks = format!("ticks timed: {} in one process", single.ticks);
+    for (name, lab) in labs {
+        ticks.push_str(&format!(", {} on {name}", lab.ticks));
+    }
+    println!("{ticks}");
+    // the second lab beside the first: the cost of what differs (TLS on the same hosts)
+    if let [(a, first), (b, second), ..] = labs {
+        let total = HOPS.len() - 1;
+        let (x, y) = (first.hops[total].p99, second.hops[total].p99);
+        if x > 0.0 {
+            println!("total p99 on {b} / on {a}: {:.2}x", y / x);
+        }
+    }
 }
