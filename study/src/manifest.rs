@@ -59,6 +59,10 @@ pub struct ManifestFile {
     /// Hosts by name (multi-host deployments).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub hosts: BTreeMap<String, HostEntry>,
+    /// `control/fault` may make an actor fail (fault-injection tests). Off by default: such a message
+    /// is then refused and counted, so that no peer can crash an actor (the arm) from the network.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fault_injection: bool,
 }
 
 impl ManifestFile {
@@ -91,6 +95,7 @@ impl ManifestFile {
             clock,
             actors: entries,
             hosts: BTreeMap::new(),
+            fault_injection: false,
         })
     }
 
@@ -194,7 +199,11 @@ impl Manifest {
         names.sort_by_key(|n| matches!(self.actors[*n], ActorConfig::Amplifier(_)));
         names
             .into_iter()
-            .map(|n| self.actors[n].spec(n, self.file.actors[n].fault_at_sample))
+            .map(|n| {
+                let mut spec = self.actors[n].spec(n, self.file.actors[n].fault_at_sample);
+                spec.remote_faults = self.file.fault_injection;
+                spec
+            })
             .collect()
     }
 

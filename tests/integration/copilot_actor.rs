@@ -127,6 +127,7 @@ fn run(config: CopilotConfig, name: &str) -> Vec<(DecoderOutput, CopilotOutput)>
             }),
             fault_at_sample: None,
             first_epoch: 0,
+            remote_faults: false,
         },
     ];
     run_in_process(name, specs, 2, Duration::from_secs(60));

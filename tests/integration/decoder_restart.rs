@@ -198,6 +198,7 @@ fn decoder_and_trainer_resume_with_the_newest_parameters_after_a_restart() {
             }),
             fault_at_sample: None,
             first_epoch: 0,
+            remote_faults: false,
         },
     ];
     let report = run_in_process("restart", specs, 4, Duration::from_secs(120));

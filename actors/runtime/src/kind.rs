@@ -119,6 +119,7 @@ pub trait ActorKind {
             factory,
             fault_at_sample,
             first_epoch: 0,
+            remote_faults: false,
         }
     }
 }

@@ -229,6 +229,9 @@ pub struct NodeSpec {
     pub factory: NodeFactory,
     /// Make the actor panic when it first reaches this sample index (fault-injection tests).
     pub fault_at_sample: Option<u64>,
+    /// Arm a fault when `control/fault` names this actor (fault-injection tests). Off, such a message is
+    /// refused and counted as a rejection: a peer cannot crash the actor from the network.
+    pub remote_faults: bool,
     /// The life the actor starts in: 0, or more for a share a lab's coordinator restarted on a host
     /// that came back (its nodes see `epoch > 0` and no checkpoint: their state is what was on disk).
     pub first_epoch: u32,
@@ -240,6 +243,7 @@ impl std::fmt::Debug for NodeSpec {
             .field("name", &self.name)
             .field("ports", &self.ports)
             .field("fault_at_sample", &self.fault_at_sample)
+            .field("remote_faults", &self.remote_faults)
             .field("first_epoch", &self.first_epoch)
             .finish()
     }

@@ -70,6 +70,8 @@ pub(crate) struct NodeState {
     publishers: HashMap<String, zenoh::pubsub::Publisher<'static>>,
     session: zenoh::Session,
     hears_everything: bool,
+    /// `control/fault` may arm a fault in this node ([`crate::NodeSpec::remote_faults`]).
+    remote_faults: bool,
     /// What the node's kind declares it publishes (besides the runtime's own status topics).
     publishes: Vec<Topic>,
     seq: HashMap<String, u64>,
@@ -421,6 +423,7 @@ impl Actor for NodeActor {
             publishers: HashMap::new(),
             session,
             hears_everything,
+            remote_faults: spec.remote_faults,
             publishes: spec.ports.publishes.clone(),
             seq: HashMap::new(),
             epoch,
@@ -549,12 +552,20 @@ impl NodeActor {
         if let AnyMessage::FaultInjection(f) = &message.body
             && f.actor == state.name
         {
-            tracing::warn!(actor = %state.name, at = f.at_sample, "fault injection armed");
-            state
-                .shared
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .fault_at = Some(f.at_sample);
+            if state.remote_faults {
+                tracing::warn!(actor = %state.name, at = f.at_sample, "fault injection armed");
+                state
+                    .shared
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .fault_at = Some(f.at_sample);
+            } else {
+                state.reject(
+                    key,
+                    "refused",
+                    "a fault injection, and this manifest does not enable them (fault_injection = true)",
+                );
+            }
         }
         if topic == CONTROL_STOP {
             tracing::info!(actor = %state.name, "stop requested");

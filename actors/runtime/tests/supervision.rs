@@ -94,12 +94,14 @@ fn counter(
 
 type Run = tokio::task::JoinHandle<Result<RunReport, aibmi_runtime::RuntimeError>>;
 
-/// Opens an in-process session and runs one node named `name` under a supervisor; returns once it is alive.
+/// Opens an in-process session and runs one node named `name` under a supervisor, `control/fault`
+/// armed only with `remote_faults`; returns once it is alive.
 async fn start(
     session_name: &str,
     name: &str,
     factory: NodeFactory,
     policy: RestartPolicy,
+    remote_faults: bool,
 ) -> (Session, SessionKeys, Run) {
     let session = open_session(&ZenohConfig::default()).await.unwrap();
     let keys = SessionKeys::new(session_name).unwrap();
@@ -109,6 +111,7 @@ async fn start(
         factory,
         fault_at_sample: None,
         first_epoch: 0,
+        remote_faults,
     }];
     let run = {
         let (s, k) = (session.clone(), keys.clone());
@@ -137,7 +140,8 @@ async fn feed(session: &Session, keys: &SessionKeys, run: Run) -> RunReport {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_restarted_node_gets_the_checkpoint_of_its_previous_life() {
     let (factory, lives) = counter(Some(5), None, 12);
-    let (session, keys, run) = start("cp", "counter", factory, RestartPolicy::default()).await;
+    let (session, keys, run) =
+        start("cp", "counter", factory, RestartPolicy::default(), false).await;
     let report = feed(&session, &keys, run).await;
     assert_eq!(report.restarts, vec![("counter".to_string(), 1)]);
     assert!(report.gave_up.is_none());
@@ -147,8 +151,34 @@ async fn a_restarted_node_gets_the_checkpoint_of_its_previous_life() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_fault_requested_on_the_control_topic_fires_once_at_its_sample() {
+    assert_eq!(
+        fault_on_the_control_topic("ctl", true).await,
+        vec![(0, None), (1, Some(6))],
+        "chunks 0..=5 handled; the one stamped 6 made it panic before it was counted"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_fault_on_the_control_topic_is_refused_where_faults_are_not_enabled() {
+    assert_eq!(
+        fault_on_the_control_topic("ctl-off", false).await,
+        vec![(0, None)],
+        "one life that handled every chunk"
+    );
+}
+
+/// Runs the counter with `remote_faults`, asks `control/fault` for a fault at sample 6, feeds it, and
+/// returns its lives (epoch, first message seen).
+async fn fault_on_the_control_topic(session: &str, remote_faults: bool) -> Vec<(u32, Option<u64>)> {
     let (factory, lives) = counter(None, None, 20);
-    let (session, keys, run) = start("ctl", "counter", factory, RestartPolicy::default()).await;
+    let (session, keys, run) = start(
+        session,
+        "counter",
+        factory,
+        RestartPolicy::default(),
+        remote_faults,
+    )
+    .await;
     let fault = FaultInjection {
         actor: "counter".into(),
         at_sample: 6,
@@ -157,13 +187,14 @@ async fn a_fault_requested_on_the_control_topic_fires_once_at_its_sample() {
         .await
         .unwrap();
     let report = feed(&session, &keys, run).await;
+    let restarts = if remote_faults { 1 } else { 0 };
     assert_eq!(
-        report.restarts,
-        vec![("counter".to_string(), 1)],
-        "the fault fired never or more than once"
+        report.restarts.iter().map(|(_, n)| *n).sum::<u32>(),
+        restarts,
+        "{:?}",
+        report.restarts
     );
-    // chunks 0..=5 were handled; the one stamped 6 made it panic before it was counted
-    assert_eq!(*lives.lock().unwrap(), vec![(0, None), (1, Some(6))]);
+    lives.lock().unwrap().clone()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
@@ -175,7 +206,7 @@ async fn failing_more_often_than_the_limit_escalates() {
         backoff_initial_ms: 1.0,
         backoff_max_ms: 10.0,
     };
-    let (session, keys, run) = start("esc", "flaky", factory, policy).await;
+    let (session, keys, run) = start("esc", "flaky", factory, policy, false).await;
     let report = feed(&session, &keys, run).await;
     assert_eq!(report.gave_up.as_deref(), Some("flaky"));
     assert_eq!(
@@ -226,6 +257,7 @@ async fn run_ender(session_name: &str, publishes: &[Topic]) -> RunReport {
         factory: Arc::new(|_, _| Ok(Box::new(Ender) as Box<dyn Node>)),
         fault_at_sample: None,
         first_epoch: 0,
+        remote_faults: true,
     }];
     let policy = RestartPolicy {
         max_restarts: 2,
