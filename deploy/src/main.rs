@@ -377,6 +377,15 @@ enum LabCommand {
         #[arg(long)]
         renew: Option<String>,
     },
+    /// Print the access control a secured lab gives a host (Zenoh's `access_control`, JSON), for review.
+    Acl {
+        /// The lab file.
+        #[arg(long)]
+        lab: PathBuf,
+        /// The host.
+        #[arg(long)]
+        host: String,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -436,6 +445,9 @@ async fn main() -> std::process::ExitCode {
         Command::Lab {
             command: LabCommand::Certs { lab, out, renew },
         } => commands::lab::certs(&lab, &out, renew.as_deref()),
+        Command::Lab {
+            command: LabCommand::Acl { lab, host },
+        } => commands::lab::acl(&lab, &host),
         Command::Kinds { json } => print_kinds(json),
         Command::Node {
             manifest,

@@ -57,6 +57,7 @@ pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
         connect: zenoh.listen.iter().chain(&zenoh.connect).cloned().collect(),
         lease_ms: zenoh.lease_ms,
         tls: zenoh.tls.clone(),
+        access_control: zenoh.access_control.clone(),
     })
     .await?;
     let refused = refuse_second_agent(&probe, &keys, &hello, Duration::from_secs(1)).await;

@@ -105,7 +105,9 @@ impl Coordinator {
         stage: PathBuf,
     ) -> Result<Coordinator> {
         let keys = LabKeys::new(&lab.lab)?;
-        // a peer that connects to every host's listening endpoints
+        // a peer that connects to every host's listening endpoints, as its host (its certificate and
+        // access control)
+        let own = lab.zenoh_of(&lab.coordinator).unwrap_or_default();
         let zenoh = ZenohConfig {
             listen: Vec::new(),
             connect: lab
@@ -114,7 +116,8 @@ impl Coordinator {
                 .flat_map(|h| h.zenoh.listen.iter().cloned())
                 .collect(),
             lease_ms: Some(lab.lease_ms),
-            tls: lab.zenoh_of(&lab.coordinator).and_then(|z| z.tls),
+            tls: own.tls,
+            access_control: own.access_control,
         };
         if let Some(tls) = &zenoh.tls {
             crate::certs::check_host_files(tls, &lab.coordinator)?;

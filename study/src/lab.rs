@@ -33,9 +33,14 @@ pub struct LabFile {
     pub hosts: BTreeMap<String, HostEntry>,
     /// Which host runs each kind of actor (`dsp = "decode-pc"`), and the trainings (`training`).
     pub place: BTreeMap<String, String>,
-    /// Mutual TLS on every link, when given.
+    /// Mutual TLS on every link, when given, and access control generated from `[place]`
+    /// ([`crate::acl`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub security: Option<Security>,
+    /// A secured lab takes `control/fault` from the coordinator's host (fault-injection tests); off, from
+    /// no host.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fault_injection: bool,
 }
 
 /// A secured lab: every link is mutual TLS on the lab's certificates (`aibmi lab certs`).
@@ -141,6 +146,11 @@ impl LabFile {
                     certificate: crate::certs::host_cert(&s.certs, host),
                     key: crate::certs::host_key(&s.certs, host),
                 })
+            }),
+            access_control: h.zenoh.access_control.clone().or_else(|| {
+                self.security
+                    .as_ref()
+                    .map(|_| crate::acl::access_control(self, host).to_string())
             }),
             ..h.zenoh.clone()
         })

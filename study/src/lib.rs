@@ -4,6 +4,7 @@
 //! multi-day arms ([`session`]), the robot blocks ([`robot`]) and the report ([`report`]). The `aibmi`
 //! binary is command-line glue around it.
 
+pub mod acl;
 pub mod agent;
 pub mod block;
 pub mod certs;

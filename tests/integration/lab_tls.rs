@@ -127,3 +127,71 @@ fn agent_refused(lab: &Path, host: &str, dir: &Path) -> String {
     assert!(!run.status.success(), "the agent started");
     String::from_utf8_lossy(&run.stderr).into_owned()
 }
+
+#[test]
+fn the_lab_s_access_control_takes_arm_commands_and_stops_only_from_their_hosts_and_no_raw_eeg_on_robot_pc()
+ {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_tls_lab(dir.path(), "lab-acl");
+    let file = aibmi_study::lab::LabFile::load(&lab).unwrap();
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    let heard = runtime.block_on(async {
+        // robot-pc as the lab makes it (its endpoint, certificate and access control), and two lab
+        // hosts connecting to it: display-pc (the referee's and the operator's) and amp-pc
+        let robot = open_session(&file.zenoh_of("robot-pc").unwrap())
+            .await
+            .unwrap();
+        let peer = |host: &str| {
+            let own = file.zenoh_of(host).unwrap();
+            ZenohConfig {
+                connect: file.hosts["robot-pc"].zenoh.listen.clone(),
+                listen: Vec::new(),
+                ..own
+            }
+        };
+        let display = open_session(&peer("display-pc")).await.unwrap();
+        let amp = open_session(&peer("amp-pc")).await.unwrap();
+        let topics = ["arm/command", "control/stop", "control/fault", "eeg/raw"];
+        let mut subs = Vec::new();
+        for t in topics {
+            subs.push(
+                aibmi_runtime::subscribe_raw(&robot, &format!("aibmi/acl/{t}"))
+                    .await
+                    .unwrap(),
+            );
+        }
+        tokio::time::sleep(Duration::from_secs(2)).await;
+        for (from, session) in [("display-pc", &display), ("amp-pc", &amp)] {
+            for t in topics {
+                aibmi_runtime::publish_raw(session, &format!("aibmi/acl/{t}"), from.into())
+                    .await
+                    .unwrap();
+            }
+        }
+        tokio::time::sleep(Duration::from_secs(1)).await;
+        let heard: Vec<(String, String)> = subs
+            .iter()
+            .flat_map(|(_, rx)| rx.try_iter())
+            .map(|(key, bytes)| {
+                let topic = key.trim_start_matches("aibmi/acl/").to_owned();
+                (topic, String::from_utf8(bytes).unwrap())
+            })
+            .collect();
+        for s in [display, amp, robot] {
+            let _ = s.close().await;
+        }
+        heard
+    });
+    let pairs: Vec<(&str, &str)> = heard
+        .iter()
+        .map(|(t, f)| (t.as_str(), f.as_str()))
+        .collect();
+    assert_eq!(
+        pairs,
+        [
+            ("arm/command", "display-pc"),
+            ("control/stop", "display-pc")
+        ],
+        "robot-pc takes the arm's commands and the stop from display-pc only, faults from no one, and no raw EEG"
+    );
+}

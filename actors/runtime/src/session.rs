@@ -24,6 +24,10 @@ pub struct ZenohConfig {
     /// accepted only with a certificate of the same CA (and one for the address it is reached at).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tls: Option<TlsFiles>,
+    /// Zenoh's `access_control` section (JSON), a secured lab's generated one: which peer, by its
+    /// certificate's common name, may put, subscribe to or query what.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub access_control: Option<String>,
 }
 
 /// A host's files for mutual TLS (PEM): the lab's CA, its certificate and its private key.
@@ -106,6 +110,9 @@ pub async fn open_session(config: &ZenohConfig) -> Result<zenoh::Session, Runtim
         for (key, value) in tls_settings(tls)? {
             set(&mut c, key, &value)?;
         }
+    }
+    if let Some(acl) = &config.access_control {
+        set(&mut c, "access_control", acl)?;
     }
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "listen/endpoints", &json_list(&config.listen))?;

@@ -50,3 +50,26 @@ pub fn certs(lab: &Path, out: &Path, renew: Option<&str>) -> Result<()> {
     );
     Ok(())
 }
+
+/// Prints `host`'s generated access control in the lab.
+pub fn acl(lab: &Path, host: &str) -> Result<()> {
+    let lab = LabFile::load(lab)?;
+    if !lab.hosts.contains_key(host) {
+        anyhow::bail!(
+            "host {host:?} is not in the lab {} (hosts: {:?})",
+            lab.lab,
+            lab.hosts.keys().collect::<Vec<_>>()
+        );
+    }
+    if lab.security.is_none() {
+        anyhow::bail!(
+            "the lab {} has no [security]: its links are plain and take no access control",
+            lab.lab
+        );
+    }
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&aibmi_study::acl::access_control(&lab, host))?
+    );
+    Ok(())
+}
