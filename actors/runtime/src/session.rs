@@ -155,6 +155,18 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_usrpwd_section_is_refused_not_silently_ignored() {
+        // zenoh without `auth_usrpwd` (not built here) parses the section and ignores it: a lab must
+        // not believe it has passwords
+        let e =
+            serde_json::from_str::<ZenohConfig>(r#"{"usrpwd": {"user": "lab", "password": "x"}}"#)
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("unknown field `usrpwd`"), "{e}");
+        assert!(!ZENOH_FEATURES.contains("auth_usrpwd"), "{ZENOH_FEATURES}");
+    }
+
+    #[test]
     fn endpoints_must_match_the_session_s_security() {
         let tls = TlsFiles {
             ca: "ca.pem".into(),
