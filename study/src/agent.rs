@@ -24,13 +24,7 @@ pub(crate) const FETCH_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// Runs `host`'s agent of `lab` until the process is stopped, with `work` as its folder (created).
 pub async fn run_agent(lab: &LabFile, host: &str, work: &Path) -> Result<()> {
-    if !lab.hosts.contains_key(host) {
-        return Err(StudyError::Options(format!(
-            "host {host:?} is not in the lab {} (hosts: {:?})",
-            lab.lab,
-            lab.hosts.keys().collect::<Vec<_>>()
-        )));
-    }
+    lab.check_host(host)?;
     std::fs::create_dir_all(work).map_err(|e| aibmi_proto::FileError::new(work, &e))?;
     let work = std::path::absolute(work).map_err(|e| aibmi_proto::FileError::new(work, &e))?;
     let keys = LabKeys::new(&lab.lab)?;

@@ -74,13 +74,7 @@ pub fn issue(lab: &LabFile, dir: &Path, renew: Option<&str>) -> Result<Issued> {
     let (ca_cert, ca_key) = (dir.join(CA_CERT), dir.join(CA_KEY));
     let (issuer, made, hosts) = match renew {
         Some(host) => {
-            if !lab.hosts.contains_key(host) {
-                return Err(certs_error(format!(
-                    "host {host:?} is not in the lab {} (hosts: {:?})",
-                    lab.lab,
-                    lab.hosts.keys().collect::<Vec<_>>()
-                )));
-            }
+            lab.check_host(host)?;
             let key = KeyPair::from_pem(&aibmi_proto::files::read_text(&ca_key)?)
                 .map_err(|e| certs_error(format!("{}: not a key: {e}", ca_key.display())))?;
             let issuer = Issuer::from_ca_cert_pem(&aibmi_proto::files::read_text(&ca_cert)?, key)

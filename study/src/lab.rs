@@ -136,6 +136,18 @@ impl LabFile {
         Ok(lab)
     }
 
+    /// Fails, naming the lab's hosts, when `host` is not one of them.
+    pub fn check_host(&self, host: &str) -> Result<()> {
+        if self.hosts.contains_key(host) {
+            return Ok(());
+        }
+        Err(StudyError::Options(format!(
+            "host {host:?} is not in the lab {} (hosts: {:?})",
+            self.lab,
+            self.hosts.keys().collect::<Vec<_>>()
+        )))
+    }
+
     /// `host`'s Zenoh peer: its endpoints, with the lab's lease unless it sets its own.
     pub fn zenoh_of(&self, host: &str) -> Option<aibmi_runtime::ZenohConfig> {
         self.hosts.get(host).map(|h| aibmi_runtime::ZenohConfig {

@@ -225,18 +225,17 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecorderError> {
     }
     if ins.messages > 0 {
         ins.first_unix_s = first_log as f64 / 1e9;
-        ins.silences = silences(&regular, first_log);
+        ins.silences = silences(&mut regular, first_log);
     }
     Ok(ins)
 }
 
-/// The silences of [`SILENCE_S`] or more on each key of `heard` (receive times and sample indices),
-/// overlapping ones merged into one, in time order; times from `first_ns`.
-fn silences(heard: &BTreeMap<String, Vec<(u64, u64)>>, first_ns: u64) -> Vec<Silence> {
+/// The silences of [`SILENCE_S`] or more on each key of `heard` (receive times and sample indices,
+/// sorted here), overlapping ones merged into one, in time order; times from `first_ns`.
+fn silences(heard: &mut BTreeMap<String, Vec<(u64, u64)>>, first_ns: u64) -> Vec<Silence> {
     let at_s = |ns: u64| ns.saturating_sub(first_ns) as f64 / 1e9;
     let mut each: Vec<Silence> = Vec::new();
-    for (key, times) in heard {
-        let mut times = times.clone();
+    for (key, times) in heard.iter_mut() {
         times.sort_unstable();
         for p in times.windows(2) {
             if at_s(p[1].0) - at_s(p[0].0) >= SILENCE_S {
@@ -315,6 +314,11 @@ fn summarise_windows(ends: &[u64], gaps: &[StreamGap]) -> WindowSummary {
     w
 }
 
+/// ` A..B` for each `[A, B]` of `spans`.
+fn spans(spans: &[[u64; 2]]) -> String {
+    spans.iter().map(|[a, b]| format!(" {a}..{b}")).collect()
+}
+
 impl std::fmt::Display for Inspection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
@@ -383,10 +387,7 @@ impl std::fmt::Display for Inspection {
                 t.count,
                 t.stride,
                 t.gaps.len(),
-                t.gaps
-                    .iter()
-                    .map(|[a, b]| format!(" {a}..{b}"))
-                    .collect::<String>()
+                spans(&t.gaps)
             )?;
         }
         for t in self.topics.iter().filter(|t| !t.holes.is_empty()) {
@@ -395,10 +396,7 @@ impl std::fmt::Display for Inspection {
                 "{}: {} ticks missing{}",
                 t.key,
                 t.holes.len(),
-                t.holes
-                    .iter()
-                    .map(|[a, b]| format!(" {a}..{b}"))
-                    .collect::<String>()
+                spans(&t.holes)
             )?;
         }
         for s in &self.silences {
@@ -448,12 +446,12 @@ mod tests {
         // 50 ms ticks; robot-pc's status stops at 2 s and comes back at 5 s, the commands at 2.05 s
         let status: Vec<_> = ticks(0, 40).chain(ticks(100, 120)).collect();
         let commands: Vec<_> = ticks(0, 41).chain(ticks(100, 120)).collect();
-        let heard = BTreeMap::from([
+        let mut heard = BTreeMap::from([
             ("arm/status".to_string(), status),
             ("arm/command".to_string(), commands),
             ("eeg/raw".to_string(), ticks(0, 120).collect()),
         ]);
-        let got = silences(&heard, 0);
+        let got = silences(&mut heard, 0);
         assert_eq!(got.len(), 1, "{got:?}");
         assert_eq!(got[0].keys, ["arm/command", "arm/status"]);
         assert!((got[0].from_s - 1.95).abs() < 1e-9 && (got[0].to_s - 5.0).abs() < 1e-9);

@@ -54,13 +54,7 @@ pub fn certs(lab: &Path, out: &Path, renew: Option<&str>) -> Result<()> {
 /// Prints `host`'s generated access control in the lab.
 pub fn acl(lab: &Path, host: &str) -> Result<()> {
     let lab = LabFile::load(lab)?;
-    if !lab.hosts.contains_key(host) {
-        anyhow::bail!(
-            "host {host:?} is not in the lab {} (hosts: {:?})",
-            lab.lab,
-            lab.hosts.keys().collect::<Vec<_>>()
-        );
-    }
+    lab.check_host(host)?;
     if lab.security.is_none() {
         anyhow::bail!(
             "the lab {} has no [security]: its links are plain and take no access control",
