@@ -246,6 +246,10 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
     std::thread::sleep(Duration::from_secs(3));
     coordinator.kill().unwrap();
     coordinator.wait().unwrap();
+    let killed_unix_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
     // within the timeout (and the grace to close files), display-pc's recorder has finished its file
     let deadline = Instant::now() + Duration::from_secs(20);
     let finished = loop {
@@ -267,11 +271,16 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
         );
         std::thread::sleep(Duration::from_millis(500));
     };
-    // the stream ran on (nothing paused it) until the agents stopped the job: the 3 s, then the 3 s
-    // timeout
-    let kept_s = finished["raw"]["samples_per_channel"].as_f64().unwrap() / 1000.0;
-    // (less the amplifier's wait for its peers after the recording opened)
-    assert!((4.5..25.0).contains(&kept_s), "{kept_s} s kept: {finished}");
+    // the stream ran on (nothing paused it) after the kill until the agents stopped the job, the 3 s
+    // timeout later; timed from the kill, since the amplifier's wait for its peers after the recording
+    // opened varies with the machine's load
+    let last_unix_s =
+        finished["first_unix_s"].as_f64().unwrap() + finished["wall_span_s"].as_f64().unwrap();
+    let ran_on_s = last_unix_s - killed_unix_s;
+    assert!(
+        (2.0..15.0).contains(&ran_on_s),
+        "the stream ran {ran_on_s:.2} s after the kill: {finished}"
+    );
     // the same agents take the next coordinator's job
     let out = dir.path().join("again");
     let next = streaming_block(dir.path(), "lab-orphan2", 2.0);
