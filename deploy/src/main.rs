@@ -423,9 +423,16 @@ async fn main() -> std::process::ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new("info,zenoh=warn,zenoh_transport=warn")
     });
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
+    // the log's filter is the fmt layer's alone, so that the refusal counter still sees Zenoh's
+    // access-control decisions (trace level) without printing them
+    use tracing_subscriber::prelude::*;
+    tracing_subscriber::registry()
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_filter(filter),
+        )
+        .with(aibmi_runtime::refusals::layer())
         .init();
     let cli = Cli::parse();
     let result = match cli.command {

@@ -296,14 +296,21 @@ impl SessionKeys {
         format!("aibmi/{}/**", self.session)
     }
 
-    /// Liveliness token key of an actor: `aibmi/<session>/alive/<actor>`.
-    pub fn alive(&self, actor: &str) -> String {
-        format!("aibmi/{}/alive/{}", self.session, actor)
+    /// Liveliness token key of an actor of kind `kind`: `aibmi/<session>/alive/<kind>/<actor>` (the
+    /// kind in the key lets a lab's access control take a host's tokens only for the kinds it runs).
+    pub fn alive(&self, kind: &str, actor: &str) -> String {
+        format!("aibmi/{}/alive/{kind}/{actor}", self.session)
     }
 
     /// Wildcard over every liveliness token of the session.
     pub fn alive_all(&self) -> String {
-        format!("aibmi/{}/alive/*", self.session)
+        format!("aibmi/{}/alive/*/*", self.session)
+    }
+
+    /// The actor's name in one of the session's liveliness token keys, if it is one.
+    pub fn alive_name<'k>(&self, key: &'k str) -> Option<&'k str> {
+        let rest = self.suffix_of(key)?.strip_prefix("alive/")?;
+        rest.split_once('/').map(|(_, name)| name)
     }
 
     /// The topic suffix of a full key of this session (`aibmi/s/eeg/raw` -> `eeg/raw`), if it is one.
@@ -323,7 +330,9 @@ mod tests {
         let keys = SessionKeys::new("s1").unwrap();
         assert_eq!(keys.topic(&EEG_RAW), "aibmi/s1/eeg/raw");
         assert_eq!(keys.all(), "aibmi/s1/**");
-        assert_eq!(keys.alive("dsp"), "aibmi/s1/alive/dsp");
+        assert_eq!(keys.alive("dsp", "dsp"), "aibmi/s1/alive/dsp/dsp");
+        assert_eq!(keys.alive_name("aibmi/s1/alive/arm/left"), Some("left"));
+        assert_eq!(keys.alive_name("aibmi/s2/alive/arm/left"), None);
         assert_eq!(keys.suffix_of("aibmi/s1/dsp/window"), Some("dsp/window"));
         assert_eq!(keys.suffix_of("aibmi/s2/dsp/window"), None);
     }

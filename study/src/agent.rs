@@ -8,11 +8,12 @@ use std::time::Duration;
 use aibmi_proto::PROTOCOL_VERSION;
 use aibmi_runtime::transfer::{fetch_file_to, serve_files, sha256_hex};
 use aibmi_runtime::{
-    AgentHello, LabKeys, RestartPolicy, ZenohConfig, announce_agent, open_session, publish_raw,
-    refuse_second_agent, run_nodes_until, subscribe_raw, token_alive, watch_token,
+    AbortOnDrop, AgentHello, LabKeys, RestartPolicy, ZenohConfig, announce_agent, open_session,
+    publish_raw, refuse_second_agent, run_nodes_until, subscribe_raw, token_alive, watch_token,
 };
 
 use aibmi_learn::train_decoder::train_decoder;
+use aibmi_runtime::refusals::{self, Refusal};
 
 use crate::error::{Result, StudyError};
 use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work, training_options};
@@ -94,6 +95,7 @@ async fn serve(
     let presence =
         announce_agent(&session, &keys, hello.clone(), Duration::from_millis(500)).await?;
     tracing::info!(lab = %lab.lab, host, work = %work.display(), "agent ready");
+    let _refusals_logged = AbortOnDrop(tokio::spawn(log_refusals(lab.clone(), host.to_owned())));
     let lost_after = Duration::from_secs_f64(lab.lost_host_s);
     let mut served = Served::Stopped;
     loop {
@@ -132,7 +134,8 @@ async fn serve(
             changes: coordinator,
         };
         let stop = stop_signal(jobs.clone(), watch, shutdown.clone(), id, lost_after);
-        let report = run_job(&session, &keys, host, work, job, stop)
+        let refused_before = refusals::observed();
+        let mut report = run_job(&session, &keys, host, work, job, stop)
             .await
             .unwrap_or_else(|e| JobReport {
                 id,
@@ -141,7 +144,9 @@ async fn serve(
                 root: String::new(),
                 outputs: Vec::new(),
                 trained: None,
+                refusals: Vec::new(),
             });
+        report.refusals = named(refusals::since(&refused_before, &refusals::observed()), lab);
         tracing::info!(host, job = id, error = ?report.error, "job ended");
         let text = serde_json::to_vec(&report)
             .map_err(|e| StudyError::Format(format!("a job report as JSON: {e}")))?;
@@ -155,6 +160,41 @@ async fn serve(
         tracing::warn!(host, "closing the session: {e}");
     }
     Ok(served)
+}
+
+/// `refusals` with each peer named by its lab host, where its certificate gave one.
+fn named(refusals: Vec<Refusal>, lab: &LabFile) -> Vec<Refusal> {
+    let hosts: Vec<String> = lab.hosts.keys().cloned().collect();
+    refusals
+        .into_iter()
+        .map(|r| match r.host_among(&hosts) {
+            Some(h) => Refusal {
+                peer: h.to_owned(),
+                ..r
+            },
+            None => r,
+        })
+        .collect()
+}
+
+/// Logs, once a second, what TLS and access control refused since the last look: one warning per
+/// peer and kind of refusal, with how many times and the total so far.
+async fn log_refusals(lab: LabFile, host: String) {
+    let mut seen = refusals::observed();
+    loop {
+        tokio::time::sleep(Duration::from_secs(1)).await;
+        let now = refusals::observed();
+        for new in named(refusals::since(&seen, &now), &lab) {
+            tracing::warn!(
+                host,
+                peer = %new.peer,
+                times = new.count,
+                "refused: {}",
+                new.what
+            );
+        }
+        seen = now;
+    }
 }
 
 /// Turns true when the process is asked to stop (SIGTERM from the service manager, or Ctrl-C): a job
@@ -316,6 +356,7 @@ async fn run_job(
         root: root.display().to_string(),
         outputs,
         trained,
+        refusals: Vec::new(),
     })
 }
 

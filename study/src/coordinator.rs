@@ -19,10 +19,11 @@ use crate::error::{Result, StudyError};
 use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work};
 use crate::lab::{LabFile, TRAINING};
 use crate::manifest::{Manifest, ManifestFile};
+use crate::refused::Refused;
 use crate::resume;
 
 /// The name the coordinator serves its inputs under.
-const COORDINATOR: &str = "coordinator";
+pub(crate) const COORDINATOR: &str = "coordinator";
 
 /// How long a share started again on a host that came back may take until its actors are up.
 const RESTART_TIMEOUT: Duration = Duration::from_secs(60);
@@ -94,6 +95,8 @@ pub struct Coordinator {
     _report_subs: Vec<Subscription>,
     bar: Option<indicatif::ProgressBar>,
     _presence: aibmi_runtime::Token,
+    /// What the hosts refused over the jobs so far.
+    refused: Refused,
 }
 
 impl Coordinator {
@@ -187,6 +190,7 @@ impl Coordinator {
             _report_subs: report_subs,
             bar: None,
             _presence: presence,
+            refused: Refused::default(),
         })
     }
 
@@ -402,6 +406,14 @@ impl Coordinator {
                         && !done.contains_key(&host)
                     {
                         let away_s = at.elapsed().as_secs_f64();
+                        if self.blinked(&host, at.elapsed()).await {
+                            tracing::warn!(
+                                host,
+                                away_s,
+                                "its agent's token was gone for less than a lease and the same agent answers: a change of route, not a lost host; its share goes on"
+                            );
+                            continue;
+                        }
                         let life = lives.entry(host.clone()).or_insert(0);
                         *life += 1;
                         let life = *life;
@@ -445,6 +457,7 @@ impl Coordinator {
             }
         }
         let reports: Vec<JobReport> = done.into_values().collect();
+        self.refused.add(&reports);
         self.fetch_outputs(&reports, out).await?;
         Ok(reports)
     }
@@ -627,6 +640,7 @@ impl Coordinator {
             tracing::warn!("the other hosts were not all told to stop: {e}");
         }
         let reports: Vec<JobReport> = done.into_values().collect();
+        self.refused.add(&reports);
         self.salvage_outputs(&reports, out).await;
         error
     }
@@ -656,6 +670,20 @@ impl Coordinator {
             {
                 self.note(host, alive);
             }
+        }
+    }
+
+    /// True when `host`'s agent's token, gone for `away`, only blinked: it was back within a lease
+    /// (a lost link is noticed only when its lease runs out, a killed agent's return takes longer) and
+    /// the agent that answers is the one that took the job. Zenoh withdraws and declares a token again
+    /// when its route between peers changes.
+    async fn blinked(&self, host: &str, away: Duration) -> bool {
+        if away >= Duration::from_millis(self.lab.lease_ms) {
+            return false;
+        }
+        match ask_agent(&self.session, &self.keys, host, Duration::from_secs(2)).await {
+            Ok(Some(hello)) => self.pids.get(host) == Some(&hello.pid),
+            _ => false,
         }
     }
 
@@ -787,8 +815,10 @@ impl Coordinator {
         .map_err(|e| StudyError::Block(format!("fetching an output: {e}")))
     }
 
-    /// Closes the coordinator's Zenoh session.
-    pub async fn close(self) -> Result<()> {
+    /// Writes what the hosts refused into `out` (`refusals.json`, see [`Refused`]) and closes the
+    /// coordinator's Zenoh session.
+    pub async fn close(self, out: &Path) -> Result<()> {
+        self.refused.write(out)?;
         self.session.close().await.map_err(|e| {
             StudyError::Runtime(aibmi_runtime::RuntimeError::Zenoh(format!(
                 "closing the session: {e}"
@@ -808,6 +838,6 @@ pub async fn run_on_lab(lab: &LabFile, path: &Path, out: &Path) -> Result<Vec<Jo
         .collect();
     let mut c = Coordinator::connect(lab, &hosts, out.join(".lab-inputs")).await?;
     let reports = c.run_manifest(path, out).await?;
-    c.close().await?;
+    c.close(out).await?;
     Ok(reports)
 }

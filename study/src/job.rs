@@ -135,4 +135,8 @@ pub struct JobReport {
     pub outputs: Vec<FileRef>,
     /// A training's figures.
     pub trained: Option<TrainedSummary>,
+    /// What this host's TLS and access control refused while the job ran, each peer named by its lab
+    /// host when its certificate gave one.
+    #[serde(default)]
+    pub refusals: Vec<aibmi_runtime::refusals::Refusal>,
 }

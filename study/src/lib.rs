@@ -16,6 +16,7 @@ pub mod lab;
 pub mod latency;
 pub mod manifest;
 pub mod plan;
+pub mod refused;
 pub mod report;
 pub mod resume;
 pub mod robot;

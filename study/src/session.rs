@@ -115,7 +115,7 @@ impl Runner {
                 .map_err(|e| RuntimeError::Zenoh(format!("closing the session: {e}")).into()),
             Place::Lab(c) => {
                 let _ = std::fs::remove_dir_all(self.ctx.out.join(LAB_INPUTS));
-                c.close().await
+                c.close(&self.ctx.out).await
             }
         }
     }
@@ -341,7 +341,7 @@ fn create_dir(dir: &Path) -> Result<()> {
 }
 
 /// Writes `value` as pretty JSON and a newline to `path`.
-fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+pub(crate) fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| StudyError::Format(format!("{} as JSON: {e}", path.display())))?;
     Ok(files::write(path, text + "\n")?)

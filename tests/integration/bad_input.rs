@@ -130,7 +130,7 @@ async fn every_topic_survives_garbage_and_wrong_versions() {
     // the amplifier waits for "tester" to appear before streaming and to vanish before it finishes
     let token = session
         .liveliness()
-        .declare_token(keys.alive("tester"))
+        .declare_token(keys.alive("test", "tester"))
         .await
         .unwrap();
     tokio::time::sleep(Duration::from_millis(500)).await;

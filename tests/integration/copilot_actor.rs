@@ -121,6 +121,7 @@ fn run(config: CopilotConfig, name: &str) -> Vec<(DecoderOutput, CopilotOutput)>
         CopilotKind::spec("copilot", config, None),
         NodeSpec {
             name: "script".into(),
+            kind: "test".into(),
             ports: Ports::new(&[COPILOT_OUTPUT], &[DECODER_OUTPUT, TASK_STATE, DSP_END]),
             factory: Arc::new(move |_, _| {
                 Ok(Box::new(script.lock().unwrap().take().ok_or("restarted")?) as Box<dyn Node>)

@@ -189,6 +189,7 @@ fn decoder_and_trainer_resume_with_the_newest_parameters_after_a_restart() {
         ),
         NodeSpec {
             name: "task".into(),
+            kind: "test".into(),
             ports: Ports::new(
                 &[DECODER_OUTPUT, CLDA_PARAMS],
                 &[DSP_INFO, DSP_WINDOW, DSP_END, TASK_STATE],

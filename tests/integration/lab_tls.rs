@@ -2,7 +2,7 @@
 //! certificates `aibmi lab certs` made; and peers without a lab certificate, refused.
 
 use crate::lab::{Agents, closed_recording, loopback_lab, run_on_lab, streaming_block};
-use crate::support::{aibmi, run_ok};
+use crate::support::{aibmi, run_ok, wait_until};
 use aibmi_runtime::{TlsFiles, ZenohConfig, linked_peers, open_session};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -10,7 +10,33 @@ use std::time::Duration;
 /// [`loopback_lab`] with mutual TLS (`tls/` endpoints, `[security] certs = "certs"`), and its
 /// certificates made by `aibmi lab certs` in `DIR/certs`.
 pub fn loopback_tls_lab(dir: &Path, name: &str) -> PathBuf {
+    secured(loopback_lab(dir, name), dir)
+}
+
+/// [`loopback_tls_lab`] with fault injection on (from display-pc only) and a fifth host, `intruder`:
+/// a lab certificate, its own port, no actors and no agent.
+pub fn loopback_tls_lab_with_intruder(dir: &Path, name: &str) -> PathBuf {
     let lab = loopback_lab(dir, name);
+    let text = std::fs::read_to_string(&lab).unwrap();
+    let file = aibmi_study::lab::LabFile::load(&lab).unwrap();
+    let others: Vec<String> = file
+        .hosts
+        .values()
+        .flat_map(|h| h.zenoh.listen.iter().map(|e| format!("\"{e}\"")))
+        .collect();
+    let intruder = format!(
+        "[hosts.intruder]\nzenoh = {{ listen = [\"tcp/127.0.0.1:{}\"], connect = [{}] }}\n",
+        crate::support::free_port(),
+        others.join(", ")
+    );
+    let text = text.replacen("[place]", &format!("{intruder}[place]"), 1);
+    std::fs::write(&lab, format!("fault_injection = true\n{text}")).unwrap();
+    secured(lab, dir)
+}
+
+/// `lab` (in `dir`) made secure: `tls/` endpoints and the certificates of `aibmi lab certs` in
+/// `DIR/certs`.
+fn secured(lab: PathBuf, dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(&lab)
         .unwrap()
         .replace("\"tcp/", "\"tls/");
@@ -35,16 +61,56 @@ fn a_block_runs_over_mutual_tls_on_the_lab_s_certificates() {
     let dir = tempfile::tempdir().unwrap();
     let lab = loopback_tls_lab(dir.path(), "lab-tls");
     let _agents = Agents::start(&lab, &dir.path().join("hosts"));
-    let block = streaming_block(dir.path(), "lab-tls", 2.0);
+    let block = streaming_block(dir.path(), "lab-tls", 10.0);
     let out = dir.path().join("out");
-    run_ok(&mut run_on_lab(aibmi(), &lab, &block, &out));
+    let run = run_on_lab(aibmi(), &lab, &block, &out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // while the block runs, a peer without a certificate and one of another CA try display-pc
+    wait_until("the block started", Duration::from_secs(30), || {
+        crate::support::in_some_run(&dir.path().join("hosts/display-pc/runs"), "block.mcap")
+            .is_some()
+    });
+    let file = aibmi_study::lab::LabFile::load(&lab).unwrap();
+    let display = file.hosts["display-pc"].zenoh.listen[0].clone();
+    let other = dir.path().join("other-ca");
+    aibmi_study::certs::issue(&file, &other, None).unwrap();
+    assert_eq!(peers_reached(&display.replacen("tls/", "tcp/", 1), None), 0);
+    let foreign = TlsFiles {
+        ca: other.join("ca.pem"),
+        certificate: other.join("display-pc.pem"),
+        key: other.join("display-pc.key"),
+    };
+    assert_eq!(peers_reached(&display, Some(foreign)), 0);
+    let o = run.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // display-pc counted both (each try is several handshakes), and the session's report says so
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("refusals.json")).unwrap()).unwrap();
+    let refused: u64 = r["hosts"]["display-pc"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|x| x["peer"] == aibmi_runtime::refusals::UNKNOWN_PEER)
+        .map(|x| x["count"].as_u64().unwrap())
+        .sum();
+    assert!(refused >= 2, "{r}");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("display-pc refused a peer"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     let ins = closed_recording(&out.join("block.mcap"));
-    assert_eq!(ins["raw"]["samples_per_channel"], 2000, "{ins}");
+    assert_eq!(ins["raw"]["samples_per_channel"], 10_000, "{ins}");
     assert_eq!(
         ins["raw"]["discontinuities"],
         serde_json::json!([]),
         "{ins}"
     );
+    // the DSP's windows (large messages) crossed to the recorder's host too
+    assert_eq!(ins["windows"]["count"], 181, "{ins}");
 }
 
 /// How many peers a session connecting to `endpoint` with `tls` (or none) has a link to after 3 s.
@@ -194,4 +260,176 @@ fn the_lab_s_access_control_takes_arm_commands_and_stops_only_from_their_hosts_a
         ],
         "robot-pc takes the arm's commands and the stop from display-pc only, faults from no one, and no raw EEG"
     );
+}
+
+/// The robot block's arm statuses, in order: the tick each answers and where the arm stood.
+fn trajectory(out: &Path, block: &str) -> Vec<(u64, [f64; 3])> {
+    let mut statuses = Vec::new();
+    aibmi_recorder::reader::read_recording(&out.join(block), |m| {
+        if let aibmi_proto::AnyMessage::ArmStatus(s) = &m.message.body {
+            statuses.push((s.end_sample, s.position));
+        }
+    })
+    .unwrap();
+    statuses
+}
+
+fn refusals(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("refusals.json")).unwrap()).unwrap()
+}
+
+/// True when `host` refused `peer` something whose description contains `what`.
+fn refused(refusals: &serde_json::Value, host: &str, peer: &str, what: &str) -> bool {
+    refusals["hosts"][host].as_array().is_some_and(|list| {
+        list.iter().any(|r| {
+            r["peer"] == peer
+                && r["what"].as_str().is_some_and(|w| w.contains(what))
+                && r["count"].as_u64().is_some_and(|n| n > 0)
+        })
+    })
+}
+
+/// A robot-sequence block of one set on `lab` with the shipped test decoder, into `out`.
+fn robot_session(lab: &Path, out: &Path) -> std::process::Command {
+    let mut cmd = aibmi();
+    cmd.args(["session", "--lab"])
+        .arg(lab)
+        .args(["--task", "robot-sequence", "--robot-sets", "1", "--decoder"])
+        .arg(crate::support::repo().join("tests/fixtures/decoder"))
+        .arg("--out")
+        .arg(out);
+    cmd
+}
+
+/// (c) of the secured lab: a fifth host with a valid lab certificate publishes arm commands (moves,
+/// picks, resets), stops and faults during a robot block, with fault injection on; and (a), (b), (d):
+/// strangers get no link, and the intruder no raw EEG.
+#[test]
+#[ignore = "freezes: Zenoh 1.10.2 with access control on stops delivering a message between two lab hosts during the attack; see docs/deployment.md"]
+fn a_lab_host_that_is_not_the_referee_s_cannot_move_stop_or_crash_a_robot_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_tls_lab_with_intruder(dir.path(), "lab-intruder");
+    let _agents = Agents::start(&lab, &dir.path().join("hosts"));
+    // the same robot block without the intruder, for the arm's trajectory
+    let quiet = dir.path().join("quiet");
+    run_ok(&mut robot_session(&lab, &quiet));
+    assert_eq!(
+        refusals(&quiet)["hosts"]["robot-pc"],
+        serde_json::json!([]),
+        "nothing refused without the intruder"
+    );
+    // again, with the intruder at work from the block's start
+    let attacked = dir.path().join("attacked");
+    let session = robot_session(&lab, &attacked)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the intruder stays on the network until the session has written its report
+    let seen = crate::intruder::intrude(&lab, &attacked.join("refusals.json"));
+    println!("the intruder saw {seen:?}");
+    let result = session.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&result.stderr);
+    assert!(result.status.success(), "{err}");
+    // (a), (b): no link without a lab certificate; the intruder was on the network during the block
+    assert_eq!((seen.plain_links, seen.foreign_links), (0, 0), "{seen:?}");
+    assert!(
+        seen.lab_links >= 1 && seen.statuses > 0 && seen.sent > 0,
+        "{seen:?}"
+    );
+    // (d): no raw EEG for a host whose actors do not take it
+    assert_eq!(seen.raw_chunks, 0, "{seen:?}");
+    // (c): the session did not stop, no actor failed, and the arm moved as it did without the intruder
+    let metrics = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap()
+    };
+    let m = metrics(&attacked);
+    assert!(m["stopped"].is_null(), "{m}");
+    assert_eq!(m, metrics(&quiet), "the same seed gives the same figures");
+    let block = "day1/d1-b10-robot_sequence.mcap";
+    let ins = closed_recording(&attacked.join(block));
+    for e in ins["actor_events"].as_array().unwrap() {
+        assert!(e["event"] == "Started" || e["event"] == "Stopped", "{e}");
+    }
+    assert_eq!(trajectory(&attacked, block), trajectory(&quiet, block));
+    // the refusals, per host, in the session's report and on its stdout
+    let r = refusals(&attacked);
+    println!("{}", serde_json::to_string_pretty(&r).unwrap());
+    assert!(
+        refused(&r, "robot-pc", "intruder", "Put (ingress) on aibmi/"),
+        "{r}"
+    );
+    assert!(refused(&r, "robot-pc", "intruder", "/arm/command"), "{r}");
+    for host in ["amp-pc", "decode-pc", "robot-pc", "display-pc"] {
+        assert!(
+            refused(&r, host, "intruder", "/control/stop"),
+            "{host}: {r}"
+        );
+        assert!(
+            refused(&r, host, "intruder", "/control/fault"),
+            "{host}: {r}"
+        );
+    }
+    assert!(
+        refused(&r, "amp-pc", "intruder", "Put (egress) on aibmi/"),
+        "{r}"
+    );
+    let stranger = aibmi_runtime::refusals::UNKNOWN_PEER;
+    assert!(refused(&r, "display-pc", stranger, "TLS handshake"), "{r}");
+    assert!(
+        String::from_utf8_lossy(&result.stdout).contains("robot-pc refused intruder"),
+        "the report printed"
+    );
+}
+
+/// A visitor on a plain lab (no TLS, no access control) that joins during a robot block, takes the
+/// arm's statuses for 3 s and leaves: the block runs on to its end. (On a secured lab it does not; see
+/// `docs/deployment.md`, "A peer leaving a secured lab".)
+#[test]
+fn a_peer_that_joins_and_leaves_a_plain_lab_during_a_robot_block_does_not_stop_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-visitor");
+    let _agents = Agents::start(&lab, &dir.path().join("hosts"));
+    let file = aibmi_study::lab::LabFile::load(&lab).unwrap();
+    let out = dir.path().join("visited");
+    let mut session = robot_session(&lab, &out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    runtime.block_on(async {
+        let visitor = open_session(&ZenohConfig {
+            connect: file
+                .hosts
+                .values()
+                .flat_map(|h| h.zenoh.listen.clone())
+                .collect(),
+            ..ZenohConfig::default()
+        })
+        .await
+        .unwrap();
+        let (_s, statuses) = aibmi_runtime::subscribe_raw(&visitor, "aibmi/*/arm/status")
+            .await
+            .unwrap();
+        let _ = tokio::time::timeout(Duration::from_secs(30), statuses.recv_async()).await;
+        tokio::time::sleep(Duration::from_secs(3)).await;
+        let _ = visitor.close().await;
+    });
+    let deadline = std::time::Instant::now() + Duration::from_secs(120);
+    loop {
+        if session.try_wait().unwrap().is_some() {
+            let o = session.wait_with_output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            break;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = session.kill();
+            panic!("the block did not end within 120 s after the visitor left");
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(m["stopped"].is_null(), "{m}");
 }

@@ -15,7 +15,9 @@ use std::time::Duration;
 const HOSTS: [&str; 4] = ["amp-pc", "decode-pc", "robot-pc", "display-pc"];
 const DECODE: usize = 1;
 const ROBOT: usize = 2;
-const DISPLAY: usize = 3;
+pub(crate) const DISPLAY: usize = 3;
+/// Every namespace's host name, the intruder's last.
+const NAMES: [&str; 5] = ["amp-pc", "decode-pc", "robot-pc", "display-pc", "intruder"];
 
 fn ip(args: &str) {
     let out = Command::new("ip")
@@ -36,12 +38,25 @@ pub struct NetLab {
     /// The lab file.
     pub lab: PathBuf,
     agents: Vec<Option<Child>>,
+    /// How many namespaces of [`NAMES`] it made (the intruder's in a secured lab).
+    hosts: usize,
 }
 
 impl NetLab {
     /// Makes the namespaces and the lab file (`lost_host_s` as given) and starts the four agents;
     /// `None` (and a line saying why) when this process may not make namespaces.
     pub fn start(dir: &Path, name: &str, lost_host_s: f64) -> Option<NetLab> {
+        Self::start_with(dir, name, lost_host_s, false)
+    }
+
+    /// [`NetLab::start`], secured: mutual TLS on every link (`tls/` endpoints, the certificates of
+    /// `aibmi lab certs` in `DIR/certs`), access control, fault injection enabled (from display-pc
+    /// only), and a fifth host `intruder` (10.77.0.5) with a lab certificate, no actors and no agent.
+    pub fn start_secured(dir: &Path, name: &str, lost_host_s: f64) -> Option<NetLab> {
+        Self::start_with(dir, name, lost_host_s, true)
+    }
+
+    fn start_with(dir: &Path, name: &str, lost_host_s: f64, secured: bool) -> Option<NetLab> {
         static N: AtomicU32 = AtomicU32::new(0);
         let root = Command::new("id")
             .arg("-u")
@@ -61,12 +76,13 @@ impl NetLab {
             dir: dir.to_path_buf(),
             lab: dir.join(format!("{name}.toml")),
             agents: Vec::new(),
+            hosts: if secured { NAMES.len() } else { HOSTS.len() },
         };
         let br = lab.bridge();
         ip(&format!("netns add {br}"));
         ip(&format!("-n {br} link add br0 type bridge"));
         ip(&format!("-n {br} link set br0 up"));
-        for i in 0..HOSTS.len() {
+        for i in 0..lab.hosts {
             let ns = lab.ns(i);
             ip(&format!("netns add {ns}"));
             ip(&format!(
@@ -80,13 +96,22 @@ impl NetLab {
         let mut text = format!(
             "lab = \"{name}\"\ncoordinator = \"display-pc\"\nlost_host_s = {lost_host_s}\n"
         );
-        for (i, host) in HOSTS.iter().enumerate() {
+        let scheme = if secured {
+            // TLS costs CPU the suite's two cores share: a 750 ms lease (the shipped labs') can run
+            // out on a starved link, as on loopback
+            text.push_str("fault_injection = true\nlease_ms = 2000\n");
+            "tls"
+        } else {
+            "tcp"
+        };
+        for (i, host) in NAMES[..lab.hosts].iter().enumerate() {
+            // the agents' hosts connect to each other; the intruder connects to them
             let others: Vec<String> = (0..HOSTS.len())
                 .filter(|&j| j != i)
-                .map(|j| format!("\"tcp/{}:7447\"", Self::addr(j)))
+                .map(|j| format!("\"{scheme}/{}:7447\"", Self::addr(j)))
                 .collect();
             text.push_str(&format!(
-                "[hosts.{host}]\nzenoh = {{ listen = [\"tcp/{}:7447\"], connect = [{}] }}\n",
+                "[hosts.{host}]\nzenoh = {{ listen = [\"{scheme}/{}:7447\"], connect = [{}] }}\n",
                 Self::addr(i),
                 others.join(", ")
             ));
@@ -96,7 +121,19 @@ impl NetLab {
              copilot = \"decode-pc\"\ntraining = \"decode-pc\"\narm = \"robot-pc\"\nvision = \"robot-pc\"\n\
              referee = \"display-pc\"\nviz = \"display-pc\"\nrecorder = \"display-pc\"\n",
         );
+        if secured {
+            text.push_str("[security]\ncerts = \"certs\"\n");
+        }
         std::fs::write(&lab.lab, text).unwrap();
+        if secured {
+            run_ok(
+                aibmi()
+                    .args(["lab", "certs", "--lab"])
+                    .arg(&lab.lab)
+                    .arg("--out")
+                    .arg(dir.join("certs")),
+            );
+        }
         for i in 0..HOSTS.len() {
             lab.agents.push(None);
             lab.start_agent(i);
@@ -109,7 +146,7 @@ impl NetLab {
     }
 
     fn ns(&self, i: usize) -> String {
-        format!("{}-{}", self.tag, HOSTS[i])
+        format!("{}-{}", self.tag, NAMES[i])
     }
 
     fn addr(i: usize) -> String {
@@ -118,8 +155,14 @@ impl NetLab {
 
     /// `aibmi ARGS` inside host `i`'s namespace.
     pub fn aibmi_on(&self, i: usize) -> Command {
+        self.exec_on(i, env!("CARGO_BIN_EXE_aibmi"))
+    }
+
+    /// `program ARGS` inside host `i`'s namespace.
+    pub fn exec_on(&self, i: usize, program: impl AsRef<std::ffi::OsStr>) -> Command {
         let mut c = Command::new("ip");
-        c.args(["netns", "exec", &self.ns(i), env!("CARGO_BIN_EXE_aibmi")]);
+        c.args(["netns", "exec", &self.ns(i)]);
+        c.arg(program);
         c
     }
 
@@ -174,7 +217,7 @@ impl Drop for NetLab {
         for i in 0..self.agents.len() {
             self.kill_agent(i);
         }
-        for ns in (0..HOSTS.len()).map(|i| self.ns(i)).chain([self.bridge()]) {
+        for ns in (0..self.hosts).map(|i| self.ns(i)).chain([self.bridge()]) {
             let _ = Command::new("ip").args(["netns", "del", &ns]).status();
         }
     }

@@ -64,6 +64,7 @@ impl Node for Pilot {
 pub fn pilot_spec() -> NodeSpec {
     NodeSpec {
         name: "pilot".into(),
+        kind: "test".into(),
         ports: Ports::new(&[TASK_STATE], &[DECODER_OUTPUT, DSP_END]),
         factory: Arc::new(|_, _| Ok(Box::new(Pilot::default()) as Box<dyn Node>)),
         fault_at_sample: None,

@@ -115,6 +115,7 @@ pub trait ActorKind {
         });
         NodeSpec {
             name: name.to_owned(),
+            kind: Self::NAME.to_owned(),
             ports,
             factory,
             fault_at_sample,

@@ -11,7 +11,7 @@
 //! - input from all of a node's topics reaches it in arrival order, one message at a time, and the
 //!   subscriber waits while the node is busy (backpressure to the publisher, nothing dropped); the queue
 //!   outlives a restart, so a failure loses at most the message that was being handled;
-//! - a liveliness token `aibmi/<session>/alive/<name>` exists while the node is alive;
+//! - a liveliness token `aibmi/<session>/alive/<kind>/<name>` exists while the node is alive;
 //! - when the node panics or fails, its supervisor restarts it with backoff, its config and its last
 //!   checkpoint, and publishes an [`aibmi_proto::ActorEvent`]; too many failures in a window escalate.
 #![deny(missing_docs)]
@@ -25,6 +25,7 @@ mod lockstep;
 mod node;
 mod node_actor;
 mod part_file;
+pub mod refusals;
 mod rejections;
 mod session;
 mod supervisor;
@@ -43,6 +44,7 @@ pub use node::{
     Checkpoint, Flow, Inputs, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox,
     Received, deliver,
 };
+pub use node_actor::AbortOnDrop;
 pub use part_file::{newest_part, next_part, part_path};
 pub use session::{TlsFiles, ZENOH_FEATURES, ZenohConfig, linked_peers, open_session};
 pub use supervisor::{RestartPolicy, RunReport, run_nodes, run_nodes_until};

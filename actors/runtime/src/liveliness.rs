@@ -17,11 +17,10 @@ pub async fn alive_actors(
     else {
         return Vec::new();
     };
-    let prefix = keys.alive("");
     let mut names = Vec::new();
     while let Ok(reply) = replies.recv_async().await {
         if let Ok(sample) = reply.result()
-            && let Some(name) = sample.key_expr().as_str().strip_prefix(prefix.as_str())
+            && let Some(name) = keys.alive_name(sample.key_expr().as_str())
         {
             names.push(name.to_owned());
         }

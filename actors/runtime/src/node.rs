@@ -223,6 +223,8 @@ pub type NodeFactory = Arc<
 pub struct NodeSpec {
     /// Actor name, unique in the session.
     pub name: String,
+    /// Its kind (`dsp`, `arm`, ...): in its liveliness token's key.
+    pub kind: String,
     /// The topics it takes and publishes.
     pub ports: crate::Ports,
     /// Builds the node (on start and on every restart).
@@ -241,6 +243,7 @@ impl std::fmt::Debug for NodeSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("NodeSpec")
             .field("name", &self.name)
+            .field("kind", &self.kind)
             .field("ports", &self.ports)
             .field("fault_at_sample", &self.fault_at_sample)
             .field("remote_faults", &self.remote_faults)

@@ -87,7 +87,8 @@ pub(crate) struct NodeState {
     _token: zenoh::liveliness::LivelinessToken,
 }
 
-struct AbortOnDrop(tokio::task::JoinHandle<()>);
+/// A task aborted when this is dropped.
+pub struct AbortOnDrop(pub tokio::task::JoinHandle<()>);
 
 impl Drop for AbortOnDrop {
     fn drop(&mut self) {
@@ -414,7 +415,7 @@ impl Actor for NodeActor {
         });
         let token = session
             .liveliness()
-            .declare_token(keys.alive(&spec.name))
+            .declare_token(keys.alive(&spec.kind, &spec.name))
             .wait()?;
         let mut state = NodeState {
             name: spec.name.clone(),

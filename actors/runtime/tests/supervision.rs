@@ -107,6 +107,7 @@ async fn start(
     let keys = SessionKeys::new(session_name).unwrap();
     let specs = vec![NodeSpec {
         name: name.into(),
+        kind: "test".into(),
         ports: Ports::new(&[EEG_RAW], &[]),
         factory,
         fault_at_sample: None,
@@ -253,6 +254,7 @@ async fn run_ender(session_name: &str, publishes: &[Topic]) -> RunReport {
     let keys = SessionKeys::new(session_name).unwrap();
     let specs = vec![NodeSpec {
         name: "ender".into(),
+        kind: "test".into(),
         ports: Ports::new(&[EEG_RAW], publishes),
         factory: Arc::new(|_, _| Ok(Box::new(Ender) as Box<dyn Node>)),
         fault_at_sample: None,
