@@ -7,9 +7,11 @@
 //! - `arm/command` is taken only from the referee's host;
 //! - `control/stop` and the coordinator's jobs only from the coordinator's (the operator's) host;
 //! - `control/fault` from no host, or with the lab's `fault_injection`, only from the coordinator's;
-//! - `eeg/raw` only by hosts that run a kind that takes it (by its default configuration);
-//! - a host's agent keys (presence, hello, reports, files) and its actors' liveliness tokens (by the
-//!   kinds placed on it) only from that host, so that no host can pose as another's agent or actor.
+//! - `eeg/raw` only by hosts that run a kind that takes it (by its default configuration).
+//!
+//! No rule names who may declare a liveliness token: Zenoh passes a peer's declarations on through the
+//! other peers, so a rule on the declaring host's name refuses the copies that came another way, and
+//! the token is lost (a robot-pc agent's token was lost for 60 s so).
 
 use serde_json::{Value, json};
 
@@ -52,35 +54,6 @@ pub fn raw_eeg_hosts(lab: &LabFile) -> Vec<String> {
     hosts.sort();
     hosts.dedup();
     hosts
-}
-
-/// The keys only `host` may declare or put: its agent's presence, hello, reports and files (the
-/// coordinator's presence and files too, on the coordinator's host), and the liveliness tokens of the
-/// actors of the kinds the lab places on it.
-fn owned_keys(lab: &LabFile, host: &str) -> Vec<String> {
-    let lab_key = |what: &str, of: &str| format!("aibmi-lab/{}/{what}/{of}", lab.lab);
-    let mut keys = vec![
-        lab_key("agent", host),
-        lab_key("hello", host),
-        lab_key("report", host),
-        lab_key("files", host),
-        format!("{}/**", lab_key("files", host)),
-    ];
-    if host == lab.coordinator {
-        keys.push(lab_key("coordinator", "*"));
-        keys.push(lab_key("files", crate::coordinator::COORDINATOR));
-        keys.push(format!(
-            "{}/**",
-            lab_key("files", crate::coordinator::COORDINATOR)
-        ));
-    }
-    keys.extend(
-        KINDS
-            .iter()
-            .filter(|(kind, _)| lab.host_of(kind) == host)
-            .map(|(kind, _)| format!("aibmi/*/alive/{kind}/*")),
-    );
-    keys
 }
 
 /// `host`'s access control in `lab` (Zenoh's `access_control` section).
@@ -176,31 +149,11 @@ pub fn access_control(lab: &LabFile, host: &str) -> Value {
     if !raw.iter().any(|h| h == host) {
         policies.push(("no raw EEG on this host", "raw-in", hosts.clone()));
     }
-    let mut policies: Vec<Value> = policies
+    let policies: Vec<Value> = policies
         .into_iter()
         .filter(|(_, _, subjects)| !subjects.is_empty())
         .map(|(id, rule, subjects)| json!({ "id": id, "rules": [rule], "subjects": subjects }))
         .collect();
-    let mut rules = rules;
-    for owner in &hosts {
-        let others = but(owner);
-        if others.is_empty() {
-            continue;
-        }
-        let id = format!("owned-by-{owner}");
-        rules.push(rule(
-            &id,
-            &["put", "declare_queryable", "liveliness_token"],
-            &["ingress"],
-            owned_keys(lab, owner),
-            "deny",
-        ));
-        policies.push(json!({
-            "id": format!("only {owner} speaks for its agent and its actors"),
-            "rules": [id],
-            "subjects": others,
-        }));
-    }
     let subjects: Vec<Value> = hosts
         .iter()
         .map(|h| json!({ "id": h, "cert_common_names": [h] }))
@@ -258,46 +211,6 @@ mod tests {
         with_faults.fault_injection = true;
         let acl = access_control(&with_faults, "robot-pc");
         assert_eq!(subjects(&acl, "fault"), ["amp-pc", "decode-pc", "robot-pc"]);
-    }
-
-    #[test]
-    fn a_host_speaks_only_for_its_own_agent_and_the_actors_of_its_kinds() {
-        let acl = access_control(&lab(), "display-pc");
-        let owned = |host: &str| -> Vec<String> {
-            let rule = acl["rules"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .find(|r| r["id"] == format!("owned-by-{host}"))
-                .unwrap();
-            assert_eq!(rule["permission"], "deny");
-            rule["key_exprs"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|k| k.as_str().unwrap().to_owned())
-                .collect()
-        };
-        let robot = owned("robot-pc");
-        assert!(
-            robot.contains(&"aibmi-lab/four-hosts/agent/robot-pc".to_owned()),
-            "{robot:?}"
-        );
-        assert!(
-            robot.contains(&"aibmi/*/alive/arm/*".to_owned()),
-            "{robot:?}"
-        );
-        assert!(
-            !robot.contains(&"aibmi/*/alive/referee/*".to_owned()),
-            "{robot:?}"
-        );
-        let display = owned("display-pc");
-        assert!(display.contains(&"aibmi/*/alive/referee/*".to_owned()));
-        assert!(display.contains(&"aibmi-lab/four-hosts/coordinator/*".to_owned()));
-        assert_eq!(
-            subjects(&acl, "owned-by-robot-pc"),
-            ["amp-pc", "decode-pc", "display-pc"]
-        );
     }
 
     #[test]

@@ -23,7 +23,7 @@ use crate::refused::Refused;
 use crate::resume;
 
 /// The name the coordinator serves its inputs under.
-pub(crate) const COORDINATOR: &str = "coordinator";
+const COORDINATOR: &str = "coordinator";
 
 /// How long a share started again on a host that came back may take until its actors are up.
 const RESTART_TIMEOUT: Duration = Duration::from_secs(60);

@@ -37,8 +37,7 @@ async fn links_of(config: ZenohConfig) -> usize {
 /// The intruder, on `lab` (its lab certificate as host `intruder`, and no access control of its own):
 /// links without a certificate and with another CA's, named like display-pc; then, once it hears the
 /// arm, 3 s of arm commands, stops and faults, while it subscribes to the raw EEG. It leaves the
-/// network once `gone` exists (a peer leaving a secured lab mid-block freezes the loop: see
-/// `docs/deployment.md`).
+/// network once `gone` exists.
 pub fn intrude(lab: &Path, gone: &Path) -> Intrusion {
     let file = aibmi_study::lab::LabFile::load(lab).unwrap();
     let display = file.hosts["display-pc"].zenoh.listen[0].clone();

@@ -383,8 +383,8 @@ fn a_lab_host_that_is_not_the_referee_s_cannot_move_stop_or_crash_a_robot_block(
 }
 
 /// A visitor on a plain lab (no TLS, no access control) that joins during a robot block, takes the
-/// arm's statuses for 3 s and leaves: the block runs on to its end. (On a secured lab it does not; see
-/// `docs/deployment.md`, "A peer leaving a secured lab".)
+/// arm's statuses for 3 s and leaves: the block runs on to its end. (On a secured lab it does not: see
+/// `docs/deployment.md`, "Known problem".)
 #[test]
 fn a_peer_that_joins_and_leaves_a_plain_lab_during_a_robot_block_does_not_stop_it() {
     let dir = tempfile::tempdir().unwrap();
