@@ -305,7 +305,7 @@ fn robot_session(lab: &Path, out: &Path) -> std::process::Command {
 /// picks, resets), stops and faults during a robot block, with fault injection on; and (a), (b), (d):
 /// strangers get no link, and the intruder no raw EEG.
 #[test]
-#[ignore = "freezes: Zenoh 1.10.2 with access control on stops delivering a message between two lab hosts during the attack; see docs/deployment.md"]
+#[ignore = "counts the access control's refusals, which are not counted (docs/deployment.md); it froze 3 runs of 3 while they were"]
 fn a_lab_host_that_is_not_the_referee_s_cannot_move_stop_or_crash_a_robot_block() {
     let dir = tempfile::tempdir().unwrap();
     let lab = loopback_tls_lab_with_intruder(dir.path(), "lab-intruder");
@@ -383,8 +383,7 @@ fn a_lab_host_that_is_not_the_referee_s_cannot_move_stop_or_crash_a_robot_block(
 }
 
 /// A visitor on a plain lab (no TLS, no access control) that joins during a robot block, takes the
-/// arm's statuses for 3 s and leaves: the block runs on to its end. (On a secured lab it does not: see
-/// `docs/deployment.md`, "Known problem".)
+/// arm's statuses for 3 s and leaves: the block runs on to its end.
 #[test]
 fn a_peer_that_joins_and_leaves_a_plain_lab_during_a_robot_block_does_not_stop_it() {
     let dir = tempfile::tempdir().unwrap();

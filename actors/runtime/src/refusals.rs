@@ -12,7 +12,7 @@ use std::sync::{Mutex, MutexGuard};
 
 use serde::{Deserialize, Serialize};
 use tracing::{Level, Metadata};
-use tracing_subscriber::filter::FilterFn;
+use tracing_subscriber::filter::DynFilterFn;
 use tracing_subscriber::layer::{Context, Layer};
 
 /// Zenoh's access control logs each decision here (a denial at trace level).
@@ -229,7 +229,10 @@ pub fn since(before: &[Refusal], after: &[Refusal]) -> Vec<Refusal> {
 /// listener's warnings.
 fn may_be_refusal(meta: &Metadata<'_>) -> bool {
     let target = meta.target();
-    target == ACL_TARGET || (target.starts_with(TLS_TARGET) && *meta.level() <= Level::WARN)
+    // the access control's per-message decisions (trace level) are left out: with them enabled,
+    // secured robot blocks froze (docs/deployment.md); its stranger notice is at info level
+    (target == ACL_TARGET && *meta.level() <= Level::INFO)
+        || (target.starts_with(TLS_TARGET) && *meta.level() <= Level::WARN)
 }
 
 /// The layer that counts refusals, with its own filter: add it beside the log's, which keeps Zenoh's
@@ -238,7 +241,16 @@ pub fn layer<S>() -> impl Layer<S>
 where
     S: tracing::Subscriber + for<'a> tracing_subscriber::registry::LookupSpan<'a>,
 {
-    RefusalLayer.with_filter(FilterFn::new(may_be_refusal))
+    // decided once per callsite: every other log line stays disabled at its callsite, as without it
+    RefusalLayer.with_filter(
+        DynFilterFn::new(|meta, _| may_be_refusal(meta)).with_callsite_filter(|meta| {
+            if may_be_refusal(meta) {
+                tracing::subscriber::Interest::always()
+            } else {
+                tracing::subscriber::Interest::never()
+            }
+        }),
+    )
 }
 
 /// Counts each refusal among the events it is given.
