@@ -305,7 +305,6 @@ fn robot_session(lab: &Path, out: &Path) -> std::process::Command {
 /// picks, resets), stops and faults during a robot block, with fault injection on; and (a), (b), (d):
 /// strangers get no link, and the intruder no raw EEG.
 #[test]
-#[ignore = "counts the access control's refusals, which are not counted (docs/deployment.md); it froze 3 runs of 3 while they were"]
 fn a_lab_host_that_is_not_the_referee_s_cannot_move_stop_or_crash_a_robot_block() {
     let dir = tempfile::tempdir().unwrap();
     let lab = loopback_tls_lab_with_intruder(dir.path(), "lab-intruder");

@@ -3,10 +3,14 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The `aibmi` binary built for these tests.
+/// The `aibmi` binary built for these tests, logging warnings, or what `AIBMI_TEST_LOG` says (a
+/// `RUST_LOG` filter for the processes a test starts, to see inside one that fails).
 pub fn aibmi() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_aibmi"));
-    c.env("RUST_LOG", "warn");
+    c.env(
+        "RUST_LOG",
+        std::env::var("AIBMI_TEST_LOG").unwrap_or_else(|_| "warn".to_owned()),
+    );
     c
 }
 

@@ -229,10 +229,7 @@ pub fn since(before: &[Refusal], after: &[Refusal]) -> Vec<Refusal> {
 /// listener's warnings.
 fn may_be_refusal(meta: &Metadata<'_>) -> bool {
     let target = meta.target();
-    // the access control's per-message decisions (trace level) are left out: with them enabled,
-    // secured robot blocks froze (docs/deployment.md); its stranger notice is at info level
-    (target == ACL_TARGET && *meta.level() <= Level::INFO)
-        || (target.starts_with(TLS_TARGET) && *meta.level() <= Level::WARN)
+    target == ACL_TARGET || (target.starts_with(TLS_TARGET) && *meta.level() <= Level::WARN)
 }
 
 /// The layer that counts refusals, with its own filter: add it beside the log's, which keeps Zenoh's
