@@ -1,21 +1,30 @@
 //! A secured lab's access control, generated from where the lab places each kind of actor: Zenoh's
 //! `access_control` for one host, whose subjects are the lab's hosts matched by their certificates'
 //! common names (a peer proves its name with mutual TLS; Zenoh ids are not authenticated). Any other
-//! peer is denied everything. Among the lab's hosts, what could move the arm, stop the session, crash an
-//! actor or read the raw EEG is denied to every host but the one whose actors do it:
+//! peer is denied everything. Among the lab's hosts:
 //!
-//! - `arm/command` is taken only from the referee's host;
-//! - `control/stop` and the coordinator's jobs only from the coordinator's (the operator's) host;
+//! - each data topic is put only by the hosts whose kinds publish it, and sent only to the hosts whose
+//!   kinds take it (by [`crate::kinds::any_ports`], whatever their configuration). Two hosts take every
+//!   topic: the coordinator's, as the coordinator watches the session from there, and the amplifier's,
+//!   which holds the raw EEG everything else derives from, and where the latency benchmark records
+//!   (on the amplifier's clock). So
+//!   `arm/command` is taken only from the referee's host, and the raw EEG reaches only the hosts that
+//!   take it;
+//! - `control/stop`, `control/resume` and the coordinator's jobs come only from the coordinator's (the
+//!   operator's) host;
 //! - `control/fault` from no host, or with the lab's `fault_injection`, only from the coordinator's;
-//! - `eeg/raw` only by hosts that run a kind that takes it (by its default configuration).
+//! - each actor's status topics, liveliness and the lab's agent keys are open to every lab host.
 //!
-//! No rule names who may declare a liveliness token: Zenoh passes a peer's declarations on through the
-//! other peers, so a rule on the declaring host's name refuses the copies that came another way, and
-//! the token is lost (a robot-pc agent's token was lost for 60 s so).
+//! No rule names who may declare a liveliness token or a subscriber: Zenoh passes a peer's declarations
+//! on through the other peers, so a rule on the declaring host's name refuses the copies that came
+//! another way, and the declaration is lost (a robot-pc agent's token was lost for 60 s so). What a host
+//! may receive is ruled where it is sent, on the sender's egress.
 
+use aibmi_proto::Topic;
+use aibmi_proto::keys::ALL_TOPICS;
 use serde_json::{Value, json};
 
-use crate::kinds::{ActorConfig, KINDS};
+use crate::kinds::{KINDS, any_ports};
 use crate::lab::LabFile;
 
 /// Every message kind Zenoh's access control knows.
@@ -31,40 +40,47 @@ const MESSAGES: [&str; 9] = [
     "liveliness_query",
 ];
 
-/// True when a kind's actors take the raw EEG (or every topic) with their default configuration; a
-/// kind that has none (the recorder needs its file) counts as taking it.
-fn takes_raw(kind: &str) -> bool {
-    ActorConfig::parse(kind, kind, None).map_or(true, |c| {
-        let p = c.ports();
-        p.everything
-            || p.needs
-                .iter()
-                .chain(&p.may_take)
-                .any(|t| *t == aibmi_proto::keys::EEG_RAW)
-    })
+/// The topics ruled one by one: all but each actor's status topics and the control topics.
+fn data_topics() -> impl Iterator<Item = Topic> {
+    ALL_TOPICS
+        .into_iter()
+        .filter(|t| !t.per_actor && !t.suffix.starts_with("control/"))
 }
 
-/// The hosts of `lab` that run a kind whose actors take the raw EEG.
-pub fn raw_eeg_hosts(lab: &LabFile) -> Vec<String> {
-    let mut hosts: Vec<String> = KINDS
-        .iter()
-        .filter(|(k, _)| takes_raw(k))
-        .map(|(k, _)| lab.host_of(k).to_owned())
-        .collect();
-    hosts.sort();
-    hosts.dedup();
-    hosts
+/// The hosts of `lab` whose kinds publish `topic`, and those that take it (the coordinator's and the
+/// amplifier's among them), each sorted.
+pub fn topic_hosts(lab: &LabFile, topic: &Topic) -> (Vec<String>, Vec<String>) {
+    let mut publishers = Vec::new();
+    let mut takers = vec![lab.coordinator.clone(), lab.host_of("amplifier").to_owned()];
+    for (kind, _) in KINDS {
+        let Some(ports) = any_ports(kind) else {
+            continue;
+        };
+        let host = lab.host_of(kind).to_owned();
+        if ports.publishes.contains(topic) {
+            publishers.push(host.clone());
+        }
+        if ports.takes(topic) {
+            takers.push(host);
+        }
+    }
+    for hosts in [&mut publishers, &mut takers] {
+        hosts.sort();
+        hosts.dedup();
+    }
+    (publishers, takers)
 }
 
 /// `host`'s access control in `lab` (Zenoh's `access_control` section).
 pub fn access_control(lab: &LabFile, host: &str) -> Value {
-    let hosts: Vec<&String> = lab.hosts.keys().collect();
-    let but = |allowed: &str| -> Vec<&String> {
-        hosts.iter().copied().filter(|h| *h != allowed).collect()
+    let hosts: Vec<String> = lab.hosts.keys().cloned().collect();
+    let but = |allowed: &[String]| -> Vec<String> {
+        hosts
+            .iter()
+            .filter(|h| !allowed.contains(h))
+            .cloned()
+            .collect()
     };
-    let referee = lab.host_of("referee");
-    let raw = raw_eeg_hosts(lab);
-    let without_raw: Vec<&String> = hosts.iter().copied().filter(|h| !raw.contains(h)).collect();
     let rule = |id: &str,
                 messages: &[&str],
                 flows: &[&str],
@@ -72,88 +88,88 @@ pub fn access_control(lab: &LabFile, host: &str) -> Value {
                 permission: &str| {
         json!({ "id": id, "messages": messages, "flows": flows, "key_exprs": keys, "permission": permission })
     };
-    let rules = vec![
-        rule(
-            "lab-host",
-            &MESSAGES,
-            &["ingress", "egress"],
-            vec!["**".into()],
-            "allow",
-        ),
-        rule(
-            "arm-command",
-            &["put"],
-            &["ingress"],
-            vec!["aibmi/*/arm/command".into()],
-            "deny",
-        ),
-        rule(
-            "operator",
-            &["put"],
-            &["ingress"],
-            vec![
-                "aibmi/*/control/stop".into(),
-                format!("aibmi-lab/{}/job/**", lab.lab),
-            ],
-            "deny",
-        ),
-        rule(
-            "fault",
-            &["put"],
-            &["ingress"],
-            vec!["aibmi/*/control/fault".into()],
-            "deny",
-        ),
-        rule(
-            "raw-in",
-            &["put"],
-            &["ingress"],
-            vec!["aibmi/*/eeg/raw".into()],
-            "deny",
-        ),
-        rule(
-            "raw-out",
-            &["put"],
-            &["egress"],
-            vec!["aibmi/*/eeg/raw".into()],
-            "deny",
-        ),
-    ];
-    let mut policies = vec![
-        ("every lab host", "lab-host", hosts.clone()),
+    let operator = std::slice::from_ref(&lab.coordinator);
+    // (rule, the policy's id, the subjects it denies)
+    let mut denials = vec![
         (
-            "arm commands only from the referee's host",
-            "arm-command",
-            but(referee),
+            rule(
+                "operator",
+                &["put"],
+                &["ingress"],
+                vec![
+                    "aibmi/*/control/stop".into(),
+                    "aibmi/*/control/resume".into(),
+                    format!("aibmi-lab/{}/job/**", lab.lab),
+                ],
+                "deny",
+            ),
+            "stop, resume and jobs only from the operator's host".to_owned(),
+            but(operator),
         ),
         (
-            "stop and jobs only from the operator's host",
-            "operator",
-            but(&lab.coordinator),
-        ),
-        (
-            "faults only where the lab enables them, from the operator's host",
-            "fault",
+            rule(
+                "fault",
+                &["put"],
+                &["ingress"],
+                vec!["aibmi/*/control/fault".into()],
+                "deny",
+            ),
+            "faults only where the lab enables them, from the operator's host".to_owned(),
             if lab.fault_injection {
-                but(&lab.coordinator)
+                but(operator)
             } else {
                 hosts.clone()
             },
         ),
-        (
-            "raw EEG only to the hosts that take it",
-            "raw-out",
-            without_raw,
-        ),
     ];
-    if !raw.iter().any(|h| h == host) {
-        policies.push(("no raw EEG on this host", "raw-in", hosts.clone()));
+    for topic in data_topics() {
+        let (publishers, takers) = topic_hosts(lab, &topic);
+        let key = vec![format!("aibmi/*/{}", topic.suffix)];
+        let (put_from, why) = if takers.iter().any(|h| h == host) {
+            (
+                but(&publishers),
+                format!("{} only from the hosts that publish it", topic.suffix),
+            )
+        } else {
+            (hosts.clone(), format!("no {} on this host", topic.suffix))
+        };
+        denials.push((
+            rule(
+                &format!("put:{}", topic.suffix),
+                &["put"],
+                &["ingress"],
+                key.clone(),
+                "deny",
+            ),
+            why,
+            put_from,
+        ));
+        denials.push((
+            rule(
+                &format!("send:{}", topic.suffix),
+                &["put"],
+                &["egress"],
+                key,
+                "deny",
+            ),
+            format!("{} only to the hosts that take it", topic.suffix),
+            but(&takers),
+        ));
     }
-    let policies: Vec<Value> = policies
-        .into_iter()
-        .filter(|(_, _, subjects)| !subjects.is_empty())
-        .map(|(id, rule, subjects)| json!({ "id": id, "rules": [rule], "subjects": subjects }))
-        .collect();
+    denials.retain(|(_, _, subjects)| !subjects.is_empty());
+    let mut rules = vec![rule(
+        "lab-host",
+        &MESSAGES,
+        &["ingress", "egress"],
+        vec!["**".into()],
+        "allow",
+    )];
+    let mut policies =
+        vec![json!({ "id": "every lab host", "rules": ["lab-host"], "subjects": hosts })];
+    for (rule, id, subjects) in denials {
+        policies.push(json!({ "id": id, "rules": [rule["id"].clone()], "subjects": subjects }));
+        rules.push(rule);
+    }
     let subjects: Vec<Value> = hosts
         .iter()
         .map(|h| json!({ "id": h, "cert_common_names": [h] }))
@@ -199,7 +215,7 @@ mod tests {
         let acl = access_control(&lab(), "robot-pc");
         assert_eq!(acl["default_permission"], "deny");
         assert_eq!(
-            subjects(&acl, "arm-command"),
+            subjects(&acl, "put:arm/command"),
             ["amp-pc", "decode-pc", "robot-pc"]
         );
         assert_eq!(
@@ -214,13 +230,39 @@ mod tests {
     }
 
     #[test]
-    fn raw_eeg_reaches_only_the_hosts_that_take_it() {
-        // the amplifier's and the recorder's kinds have no default configuration: counted as taking it
-        assert_eq!(raw_eeg_hosts(&lab()), ["amp-pc", "decode-pc", "display-pc"]);
-        let robot = access_control(&lab(), "robot-pc");
-        assert_eq!(subjects(&robot, "raw-in").len(), 4);
-        assert_eq!(subjects(&robot, "raw-out"), ["robot-pc"]);
-        let decode = access_control(&lab(), "decode-pc");
-        assert!(subjects(&decode, "raw-in").is_empty());
+    fn each_topic_is_put_by_its_publishers_hosts_and_sent_to_its_takers_hosts() {
+        let lab = lab();
+        let (publishers, takers) = topic_hosts(&lab, &aibmi_proto::keys::EEG_RAW);
+        assert_eq!(publishers, ["amp-pc"]);
+        assert_eq!(takers, ["amp-pc", "decode-pc", "display-pc"]);
+        // robot-pc takes no raw EEG: from no one; amp-pc does not send it there
+        let robot = access_control(&lab, "robot-pc");
+        assert_eq!(subjects(&robot, "put:eeg/raw").len(), 4);
+        assert_eq!(
+            subjects(&access_control(&lab, "amp-pc"), "send:eeg/raw"),
+            ["robot-pc"]
+        );
+        let decode = access_control(&lab, "decode-pc");
+        assert_eq!(
+            subjects(&decode, "put:eeg/raw"),
+            ["decode-pc", "display-pc", "robot-pc"]
+        );
+        // the screen: from the referee's host only, to the hosts whose actors watch it (not robot-pc)
+        assert_eq!(
+            subjects(&decode, "put:task/state"),
+            ["amp-pc", "decode-pc", "robot-pc"]
+        );
+        let display = access_control(&lab, "display-pc");
+        assert_eq!(subjects(&display, "send:task/state"), ["robot-pc"]);
+        // the arm's statuses come from robot-pc alone, and reach the referee's host
+        assert_eq!(
+            subjects(&display, "put:arm/status"),
+            ["amp-pc", "decode-pc", "display-pc"]
+        );
+        assert!(
+            subjects(&robot, "send:arm/status")
+                .iter()
+                .all(|h| h != "display-pc")
+        );
     }
 }

@@ -16,6 +16,15 @@ macro_rules! kinds {
         /// Every kind: its name and one line on what it does.
         pub const KINDS: &[(&str, &str)] = &[$((<$kind>::NAME, <$kind>::SUMMARY)),*];
 
+        /// Every topic an actor of kind `kind` may take or publish, whatever its configuration
+        /// (`None` for an unknown kind).
+        pub fn any_ports(kind: &str) -> Option<Ports> {
+            match kind {
+                $(<$kind>::NAME => Some(<$kind>::any_ports()),)*
+                _ => None,
+            }
+        }
+
         impl ActorConfig {
             /// The configuration of an actor of kind `kind` from its manifest table (its kind's defaults
             /// when there is none).
@@ -125,11 +134,28 @@ pub fn markdown_table() -> String {
     text
 }
 
-/// The kinds as JSON (`aibmi kinds --json`): a list of `{ name, summary }`.
+/// The kinds as JSON (`aibmi kinds --json`): a list of `{ name, summary, takes, publishes }`, the
+/// topics by their suffixes as [`any_ports`] gives them (`takes` is `"everything"` for the recorder).
 pub fn json() -> serde_json::Value {
+    let suffixes =
+        |topics: &[aibmi_proto::Topic]| -> Vec<&str> { topics.iter().map(|t| t.suffix).collect() };
     KINDS
         .iter()
-        .map(|(name, summary)| serde_json::json!({ "name": name, "summary": summary }))
+        .map(|(name, summary)| {
+            let ports = any_ports(name).unwrap_or_default();
+            let takes = if ports.everything {
+                serde_json::json!("everything")
+            } else {
+                let taken: Vec<_> = ports.needs.iter().chain(&ports.may_take).copied().collect();
+                serde_json::json!(suffixes(&taken))
+            };
+            serde_json::json!({
+                "name": name,
+                "summary": summary,
+                "takes": takes,
+                "publishes": suffixes(&ports.publishes),
+            })
+        })
         .collect()
 }
 

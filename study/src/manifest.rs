@@ -150,6 +150,16 @@ impl Manifest {
                     }
                 }
             }
+            // a secured lab's access control lets a host take and put only its kinds' `any_ports`
+            if let Some(outside) =
+                crate::kinds::any_ports(config.kind()).and_then(|any| config.ports().outside(&any))
+            {
+                return Err(StudyError::Manifest(format!(
+                    "actor {name} ({}): so configured it {outside}, which its kind does not declare \
+                     among the topics it may ever take or publish (ActorKind::any_ports)",
+                    config.kind()
+                )));
+            }
             actors.insert(name.clone(), config);
         }
         let published: Vec<_> = actors.values().flat_map(|a| a.ports().publishes).collect();

@@ -80,6 +80,13 @@ fn expected(inputs: Inputs) -> BTreeSet<&'static str> {
 
 fn check<K: ActorKind + 'static>(case: &str, config: K::Config) -> &'static str {
     let declared = K::ports(&config);
+    // a secured lab's access control is made from any_ports: it must cover every configuration
+    assert_eq!(
+        declared.outside(&K::any_ports()),
+        None,
+        "{case}: a {} so configured, beside its any_ports",
+        K::NAME
+    );
     let got = subscriptions_of(&format!("kinds-{case}"), K::spec(K::NAME, config, None));
     assert_eq!(
         got,

@@ -1,6 +1,7 @@
 //! A secured lab on this machine: the four loopback hosts with mutual TLS on every link, on the
 //! certificates `aibmi lab certs` made; and peers without a lab certificate, refused.
 
+use crate::intruder::{block_session, check_attacked_block, refusals, robot_block};
 use crate::lab::{Agents, closed_recording, loopback_lab, run_on_lab, streaming_block};
 use crate::support::{aibmi, run_ok, wait_until};
 use aibmi_runtime::{TlsFiles, ZenohConfig, linked_peers, open_session};
@@ -87,8 +88,7 @@ fn a_block_runs_over_mutual_tls_on_the_lab_s_certificates() {
     let o = run.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // display-pc counted both (each try is several handshakes), and the session's report says so
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("refusals.json")).unwrap()).unwrap();
+    let r = refusals(&out);
     let refused: u64 = r["hosts"]["display-pc"]
         .as_array()
         .unwrap()
@@ -217,7 +217,15 @@ fn the_lab_s_access_control_takes_arm_commands_and_stops_only_from_their_hosts_a
         };
         let display = open_session(&peer("display-pc")).await.unwrap();
         let amp = open_session(&peer("amp-pc")).await.unwrap();
-        let topics = ["arm/command", "control/stop", "control/fault", "eeg/raw"];
+        // arm/status is robot-pc's own; task/state is display-pc's, and no actor on robot-pc takes it
+        let topics = [
+            "arm/command",
+            "control/stop",
+            "control/fault",
+            "eeg/raw",
+            "arm/status",
+            "task/state",
+        ];
         let mut subs = Vec::new();
         for t in topics {
             subs.push(
@@ -258,47 +266,9 @@ fn the_lab_s_access_control_takes_arm_commands_and_stops_only_from_their_hosts_a
             ("arm/command", "display-pc"),
             ("control/stop", "display-pc")
         ],
-        "robot-pc takes the arm's commands and the stop from display-pc only, faults from no one, and no raw EEG"
+        "robot-pc takes the arm's commands and the stop from display-pc only, faults from no one, no raw EEG, \
+         no arm statuses but its own, and no screens"
     );
-}
-
-/// The robot block's arm statuses, in order: the tick each answers and where the arm stood.
-fn trajectory(out: &Path, block: &str) -> Vec<(u64, [f64; 3])> {
-    let mut statuses = Vec::new();
-    aibmi_recorder::reader::read_recording(&out.join(block), |m| {
-        if let aibmi_proto::AnyMessage::ArmStatus(s) = &m.message.body {
-            statuses.push((s.end_sample, s.position));
-        }
-    })
-    .unwrap();
-    statuses
-}
-
-fn refusals(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("refusals.json")).unwrap()).unwrap()
-}
-
-/// True when `host` refused `peer` something whose description contains `what`.
-fn refused(refusals: &serde_json::Value, host: &str, peer: &str, what: &str) -> bool {
-    refusals["hosts"][host].as_array().is_some_and(|list| {
-        list.iter().any(|r| {
-            r["peer"] == peer
-                && r["what"].as_str().is_some_and(|w| w.contains(what))
-                && r["count"].as_u64().is_some_and(|n| n > 0)
-        })
-    })
-}
-
-/// A robot-sequence block of one set on `lab` with the shipped test decoder, into `out`.
-fn robot_session(lab: &Path, out: &Path) -> std::process::Command {
-    let mut cmd = aibmi();
-    cmd.args(["session", "--lab"])
-        .arg(lab)
-        .args(["--task", "robot-sequence", "--robot-sets", "1", "--decoder"])
-        .arg(crate::support::repo().join("tests/fixtures/decoder"))
-        .arg("--out")
-        .arg(out);
-    cmd
 }
 
 /// (c) of the secured lab: a fifth host with a valid lab certificate publishes arm commands (moves,
@@ -311,74 +281,23 @@ fn a_lab_host_that_is_not_the_referee_s_cannot_move_stop_or_crash_a_robot_block(
     let _agents = Agents::start(&lab, &dir.path().join("hosts"));
     // the same robot block without the intruder, for the arm's trajectory
     let quiet = dir.path().join("quiet");
-    run_ok(&mut robot_session(&lab, &quiet));
-    assert_eq!(
-        refusals(&quiet)["hosts"]["robot-pc"],
-        serde_json::json!([]),
-        "nothing refused without the intruder"
-    );
+    run_ok(&mut robot_block(aibmi(), &lab, &quiet));
     // again, with the intruder at work from the block's start
     let attacked = dir.path().join("attacked");
-    let session = robot_session(&lab, &attacked)
+    let session = robot_block(aibmi(), &lab, &attacked)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     // the intruder stays on the network until the session has written its report
-    let seen = crate::intruder::intrude(&lab, &attacked.join("refusals.json"));
+    let seen = crate::intruder::intrude(
+        &lab,
+        &block_session(&quiet),
+        &attacked.join("refusals.json"),
+    );
     println!("the intruder saw {seen:?}");
     let result = session.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&result.stderr);
-    assert!(result.status.success(), "{err}");
-    // (a), (b): no link without a lab certificate; the intruder was on the network during the block
-    assert_eq!((seen.plain_links, seen.foreign_links), (0, 0), "{seen:?}");
-    assert!(
-        seen.lab_links >= 1 && seen.statuses > 0 && seen.sent > 0,
-        "{seen:?}"
-    );
-    // (d): no raw EEG for a host whose actors do not take it
-    assert_eq!(seen.raw_chunks, 0, "{seen:?}");
-    // (c): the session did not stop, no actor failed, and the arm moved as it did without the intruder
-    let metrics = |out: &Path| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap()
-    };
-    let m = metrics(&attacked);
-    assert!(m["stopped"].is_null(), "{m}");
-    assert_eq!(m, metrics(&quiet), "the same seed gives the same figures");
-    let block = "day1/d1-b10-robot_sequence.mcap";
-    let ins = closed_recording(&attacked.join(block));
-    for e in ins["actor_events"].as_array().unwrap() {
-        assert!(e["event"] == "Started" || e["event"] == "Stopped", "{e}");
-    }
-    assert_eq!(trajectory(&attacked, block), trajectory(&quiet, block));
-    // the refusals, per host, in the session's report and on its stdout
-    let r = refusals(&attacked);
-    println!("{}", serde_json::to_string_pretty(&r).unwrap());
-    assert!(
-        refused(&r, "robot-pc", "intruder", "Put (ingress) on aibmi/"),
-        "{r}"
-    );
-    assert!(refused(&r, "robot-pc", "intruder", "/arm/command"), "{r}");
-    for host in ["amp-pc", "decode-pc", "robot-pc", "display-pc"] {
-        assert!(
-            refused(&r, host, "intruder", "/control/stop"),
-            "{host}: {r}"
-        );
-        assert!(
-            refused(&r, host, "intruder", "/control/fault"),
-            "{host}: {r}"
-        );
-    }
-    assert!(
-        refused(&r, "amp-pc", "intruder", "Put (egress) on aibmi/"),
-        "{r}"
-    );
-    let stranger = aibmi_runtime::refusals::UNKNOWN_PEER;
-    assert!(refused(&r, "display-pc", stranger, "TLS handshake"), "{r}");
-    assert!(
-        String::from_utf8_lossy(&result.stdout).contains("robot-pc refused intruder"),
-        "the report printed"
-    );
+    check_attacked_block(&quiet, &attacked, &result, &seen);
 }
 
 /// A visitor on a plain lab (no TLS, no access control) that joins during a robot block, takes the
@@ -390,7 +309,7 @@ fn a_peer_that_joins_and_leaves_a_plain_lab_during_a_robot_block_does_not_stop_i
     let _agents = Agents::start(&lab, &dir.path().join("hosts"));
     let file = aibmi_study::lab::LabFile::load(&lab).unwrap();
     let out = dir.path().join("visited");
-    let mut session = robot_session(&lab, &out)
+    let mut session = robot_block(aibmi(), &lab, &out)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()

@@ -16,6 +16,8 @@ const HOSTS: [&str; 4] = ["amp-pc", "decode-pc", "robot-pc", "display-pc"];
 const DECODE: usize = 1;
 const ROBOT: usize = 2;
 pub(crate) const DISPLAY: usize = 3;
+/// The intruder's namespace in a secured lab ([`NetLab::start_secured`]).
+pub(crate) const INTRUDER: usize = 4;
 /// Every namespace's host name, the intruder's last.
 const NAMES: [&str; 5] = ["amp-pc", "decode-pc", "robot-pc", "display-pc", "intruder"];
 

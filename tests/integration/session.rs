@@ -223,9 +223,10 @@ fn a_short_day_runs_end_to_end_and_the_same_seed_gives_the_same_metrics() {
             assert!(rec.exists(), "{}", rec.display());
         }
     }
-    // the same seed again, on a lab of four hosts (an agent per host, each actor on its kind's host,
-    // the trainings on decode-pc): byte-identical metrics and trials, and every recording fetched back
-    let lab = crate::lab::loopback_lab(&dir.path().join("lab"), "lab-session");
+    // the same seed again, on a secured lab of four hosts (mutual TLS and access control, an agent per
+    // host, each actor on its kind's host, the trainings on decode-pc): byte-identical metrics and
+    // trials, and every recording fetched back
+    let lab = crate::lab_tls::loopback_tls_lab(&dir.path().join("lab"), "lab-session");
     let _agents = crate::lab::Agents::start(&lab, &dir.path().join("lab").join("hosts"));
     short_session(&b, None, Some(&lab));
     let (ja, jb) = (

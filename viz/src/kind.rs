@@ -17,6 +17,10 @@ impl ActorKind for VizKind {
     type Config = VizConfig;
 
     fn ports(_: &VizConfig) -> Ports {
+        Self::any_ports()
+    }
+
+    fn any_ports() -> Ports {
         Ports::new(&[], &[]).may_take(&[
             EEG_INFO,
             EEG_RAW,

@@ -28,6 +28,10 @@ impl ActorKind for AmplifierKind {
         Ports::new(needs, &[EEG_RAW, EEG_INFO, EEG_END])
     }
 
+    fn any_ports() -> Ports {
+        Ports::new(&[], &[EEG_RAW, EEG_INFO, EEG_END]).may_take(&[TASK_STATE])
+    }
+
     fn check_clock(config: &AmplifierConfig, clock: &Clock) -> Result<(), ClockMismatch> {
         // the simulated participant's amplifier runs at one rate: the clock must be its
         if matches!(config.source, SourceConfig::Sim { .. }) {

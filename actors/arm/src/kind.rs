@@ -19,6 +19,10 @@ impl ActorKind for ArmKind {
     }
 
     fn ports(_: &ArmConfig) -> Ports {
+        Self::any_ports()
+    }
+
+    fn any_ports() -> Ports {
         Ports::new(&[ARM_COMMAND], &[ARM_STATUS, SIM_WORLD]).may_take(&[DSP_END])
     }
 

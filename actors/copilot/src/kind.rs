@@ -19,6 +19,10 @@ impl ActorKind for CopilotKind {
     }
 
     fn ports(_: &CopilotConfig) -> Ports {
+        Self::any_ports()
+    }
+
+    fn any_ports() -> Ports {
         // the task state marks trial starts: without it the policy's memory is never reset
         Ports::new(&[DECODER_OUTPUT], &[COPILOT_OUTPUT]).may_take(&[TASK_STATE, DSP_END])
     }

@@ -15,6 +15,10 @@ impl ActorKind for DecoderKind {
     type Config = DecoderConfig;
 
     fn ports(_: &DecoderConfig) -> Ports {
+        Self::any_ports()
+    }
+
+    fn any_ports() -> Ports {
         // without a trainer it keeps its parameters; without a referee it decodes open loop
         Ports::new(&[DSP_INFO, DSP_WINDOW], &[DECODER_OUTPUT]).may_take(&[
             DSP_END,
@@ -38,6 +42,10 @@ impl ActorKind for CldaKind {
     type Config = TrainerConfig;
 
     fn ports(_: &TrainerConfig) -> Ports {
+        Self::any_ports()
+    }
+
+    fn any_ports() -> Ports {
         Ports::new(&[DECODER_OUTPUT, TASK_STATE], &[CLDA_PARAMS]).may_take(&[DSP_END])
     }
 

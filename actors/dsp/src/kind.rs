@@ -22,6 +22,10 @@ impl ActorKind for DspKind {
     }
 
     fn ports(_: &DspConfig) -> Ports {
+        Self::any_ports()
+    }
+
+    fn any_ports() -> Ports {
         Ports::new(
             &[EEG_INFO, EEG_RAW],
             &[DSP_INFO, DSP_WINDOW, DSP_ARTEFACTS, DSP_GAP, DSP_END],

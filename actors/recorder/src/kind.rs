@@ -14,6 +14,10 @@ impl ActorKind for RecorderKind {
     type Config = RecorderConfig;
 
     fn ports(_: &RecorderConfig) -> Ports {
+        Self::any_ports()
+    }
+
+    fn any_ports() -> Ports {
         Ports::everything(&[])
     }
 

@@ -42,6 +42,18 @@ impl ActorKind for RefereeKind {
         }
     }
 
+    fn any_ports() -> Ports {
+        Ports::new(&[], &[TASK_STATE, ARM_COMMAND]).may_take(&[
+            EEG_RAW,
+            EEG_END,
+            DECODER_OUTPUT,
+            COPILOT_OUTPUT,
+            ARM_STATUS,
+            VISION_DETECTIONS,
+            DSP_END,
+        ])
+    }
+
     fn check_clock(config: &RefereeConfig, clock: &Clock) -> Result<(), ClockMismatch> {
         if let Some(tick_s) = config.tick_s {
             clock.check_tick_s("referee tick_s", tick_s)?;

@@ -47,6 +47,27 @@ impl Ports {
         }
     }
 
+    /// True when the actor takes `topic` (listed, or every topic).
+    pub fn takes(&self, topic: &Topic) -> bool {
+        self.everything || self.needs.contains(topic) || self.may_take.contains(topic)
+    }
+
+    /// The first topic these ports take or publish that `any` does not, in words (`takes eeg/raw`),
+    /// or `None` when `any` covers them.
+    pub fn outside(&self, any: &Ports) -> Option<String> {
+        if self.everything && !any.everything {
+            return Some("takes every topic".to_owned());
+        }
+        let taken = self.needs.iter().chain(&self.may_take);
+        if let Some(t) = taken.into_iter().find(|t| !any.takes(t)) {
+            return Some(format!("takes {}", t.suffix));
+        }
+        self.publishes
+            .iter()
+            .find(|t| !any.publishes.contains(t))
+            .map(|t| format!("publishes {}", t.suffix))
+    }
+
     /// What the runtime subscribes to.
     pub fn inputs(&self) -> Inputs {
         if self.everything {
@@ -80,6 +101,12 @@ pub trait ActorKind {
 
     /// The topics an actor so configured takes and publishes.
     fn ports(config: &Self::Config) -> Ports;
+
+    /// Every topic an actor of this kind may take or publish, whatever its configuration: the union of
+    /// [`ActorKind::ports`] over all of them. A secured lab's access control is made from it when a
+    /// host's agent starts, before any block is configured, so a configuration whose ports it does not
+    /// cover is refused by the manifest loader.
+    fn any_ports() -> Ports;
 
     /// Refuses a configuration whose restated tick or raw rate disagrees with the session's clock, naming
     /// both values. The manifest loader calls it, and so does every node's factory with the clock of its
@@ -122,5 +149,33 @@ pub trait ActorKind {
             first_epoch: 0,
             remote_faults: false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aibmi_proto::keys::{ARM_COMMAND, DECODER_OUTPUT, EEG_RAW, TASK_STATE};
+
+    #[test]
+    fn ports_outside_their_kind_s_any_ports_name_the_first_topic() {
+        let any = Ports::new(&[DECODER_OUTPUT], &[TASK_STATE]).may_take(&[EEG_RAW]);
+        assert_eq!(Ports::new(&[EEG_RAW], &[TASK_STATE]).outside(&any), None);
+        assert_eq!(
+            Ports::new(&[DECODER_OUTPUT], &[ARM_COMMAND]).outside(&any),
+            Some("publishes arm/command".into())
+        );
+        assert_eq!(
+            Ports::new(&[ARM_COMMAND], &[]).outside(&any),
+            Some("takes arm/command".into())
+        );
+        assert_eq!(
+            Ports::everything(&[]).outside(&any),
+            Some("takes every topic".into())
+        );
+        assert_eq!(
+            Ports::new(&[ARM_COMMAND], &[]).outside(&Ports::everything(&[])),
+            None
+        );
     }
 }

@@ -28,6 +28,11 @@ impl ActorKind for VisionKind {
         Ports::new(needs, &[VISION_DETECTIONS, VISION_FRAME]).may_take(&[DSP_END])
     }
 
+    fn any_ports() -> Ports {
+        Ports::new(&[ARM_STATUS], &[VISION_DETECTIONS, VISION_FRAME])
+            .may_take(&[SIM_WORLD, DSP_END])
+    }
+
     fn check_clock(config: &VisionConfig, clock: &Clock) -> Result<(), ClockMismatch> {
         match config.tick_samples {
             Some(samples) => clock.check_tick_samples("vision tick_samples", samples),
