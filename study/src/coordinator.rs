@@ -15,6 +15,7 @@ use aibmi_runtime::{
 };
 
 use crate::agent::{FETCH_TIMEOUT, files_under};
+use crate::block_watch::BlockWatch;
 use crate::error::{Result, StudyError};
 use crate::job::{FileRef, Job, JobReport, TrainedSummary, TrainingJob, Work};
 use crate::lab::{LabFile, TRAINING};
@@ -358,6 +359,13 @@ impl Coordinator {
         let bytes = serde_json::to_vec(&job)
             .map_err(|e| StudyError::Format(format!("the job as JSON: {e}")))?;
         self.wait_until_up(hosts).await?;
+        // a block with a referee stops when its screens stand still with every host up
+        let mut watch = match &job.work {
+            Work::Block { manifest, .. } => {
+                BlockWatch::start(&self.session, manifest, self.lab.stall_s).await?
+            }
+            _ => None,
+        };
         for host in hosts {
             publish_raw(&self.session, &self.keys.job(host), bytes.clone()).await?;
         }
@@ -429,10 +437,26 @@ impl Coordinator {
                             life,
                             "host back: its share started again from its last sync, the block goes on"
                         );
+                        if let Some(w) = watch.as_mut() {
+                            w.excuse(Instant::now());
+                        }
                     }
                 }
                 Event::Tick => {
                     self.show_hosts();
+                    if let Some(w) = watch.as_mut() {
+                        let now = Instant::now();
+                        w.drain(now);
+                        let all_up = hosts
+                            .iter()
+                            .all(|h| matches!(self.states.get(h), Some(HostState::Up)));
+                        if !all_up {
+                            w.excuse(now);
+                        } else if let Some(why) = w.stalled(now) {
+                            let error = StudyError::Block(format!("{why}: the block stopped"));
+                            return Err(self.abandon(&ids, None, done, out, error).await);
+                        }
+                    }
                     let gone = self.states.iter().find_map(|(h, s)| match s {
                         HostState::Lost(at) if at.elapsed() >= lost_after => Some(h.clone()),
                         _ => None,

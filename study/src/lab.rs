@@ -25,6 +25,10 @@ pub struct LabFile {
     /// Seconds a lost host may stay away before the session stops (default 60).
     #[serde(default = "default_lost_host_s")]
     pub lost_host_s: f64,
+    /// Seconds a block's screens may stand still, with every host up, before the block stops as stalled
+    /// (a frozen actor, a lost message, an amplifier that stopped delivering; default 30).
+    #[serde(default = "default_stall_s")]
+    pub stall_s: f64,
     /// Milliseconds a silent link may last before its peer counts as gone (the Zenoh lease of every
     /// host that does not set its own; default 750: a host whose link goes down is noticed within 1 s).
     #[serde(default = "default_lease_ms")]
@@ -54,6 +58,10 @@ pub struct Security {
 
 fn default_lost_host_s() -> f64 {
     60.0
+}
+
+fn default_stall_s() -> f64 {
+    30.0
 }
 
 fn default_lease_ms() -> u64 {
@@ -114,11 +122,12 @@ impl LabFile {
                 lab.lease_ms
             )));
         }
-        if !(lab.lost_host_s.is_finite() && lab.lost_host_s > 0.0) {
-            return Err(StudyError::Manifest(format!(
-                "lost_host_s = {}: must be a positive number of seconds",
-                lab.lost_host_s
-            )));
+        for (key, s) in [("lost_host_s", lab.lost_host_s), ("stall_s", lab.stall_s)] {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(StudyError::Manifest(format!(
+                    "{key} = {s}: must be a positive number of seconds"
+                )));
+            }
         }
         Ok(lab)
     }
@@ -257,6 +266,11 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("lost_host_s"), "{e}");
+        let e =
+            LabFile::parse(&text.replace("lost_host_s = 60.0", "lost_host_s = 60.0\nstall_s = -1"))
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("stall_s = -1: must be a positive"), "{e}");
         let e = LabFile::parse(&text.replace("lease_ms = 750", "lease_ms = 50"))
             .unwrap_err()
             .to_string();

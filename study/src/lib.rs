@@ -7,6 +7,7 @@
 pub mod acl;
 pub mod agent;
 pub mod block;
+pub mod block_watch;
 pub mod certs;
 pub mod coordinator;
 pub mod error;
@@ -21,6 +22,7 @@ pub mod report;
 pub mod resume;
 pub mod robot;
 pub mod session;
+pub mod stall;
 
 pub use error::{Result, StudyError};
 pub use manifest::{ActorConfig, Manifest, ManifestFile};

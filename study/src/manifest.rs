@@ -24,6 +24,9 @@ pub struct ActorEntry {
     /// Make the actor panic at this sample index (fault-injection tests).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fault_at_sample: Option<u64>,
+    /// Make the actor freeze at this sample index: alive, handling nothing more (stall rehearsals).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hang_at_sample: Option<u64>,
     /// The actor's own configuration (its kind's keys; unknown keys are errors).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub config: Option<toml::Value>,
@@ -78,6 +81,7 @@ impl ManifestFile {
                 kind: config.kind().to_owned(),
                 host: None,
                 fault_at_sample: None,
+                hang_at_sample: None,
                 config: Some(
                     config
                         .to_toml()
@@ -212,6 +216,7 @@ impl Manifest {
             .map(|n| {
                 let mut spec = self.actors[n].spec(n, self.file.actors[n].fault_at_sample);
                 spec.remote_faults = self.file.fault_injection;
+                spec.hang_at_sample = self.file.actors[n].hang_at_sample;
                 spec
             })
             .collect()

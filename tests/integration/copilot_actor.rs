@@ -127,6 +127,7 @@ fn run(config: CopilotConfig, name: &str) -> Vec<(DecoderOutput, CopilotOutput)>
                 Ok(Box::new(script.lock().unwrap().take().ok_or("restarted")?) as Box<dyn Node>)
             }),
             fault_at_sample: None,
+            hang_at_sample: None,
             first_epoch: 0,
             remote_faults: false,
         },

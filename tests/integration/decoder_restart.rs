@@ -198,6 +198,7 @@ fn decoder_and_trainer_resume_with_the_newest_parameters_after_a_restart() {
                 Ok(Box::new(task.lock().unwrap().take().ok_or("task restarted")?) as Box<dyn Node>)
             }),
             fault_at_sample: None,
+            hang_at_sample: None,
             first_epoch: 0,
             remote_faults: false,
         },

@@ -468,3 +468,51 @@ fn the_latency_benchmark_times_every_stage_in_one_process_and_on_two_labs_with_t
     let cost: f64 = cost.trim_end_matches('x').parse().unwrap();
     assert!(cost > 0.0, "{cost}");
 }
+
+/// A closed-loop block whose decoder freezes at sample 2000 (alive, its token held, handling nothing
+/// more), on a lab that calls a loop stalled after 5 s: every host stays up, so only the stall watch
+/// can end it. The block stops within seconds, naming the stall and the last sample of each topic,
+/// and the recording is closed and fetched.
+#[test]
+fn a_block_whose_loop_stands_still_with_every_host_up_stops_naming_where_it_stood() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = loopback_lab(dir.path(), "lab-stall");
+    let text = std::fs::read_to_string(&lab).unwrap();
+    std::fs::write(&lab, format!("stall_s = 5.0\n{text}")).unwrap();
+    let _agents = Agents::start(&lab, &dir.path().join("hosts"));
+    let block = crate::netns::center_out_block(dir.path(), "lab-stall");
+    let text = std::fs::read_to_string(&block).unwrap();
+    let decoder = "[actors.decoder]\nkind = \"decoder\"\n";
+    assert!(text.contains(decoder));
+    std::fs::write(
+        &block,
+        text.replace(decoder, &format!("{decoder}hang_at_sample = 2000\n")),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let started = Instant::now();
+    let run = run_on_lab(aibmi(), &lab, &block, &out).output().unwrap();
+    let took = started.elapsed();
+    let err = String::from_utf8_lossy(&run.stderr);
+    println!(
+        "{}",
+        err.lines().find(|l| l.contains("stalled")).unwrap_or("")
+    );
+    assert!(
+        !run.status.success(),
+        "a frozen decoder's block ran through"
+    );
+    assert!(
+        err.contains("the loop stalled: no new screen for 5 s after sample 1"),
+        "{err}"
+    );
+    for topic in ["decoder/output 1", "task/state 1", "eeg/raw "] {
+        assert!(err.contains(topic), "{topic}: {err}");
+    }
+    assert!(err.contains("the block stopped"), "{err}");
+    // stopped by the watch (5 s), not by a lost host (60 s) or never; the frozen actor is let go after
+    // its grace
+    assert!(took < Duration::from_secs(50), "{took:?}");
+    let ins = closed_recording(&out.join("co.mcap"));
+    assert!(ins["topics"].as_array().unwrap().len() > 3, "{ins}");
+}

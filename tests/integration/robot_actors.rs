@@ -68,6 +68,7 @@ pub fn pilot_spec() -> NodeSpec {
         ports: Ports::new(&[TASK_STATE], &[DECODER_OUTPUT, DSP_END]),
         factory: Arc::new(|_, _| Ok(Box::new(Pilot::default()) as Box<dyn Node>)),
         fault_at_sample: None,
+        hang_at_sample: None,
         first_epoch: 0,
         remote_faults: false,
     }

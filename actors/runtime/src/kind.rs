@@ -146,6 +146,7 @@ pub trait ActorKind {
             ports,
             factory,
             fault_at_sample,
+            hang_at_sample: None,
             first_epoch: 0,
             remote_faults: false,
         }

@@ -231,6 +231,9 @@ pub struct NodeSpec {
     pub factory: NodeFactory,
     /// Make the actor panic when it first reaches this sample index (fault-injection tests).
     pub fault_at_sample: Option<u64>,
+    /// Make the actor freeze when it first reaches this sample index: alive, handling nothing more, as
+    /// an actor stuck in a loop or a driver call would (stall rehearsals and tests).
+    pub hang_at_sample: Option<u64>,
     /// Arm a fault when `control/fault` names this actor (fault-injection tests). Off, such a message is
     /// refused and counted as a rejection: a peer cannot crash the actor from the network.
     pub remote_faults: bool,
@@ -246,6 +249,7 @@ impl std::fmt::Debug for NodeSpec {
             .field("kind", &self.kind)
             .field("ports", &self.ports)
             .field("fault_at_sample", &self.fault_at_sample)
+            .field("hang_at_sample", &self.hang_at_sample)
             .field("remote_faults", &self.remote_faults)
             .field("first_epoch", &self.first_epoch)
             .finish()

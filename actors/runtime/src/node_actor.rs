@@ -39,6 +39,7 @@ pub(crate) struct Inbox {
 pub(crate) struct ChildShared {
     pub checkpoint: Option<Checkpoint>,
     pub fault_at: Option<u64>,
+    pub hang_at: Option<u64>,
     pub inbox: Option<Inbox>,
     /// The sample index of the last input message a life began to handle.
     pub last_sample: Option<u64>,
@@ -217,6 +218,19 @@ impl NodeState {
         let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
         shared.last_sample = Some(sample);
         self.fault_if_due(shared, sample);
+    }
+
+    /// True, once, when a message stamped at or past the sample the actor is to freeze at arrives.
+    fn hang_due(&mut self, bytes: &[u8]) -> bool {
+        let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
+        let due = match (shared.hang_at, aibmi_proto::decode_header(bytes)) {
+            (Some(at), Ok(h)) => h.sample_index >= at,
+            _ => false,
+        };
+        if due {
+            shared.hang_at = None;
+        }
+        due
     }
 
     /// Panics (on purpose) when an armed fault's sample index has been reached. A fault fires once: the
@@ -493,6 +507,10 @@ impl Actor for NodeActor {
     ) -> Result<(), ActorProcessingErr> {
         match msg {
             NodeMsg::Input { key, bytes, done } => {
+                if state.hang_due(&bytes) {
+                    tracing::warn!(actor = %state.name, "frozen on purpose (hang_at_sample): it handles nothing more");
+                    std::future::pending::<()>().await;
+                }
                 let flow = self.on_input(state, &key, &bytes)?;
                 let _ = done.send(());
                 state.maybe_report(&myself)?;

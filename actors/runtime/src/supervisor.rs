@@ -176,6 +176,7 @@ impl Actor for Supervisor {
             let shared = Arc::new(Mutex::new(ChildShared {
                 checkpoint: None,
                 fault_at: spec.fault_at_sample,
+                hang_at: spec.hang_at_sample,
                 inbox: None,
                 last_sample: None,
             }));

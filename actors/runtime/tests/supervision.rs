@@ -111,6 +111,7 @@ async fn start(
         ports: Ports::new(&[EEG_RAW], &[]),
         factory,
         fault_at_sample: None,
+        hang_at_sample: None,
         first_epoch: 0,
         remote_faults,
     }];
@@ -258,6 +259,7 @@ async fn run_ender(session_name: &str, publishes: &[Topic]) -> RunReport {
         ports: Ports::new(&[EEG_RAW], publishes),
         factory: Arc::new(|_, _| Ok(Box::new(Ender) as Box<dyn Node>)),
         fault_at_sample: None,
+        hang_at_sample: None,
         first_epoch: 0,
         remote_faults: true,
     }];
