@@ -98,13 +98,22 @@ async fn serve(
     let _refusals_logged = AbortOnDrop(tokio::spawn(log_refusals(lab.clone(), host.to_owned())));
     let lost_after = Duration::from_secs_f64(lab.lost_host_s);
     let mut served = Served::Stopped;
+    // a job of another coordinator that came while one ran: taken once that one has stopped
+    let deferred = Deferred::default();
     loop {
-        let bytes = tokio::select! {
-            m = jobs.recv_async() => match m {
-                Ok((_, bytes)) => bytes,
-                Err(_) => break,
+        let waiting = deferred
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take();
+        let bytes = match waiting {
+            Some(bytes) => bytes,
+            None => tokio::select! {
+                m = jobs.recv_async() => match m {
+                    Ok((_, bytes)) => bytes,
+                    Err(_) => break,
+                },
+                _ = shutdown.wait_for(|s| *s) => break,
             },
-            _ = shutdown.wait_for(|s| *s) => break,
         };
         let job: Job = match serde_json::from_slice(&bytes) {
             Ok(j) => j,
@@ -133,7 +142,12 @@ async fn serve(
             token,
             changes: coordinator,
         };
-        let stop = stop_signal(jobs.clone(), watch, shutdown.clone(), id, lost_after);
+        let running = Running {
+            id,
+            run: run.clone(),
+            deferred: deferred.clone(),
+        };
+        let stop = stop_signal(jobs.clone(), watch, shutdown.clone(), running, lost_after);
         let refused_before = refusals::observed();
         let mut report = run_job(&session, &keys, host, work, job, stop)
             .await
@@ -230,17 +244,30 @@ struct CoordinatorWatch {
     changes: flume::Receiver<bool>,
 }
 
-/// Completes when the running job `id` must stop, with why: the coordinator asked, its coordinator
-/// has been gone for `lost_after` (its process ended or its link is down), or the agent is stopping.
-/// Other jobs meanwhile are refused: an agent runs one at a time. Before a gone coordinator stops the
-/// job, its token is asked for once more: after a link flap a watch may miss its return.
+/// The latest job of another coordinator that arrived while a job ran (its bytes).
+type Deferred = std::sync::Arc<std::sync::Mutex<Option<Vec<u8>>>>;
+
+/// The job an agent runs: its id, its coordinator's run, and where a job of another run waits.
+struct Running {
+    id: u64,
+    run: String,
+    deferred: Deferred,
+}
+
+/// Completes when the running job must stop, with why: the coordinator asked, its coordinator has
+/// been gone for `lost_after` (its process ended or its link is down), or the agent is stopping.
+/// An agent runs one job at a time: another job of the same coordinator meanwhile is refused; one of
+/// another coordinator (the next session, after this one's coordinator died) waits, and is taken once
+/// this job has stopped. Before a gone coordinator stops the job, its token is asked for once more:
+/// after a link flap a watch may miss its return.
 async fn stop_signal(
     jobs: flume::Receiver<(String, Vec<u8>)>,
     watch: CoordinatorWatch,
     mut shutdown: tokio::sync::watch::Receiver<bool>,
-    id: u64,
+    running: Running,
     lost_after: Duration,
 ) -> String {
+    let id = running.id;
     // gone until its token is seen: a coordinator that died before the job arrived stops it too
     let mut gone = Some(std::time::Instant::now());
     let mut watching = true;
@@ -250,8 +277,17 @@ async fn stop_signal(
             _ = shutdown.wait_for(|s| *s) => return "its agent was stopped (SIGTERM)".into(),
             m = jobs.recv_async() => {
                 let Ok((_, bytes)) = m else { continue };
-                match serde_json::from_slice::<Job>(&bytes).map(|j| j.work) {
-                    Ok(Work::Stop { job }) if job == id => return "stopped by the coordinator".into(),
+                match serde_json::from_slice::<Job>(&bytes) {
+                    Ok(Job { work: Work::Stop { job }, .. }) if job == id => {
+                        return "stopped by the coordinator".into();
+                    }
+                    Ok(job) if job.run != running.run && !matches!(job.work, Work::Stop { .. }) => {
+                        tracing::warn!(job = id, next = job.id, run = %job.run, "a job of another coordinator waits until this one stops");
+                        *running
+                            .deferred
+                            .lock()
+                            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(bytes);
+                    }
                     Ok(_) => tracing::warn!(job = id, "another job while this one runs was refused"),
                     Err(e) => tracing::warn!("a job that is not one was refused: {e}"),
                 }

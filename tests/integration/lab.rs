@@ -228,32 +228,49 @@ fn a_host_that_never_comes_back_stops_the_block_cleanly_naming_it() {
     assert!((3.0..20.0).contains(&kept_s), "{kept_s} s kept: {ins}");
 }
 
+/// A lab `name` in `dir` (3 s to stay lost), its agents (logs in `DIR/hosts`), and a 60 s streaming
+/// block whose coordinator dies `after` its recording began: the block is orphaned.
+fn orphaned_block(dir: &Path, name: &str, after: Duration) -> (PathBuf, Agents) {
+    let lab = loopback_lab(dir, name);
+    with_lost_host_s(&lab, 3.0);
+    let hosts = dir.join("hosts");
+    let agents = Agents::start(&lab, &hosts);
+    let block = streaming_block(dir, name, 60.0);
+    let mut coordinator = spawn_quiet(run_on_lab(aibmi(), &lab, &block, &dir.join("out")));
+    let runs = hosts.join("display-pc").join("runs");
+    wait_until("a block started", Duration::from_secs(30), || {
+        in_some_run(&runs, "block.mcap").is_some()
+    });
+    std::thread::sleep(after);
+    coordinator.kill().unwrap();
+    coordinator.wait().unwrap();
+    (lab, agents)
+}
+
 #[test]
 fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_job() {
     let dir = tempfile::tempdir().unwrap();
-    let lab = loopback_lab(dir.path(), "lab-orphan");
-    with_lost_host_s(&lab, 3.0);
+    // 3 s into the block, the coordinator dies
+    let (lab, _agents) = orphaned_block(dir.path(), "lab-orphan", Duration::from_secs(3));
     let hosts = dir.path().join("hosts");
-    let _agents = Agents::start(&lab, &hosts);
-    let block = streaming_block(dir.path(), "lab-orphan", 60.0);
-    let mut coordinator = spawn_quiet(run_on_lab(aibmi(), &lab, &block, &dir.path().join("out")));
     let runs = hosts.join("display-pc").join("runs");
     let recording = || in_some_run(&runs, "block.mcap");
-    // 3 s into the block (its recording begun), the coordinator dies
-    wait_until("a block started", Duration::from_secs(30), || {
-        recording().is_some()
-    });
-    std::thread::sleep(Duration::from_secs(3));
-    coordinator.kill().unwrap();
-    coordinator.wait().unwrap();
     let killed_unix_s = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_secs_f64();
-    // within the timeout (and the grace to close files), display-pc's recorder has finished its file
+    // within the timeout (and the grace to close files), display-pc's recorder has finished its file:
+    // it was told to stop (a recording read mid-stream may end on a whole chunk and look finished)
     let deadline = Instant::now() + Duration::from_secs(20);
+    let display_log = hosts.join("display-pc.log");
+    let recorder_stopped = || {
+        std::fs::read_to_string(&display_log).is_ok_and(|log| {
+            log.lines()
+                .any(|l| l.contains("closing up") && l.contains("recorder"))
+        })
+    };
     let finished = loop {
-        let done = recording().and_then(|p| {
+        let done = recording().filter(|_| recorder_stopped()).and_then(|p| {
             let o = aibmi()
                 .args(["record", "inspect", "--json"])
                 .arg(&p)
@@ -286,6 +303,25 @@ fn agents_stop_their_actors_when_the_coordinator_stays_gone_and_take_the_next_jo
     let next = streaming_block(dir.path(), "lab-orphan2", 2.0);
     run_ok(&mut run_on_lab(aibmi(), &lab, &next, &out));
     assert!(out.join("block.mcap").is_file());
+}
+
+/// The next session's coordinator, started at once after the last one died: its jobs reach agents
+/// still running the orphaned block. They wait there and run once the orphan has stopped (the lab's
+/// 3 s timeout), where an agent used to drop them and the coordinator to wait for ever.
+#[test]
+fn a_job_of_the_next_coordinator_waits_for_the_orphaned_block_to_stop_and_then_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (lab, _agents) = orphaned_block(dir.path(), "lab-next", Duration::ZERO);
+    let hosts = dir.path().join("hosts");
+    let out = dir.path().join("next");
+    let next = streaming_block(dir.path(), "lab-next2", 2.0);
+    run_ok(&mut run_on_lab(aibmi(), &lab, &next, &out));
+    assert!(out.join("block.mcap").is_file());
+    let log = std::fs::read_to_string(hosts.join("amp-pc.log")).unwrap();
+    assert!(
+        log.contains("a job of another coordinator waits until this one stops"),
+        "{log}"
+    );
 }
 
 #[test]
