@@ -266,10 +266,9 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("lost_host_s"), "{e}");
-        let e =
-            LabFile::parse(&text.replace("lost_host_s = 60.0", "lost_host_s = 60.0\nstall_s = -1"))
-                .unwrap_err()
-                .to_string();
+        let e = LabFile::parse(&text.replace("stall_s = 30.0", "stall_s = -1"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("stall_s = -1: must be a positive"), "{e}");
         let e = LabFile::parse(&text.replace("lease_ms = 750", "lease_ms = 50"))
             .unwrap_err()
