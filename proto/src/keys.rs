@@ -230,6 +230,13 @@ pub const ALL_TOPICS: [Topic; 22] = [
     VISION_FRAME,
 ];
 
+/// The topics of the session's data: all but the control topics and each actor's status topics.
+pub fn data_topics() -> impl Iterator<Item = Topic> {
+    ALL_TOPICS
+        .into_iter()
+        .filter(|t| !t.per_actor && !t.suffix.starts_with("control/"))
+}
+
 /// The topic with this key suffix, if any (`status/rejections/dsp` -> the rejections topic).
 pub fn topic_by_suffix(suffix: &str) -> Option<Topic> {
     ALL_TOPICS.into_iter().find(|t| {

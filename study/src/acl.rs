@@ -21,7 +21,7 @@
 //! may receive is ruled where it is sent, on the sender's egress.
 
 use aibmi_proto::Topic;
-use aibmi_proto::keys::ALL_TOPICS;
+use aibmi_proto::keys::data_topics;
 use serde_json::{Value, json};
 
 use crate::kinds::{KINDS, any_ports};
@@ -39,13 +39,6 @@ const MESSAGES: [&str; 9] = [
     "declare_liveliness_subscriber",
     "liveliness_query",
 ];
-
-/// The topics ruled one by one: all but each actor's status topics and the control topics.
-fn data_topics() -> impl Iterator<Item = Topic> {
-    ALL_TOPICS
-        .into_iter()
-        .filter(|t| !t.per_actor && !t.suffix.starts_with("control/"))
-}
 
 /// The hosts of `lab` whose kinds publish `topic`, and those that take it (the coordinator's and the
 /// amplifier's among them), each sorted.

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use aibmi_proto::keys::{ALL_TOPICS, DSP_WINDOW, VISION_FRAME};
+use aibmi_proto::keys::{DSP_WINDOW, VISION_FRAME, data_topics};
 use aibmi_runtime::{Session, Subscription, subscribe_raw};
 
 use crate::error::Result;
@@ -37,11 +37,7 @@ impl BlockWatch {
         }
         let prefix = format!("aibmi/{}/", file.session);
         let mut topics = Vec::new();
-        for topic in ALL_TOPICS.into_iter().filter(|t| {
-            !t.per_actor
-                && !t.suffix.starts_with("control/")
-                && ![DSP_WINDOW, VISION_FRAME].contains(t)
-        }) {
+        for topic in data_topics().filter(|t| ![DSP_WINDOW, VISION_FRAME].contains(t)) {
             topics.push(subscribe_raw(session, &format!("{prefix}{}", topic.suffix)).await?);
         }
         Ok(Some(BlockWatch {

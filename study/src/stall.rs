@@ -20,9 +20,9 @@ pub struct StallWatch {
 }
 
 /// The topic whose progress is the loop's.
-const SCREENS: &str = "task/state";
+const SCREENS: &str = aibmi_proto::keys::TASK_STATE.suffix;
 /// The topic that ends the loop.
-const END: &str = "eeg/end";
+const END: &str = aibmi_proto::keys::EEG_END.suffix;
 
 impl StallWatch {
     /// A watch that calls the loop stalled after `after` without a new screen.

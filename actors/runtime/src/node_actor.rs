@@ -223,10 +223,11 @@ impl NodeState {
     /// True, once, when a message stamped at or past the sample the actor is to freeze at arrives.
     fn hang_due(&mut self, bytes: &[u8]) -> bool {
         let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
-        let due = match (shared.hang_at, aibmi_proto::decode_header(bytes)) {
-            (Some(at), Ok(h)) => h.sample_index >= at,
-            _ => false,
+        // the header is read only for an actor that is to freeze
+        let Some(at) = shared.hang_at else {
+            return false;
         };
+        let due = aibmi_proto::decode_header(bytes).is_ok_and(|h| h.sample_index >= at);
         if due {
             shared.hang_at = None;
         }
