@@ -19,6 +19,17 @@ pub fn io_in_words(e: &std::io::Error) -> String {
     }
 }
 
+/// Runs a third-party parser on outside data and turns its panic into an error with the panic's
+/// message: a damaged model file must be refused, not take its actor down (tract panics on some).
+pub fn without_panic<T>(parse: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse)).map_err(|p| {
+        p.downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic without a message".into())
+    })
+}
+
 /// The text of the file at `path`, or an error that names it and says what is wrong in words.
 pub fn read_text(path: &Path) -> Result<String, FileError> {
     std::fs::read_to_string(path).map_err(|e| FileError::new(path, &e))

@@ -114,13 +114,21 @@ pub struct BlockResult {
     pub simulated_s: f64,
 }
 
-fn read_records<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
+/// The trials of a trial file (JSON lines, [`aibmi_referee`]'s records); an error names the file and
+/// the line.
+pub fn read_trials<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
     let text = aibmi_proto::files::read_text(path)?;
     text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            serde_json::from_str(l)
-                .map_err(|e| StudyError::Format(format!("a trial in {}: {e}", path.display())))
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(n, l)| {
+            serde_json::from_str(l).map_err(|e| {
+                StudyError::Format(format!(
+                    "{} line {}: a trial record: {e}",
+                    path.display(),
+                    n + 1
+                ))
+            })
         })
         .collect()
 }
@@ -367,9 +375,9 @@ pub async fn run_block(
         })
         .expect("a recorder");
     let (records, robot): (Vec<TrialRecord>, Vec<RobotTrial>) = if spec.task.is_robot() {
-        (Vec::new(), read_records(&trials_path)?)
+        (Vec::new(), read_trials(&trials_path)?)
     } else {
-        (read_records(&trials_path)?, Vec::new())
+        (read_trials(&trials_path)?, Vec::new())
     };
     let span = |a: Option<(u64, u64)>, b: Option<(u64, u64)>| {
         a.zip(b)

@@ -5,6 +5,7 @@ mod bad_input;
 mod clock;
 mod copilot;
 mod copilot_actor;
+mod corrupt_files;
 mod crash;
 mod data;
 mod decoder_restart;

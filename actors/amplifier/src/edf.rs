@@ -100,24 +100,160 @@ fn in_words(e: &EDFError) -> String {
     }
 }
 
+/// The header's promises a reader relies on, each refusal naming the field and its byte offset in
+/// the header: a positive record duration, data signals with samples and a range to scale them by,
+/// and a file as long as the records it declares.
+fn check_header(
+    h: &edf_rs::headers::edf_header::EDFHeader,
+    file_len: u64,
+    count_field: &str,
+) -> Result<(), String> {
+    // edf-rs reads a record count that is not a number as -1 ("still recording")
+    match count_field.parse::<i64>() {
+        Ok(-1) => {
+            return Err(
+                "the header's record count (bytes 236-243) is -1: the recorder never \
+                        closed the file"
+                    .into(),
+            );
+        }
+        Ok(_) => {}
+        Err(_) => {
+            return Err(format!(
+                "the header's record count (bytes 236-243) is {count_field:?}, not a number"
+            ));
+        }
+    }
+    let duration = h.get_record_duration();
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(format!(
+            "the header's record duration (bytes 244-251) is {duration} s; it must be a positive number of seconds"
+        ));
+    }
+    let signals = h.get_signals();
+    let ns = signals.len();
+    let field = |offset: usize, i: usize| 256 + offset * ns + 8 * i;
+    let mut data = 0;
+    for (i, s) in signals
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.is_annotation())
+    {
+        data += 1;
+        let label = s.label.trim();
+        if s.samples_count == 0 {
+            return Err(format!(
+                "signal {} ({label}) has 0 samples per data record (byte {})",
+                i + 1,
+                field(216, i)
+            ));
+        }
+        let span = s.physical_maximum - s.physical_minimum;
+        if !(span.is_finite() && span != 0.0) {
+            return Err(format!(
+                "signal {} ({label}): its physical minimum and maximum (bytes {} and {}) are both {}; \
+                 the channel cannot be scaled to {}",
+                i + 1,
+                field(104, i),
+                field(112, i),
+                s.physical_minimum,
+                s.physical_dimension.trim()
+            ));
+        }
+        if s.digital_minimum >= s.digital_maximum {
+            return Err(format!(
+                "signal {} ({label}): its digital minimum {} (byte {}) is not below its maximum {} (byte {})",
+                i + 1,
+                s.digital_minimum,
+                field(120, i),
+                s.digital_maximum,
+                field(128, i)
+            ));
+        }
+    }
+    if data == 0 {
+        return Err("no data signals (only annotations)".into());
+    }
+    match h.get_record_count() {
+        Some(0) => Err("the header's record count (bytes 236-243) is 0: no data".into()),
+        Some(n) => {
+            let want = h.get_header_bytes() as u64 + n as u64 * h.data_record_bytes() as u64;
+            if want > file_len {
+                let whole = file_len.saturating_sub(h.get_header_bytes() as u64)
+                    / h.data_record_bytes().max(1) as u64;
+                Err(format!(
+                    "the header declares {n} data records ({want} bytes), the file has {file_len}: \
+                     truncated in data record {} (at byte {})",
+                    whole + 1,
+                    h.get_header_bytes() as u64 + whole * h.data_record_bytes() as u64
+                ))
+            } else {
+                Ok(())
+            }
+        }
+        None => Ok(()),
+    }
+}
+
+/// The bytes of an EDF/BDF file cut to its first `records` data records, its header's record count
+/// set to match (small files for tests and fuzz seeds); `None` if the header cannot be read.
+pub fn first_records(edf: &[u8], records: usize) -> Option<Vec<u8>> {
+    let field = |at: usize, len: usize| -> Option<usize> {
+        String::from_utf8_lossy(edf.get(at..at + len)?)
+            .trim()
+            .parse()
+            .ok()
+    };
+    let ns = field(252, 4)?;
+    let width = if edf.first() == Some(&0xff) { 3 } else { 2 };
+    let per_record: usize = (0..ns)
+        .map(|i| field(256 + 216 * ns + 8 * i, 8))
+        .sum::<Option<usize>>()?;
+    let mut out = edf
+        .get(..256 * (ns + 1) + records * per_record * width)?
+        .to_vec();
+    out[236..244].copy_from_slice(format!("{records:<8}").as_bytes());
+    Some(out)
+}
+
+/// The first 256 bytes of the file (the fixed part of an EDF header), or what there is of them.
+fn file_head(path: &Path) -> Vec<u8> {
+    let mut head = Vec::with_capacity(256);
+    let _ = std::fs::File::open(path)
+        .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, 256), &mut head));
+    head
+}
+
 /// Reads a whole EDF, EDF+, BDF or BDF+ file. All data signals must share one sampling rate.
 pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
     let name = path.display().to_string();
-    let mut edf =
-        EDFFile::open(path).map_err(|e| SourceError::Open(format!("{name}: {}", in_words(&e))))?;
-    let signals: Vec<SignalHeader> = edf.header.get_signals().clone();
-    let duration = edf.header.get_record_duration();
-    if !(duration.is_finite() && duration > 0.0) {
+    let malformed = |panic: String| {
+        SourceError::Open(format!(
+            "{name}: a malformed EDF/BDF file (the EDF reader failed on it: {panic})"
+        ))
+    };
+    let head = file_head(path);
+    if head.len() >= 8 && head[..8] != *b"0       " && head[..8] != *b"\xffBIOSEMI" {
         return Err(SourceError::Open(format!(
-            "{name}: the header's record duration is {duration} s; it must be a positive number of seconds"
+            "{name}: not an EDF or BDF file: it begins with {:02x?}, where an EDF begins with \
+             \"0\" and seven spaces and a BDF with \\xffBIOSEMI",
+            &head[..8]
         )));
     }
+    let mut edf = aibmi_proto::files::without_panic(|| EDFFile::open(path))
+        .map_err(malformed)?
+        .map_err(|e| SourceError::Open(format!("{name}: {}", in_words(&e))))?;
+    let signals: Vec<SignalHeader> = edf.header.get_signals().clone();
+    let duration = edf.header.get_record_duration();
+    let file_len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(u64::MAX);
+    let count_field = head.get(236..244).map_or_else(String::new, |f| {
+        String::from_utf8_lossy(f).trim().to_owned()
+    });
+    check_header(&edf.header, file_len, &count_field)
+        .map_err(|e| SourceError::Open(format!("{name}: {e}")))?;
     let data_signals: Vec<usize> = (0..signals.len())
         .filter(|&i| !signals[i].is_annotation())
         .collect();
-    if data_signals.is_empty() {
-        return Err(SourceError::Open(format!("{name}: no data signals")));
-    }
     let rates: Vec<f64> = data_signals
         .iter()
         .map(|&i| signals[i].samples_count as f64 / duration)
@@ -131,10 +267,29 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
     let c = data_signals.len();
     let mut data = Vec::new();
     let mut annotations = Vec::new();
-    while let Some(record) = edf
-        .read_record()
-        .map_err(|e| SourceError::Read(format!("{name}: {}", in_words(&e))))?
+    let (header_bytes, record_bytes) = (
+        edf.header.get_header_bytes(),
+        edf.header.data_record_bytes(),
+    );
+    let mut records = 0usize;
+    while let Some(record) = aibmi_proto::files::without_panic(|| edf.read_record())
+        .map_err(|panic| {
+            malformed(format!(
+                "data record {} (byte {}): {panic}",
+                records + 1,
+                header_bytes + records * record_bytes
+            ))
+        })?
+        .map_err(|e| {
+            SourceError::Read(format!(
+                "{name}: data record {} (byte {}): {}",
+                records + 1,
+                header_bytes + records * record_bytes,
+                in_words(&e)
+            ))
+        })?
     {
+        records += 1;
         let start = data.len();
         data.resize(start + per_record * c, 0.0);
         for (k, &si) in data_signals.iter().enumerate() {
@@ -248,6 +403,103 @@ mod tests {
         assert!(
             text.contains("short.edf") && text.contains("truncated"),
             "{text}"
+        );
+    }
+
+    /// The repository's S001R04 cut to its first `records` data records.
+    fn cut(records: usize) -> Vec<u8> {
+        let b = std::fs::read(repo_data().join("S001R04.edf")).unwrap();
+        first_records(&b, records).unwrap()
+    }
+
+    fn repo_data() -> std::path::PathBuf {
+        // the directory cargo runs the test in, not the one it was compiled in: a target directory
+        // shared between clones may hold a binary built from another clone's path
+        let dir = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
+            || env!("CARGO_MANIFEST_DIR").into(),
+            std::path::PathBuf::from,
+        );
+        dir.join("../../data/eegmmidb-s001")
+    }
+
+    #[test]
+    fn a_corrupt_edf_is_refused_naming_the_file_the_field_and_its_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let error = |name: &str, bytes: &[u8]| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, bytes).unwrap();
+            let e = read_edf(&path).unwrap_err().to_string();
+            assert!(e.contains(name), "names the file: {e}");
+            e
+        };
+        let good = cut(2);
+        let ns = 65;
+        let with = |at: usize, text: &str| {
+            let mut b = good.clone();
+            b[at..at + text.len()].copy_from_slice(text.as_bytes());
+            b
+        };
+        let rec = read_edf(&{
+            let p = dir.path().join("good.edf");
+            std::fs::write(&p, &good).unwrap();
+            p
+        })
+        .unwrap();
+        assert_eq!(rec.n_frames(), 320, "two records of 160 frames");
+
+        let e = error("truncated.edf", &good[..good.len() - 1000]);
+        assert!(
+            e.contains("truncated in data record 2 (at byte 37536)"),
+            "{e}"
+        );
+        let e = error("header-only.edf", &good[..256 * (ns + 1)]);
+        assert!(
+            e.contains("truncated in data record 1 (at byte 16896)"),
+            "{e}"
+        );
+        let e = error("zero-duration.edf", &with(244, "0       "));
+        assert!(e.contains("record duration (bytes 244-251) is 0 s"), "{e}");
+        let e = error("negative-duration.edf", &with(244, "-1      "));
+        assert!(e.contains("record duration (bytes 244-251) is -1 s"), "{e}");
+        let e = error("open.edf", &with(236, "-1      "));
+        assert!(e.contains("record count (bytes 236-243) is -1"), "{e}");
+        let e = error("no-records.edf", &with(236, "0       "));
+        assert!(e.contains("record count (bytes 236-243) is 0"), "{e}");
+        let e = error("count.edf", &with(236, "2x      "));
+        assert!(
+            e.contains("record count (bytes 236-243) is \"2x\", not a number"),
+            "{e}"
+        );
+        // signal 3's physical maximum rewritten to its minimum
+        let min =
+            String::from_utf8_lossy(&good[256 + 104 * ns + 16..256 + 104 * ns + 24]).to_string();
+        let e = error("flat.edf", &with(256 + 112 * ns + 16, &min));
+        assert!(
+            e.contains("signal 3 (Fc1.)")
+                && e.contains(&format!(
+                    "bytes {} and {}",
+                    256 + 104 * ns + 16,
+                    256 + 112 * ns + 16
+                )),
+            "{e}"
+        );
+        let e = error("samples.edf", &with(256 + 216 * ns, "0       "));
+        assert!(
+            e.contains("signal 1 (Fc5.) has 0 samples per data record"),
+            "{e}"
+        );
+        // found by the fuzz target: an annotation whose header runs past its record made edf-rs panic
+        let crash = repo_data()
+            .join("../../fuzz/src/doors/__fuzz__/edf/corpus/crash-edf-rs-annotation-slice.edf");
+        let e = error("annotation.edf", &std::fs::read(crash).unwrap());
+        assert!(
+            e.contains("a malformed EDF/BDF file (the EDF reader failed on it"),
+            "{e}"
+        );
+        let e = error("noise.edf", &[0x89; 600]);
+        assert!(
+            e.contains("not an EDF or BDF file: it begins with [89, 89"),
+            "{e}"
         );
     }
 

@@ -2,7 +2,8 @@
 //!
 //! - [`sim`]: the simulated participant of SPEC section 10 (the default; needs no hardware);
 //! - [`edf`]: replay of EDF+/BDF+ recordings at their own rate;
-//! - [`lsl`]: a live amplifier through Lab Streaming Layer (liblsl loaded at run time).
+//! - [`lsl`]: a live amplifier through Lab Streaming Layer (liblsl loaded at run time); [`lsl_meta`]:
+//!   its metadata checked and turned into the stream's description.
 //!
 //! The sources know nothing of Zenoh or ractor; [`actor`] is the shell. Whatever the source, samples are
 //! numbered from 0 at the first sample: that index is the session clock.
@@ -13,6 +14,7 @@ pub mod config;
 pub mod edf;
 pub mod kind;
 pub mod lsl;
+pub mod lsl_meta;
 pub mod sim;
 pub mod sim_source;
 pub mod source;

@@ -1,8 +1,9 @@
 //! A live amplifier through Lab Streaming Layer. liblsl is loaded at run time (the `lsl` crate does not
 //! build here; the pylsl wheel ships a liblsl), so the build never depends on it.
 
+use crate::lsl_meta::{LslMeta, MAX_CHANNELS};
 use crate::source::{ReadOutcome, Source, SourceError};
-use aibmi_proto::{ChannelInfo, StreamInfo};
+use aibmi_proto::StreamInfo;
 use libloading::{Library, Symbol};
 use std::ffi::{CStr, CString, c_char, c_double, c_int, c_ulong, c_void};
 use std::path::Path;
@@ -177,8 +178,15 @@ impl LslSource {
                 "no full info for LSL stream {name:?} (error {ec})"
             )));
         }
-        let info = unsafe { Self::describe(&api, full) };
+        let meta = unsafe { Self::describe(&api, full) };
         unsafe { (api.destroy_streaminfo)(full) };
+        let info = match meta.stream_info() {
+            Ok(info) => info,
+            Err(e) => {
+                unsafe { (api.destroy_inlet)(inlet) };
+                return Err(e);
+            }
+        };
         Ok(LslSource {
             api,
             inlet,
@@ -188,45 +196,34 @@ impl LslSource {
     }
 
     /// Reads name, rate and channel metadata. SAFETY: `full` must be a valid stream info.
-    unsafe fn describe(api: &Api, full: StreamInfoPtr) -> StreamInfo {
-        let n = unsafe { (api.channel_count)(full) }.max(0) as usize;
-        let rate = unsafe { (api.nominal_srate)(full) };
+    unsafe fn describe(api: &Api, full: StreamInfoPtr) -> LslMeta {
+        let channel_count = i64::from(unsafe { (api.channel_count)(full) });
+        let rate_hz = unsafe { (api.nominal_srate)(full) };
         let name = c_str(unsafe { (api.get_name)(full) });
         let key = |s: &str| CString::new(s).unwrap_or_default();
         let (k_channels, k_channel, k_label, k_unit) =
             (key("channels"), key("channel"), key("label"), key("unit"));
-        let mut labels = Vec::new();
+        let mut channels = Vec::new();
+        let most = usize::try_from(channel_count)
+            .unwrap_or(0)
+            .min(MAX_CHANNELS);
         unsafe {
             let mut ch = (api.child)(
                 (api.child)((api.get_desc)(full), k_channels.as_ptr()),
                 k_channel.as_ptr(),
             );
-            while labels.len() < n && (api.empty)(ch) == 0 {
-                labels.push((
+            while channels.len() < most && (api.empty)(ch) == 0 {
+                channels.push((
                     c_str((api.child_value_n)(ch, k_label.as_ptr())),
                     c_str((api.child_value_n)(ch, k_unit.as_ptr())),
                 ));
                 ch = (api.next_sibling_n)(ch, k_channel.as_ptr());
             }
         }
-        let channels = (0..n)
-            .map(|i| {
-                let (label, unit) = labels.get(i).cloned().unwrap_or_default();
-                let label = if label.is_empty() {
-                    format!("ch{}", i + 1)
-                } else {
-                    label
-                };
-                ChannelInfo {
-                    kind: crate::edf::kind_of_label(&label),
-                    unit: if unit.is_empty() { "uV".into() } else { unit },
-                    label,
-                }
-            })
-            .collect();
-        StreamInfo {
-            source: format!("lsl:{name}"),
-            rate_hz: rate,
+        LslMeta {
+            name,
+            rate_hz,
+            channel_count,
             channels,
         }
     }

@@ -53,6 +53,14 @@ impl OnnxPolicy {
 
     /// Like [`OnnxPolicy::load`] from the bytes of an ONNX file.
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<OnnxPolicy, CopilotError> {
+        aibmi_proto::files::without_panic(|| Self::compile(bytes, name)).unwrap_or_else(|panic| {
+            Err(model_err(format!(
+                "a malformed model (tract failed on it: {panic})"
+            )))
+        })
+    }
+
+    fn compile(bytes: &[u8], name: &str) -> Result<OnnxPolicy, CopilotError> {
         let mut reader = bytes;
         let mut model = tract_onnx::onnx()
             .model_for_read(&mut reader)

@@ -52,14 +52,33 @@ impl EegNetPlan {
         channels: usize,
         samples: usize,
     ) -> Result<EegNetPlan, DecoderError> {
+        aibmi_proto::files::without_panic(|| Self::compile(bytes, batch, channels, samples))
+            .unwrap_or_else(|panic| {
+                Err(model_err(format!(
+                    "a malformed model (tract failed on it: {panic})"
+                )))
+            })
+    }
+
+    fn compile(
+        bytes: &[u8],
+        batch: usize,
+        channels: usize,
+        samples: usize,
+    ) -> Result<EegNetPlan, DecoderError> {
         let mut reader = bytes;
         let model = tract_onnx::onnx()
             .model_for_read(&mut reader)
             .map_err(model_err)?
             .with_input_fact(0, f32::fact([batch, 1, channels, samples]).into())
-            .map_err(model_err)?
-            .into_optimized()
-            .map_err(model_err)?;
+            .and_then(|m| m.into_optimized())
+            .map_err(|e| {
+                DecoderError::Model(format!(
+                    "the model does not take windows of {channels} channels x {samples} samples \
+                     (input [{batch}, 1, {channels}, {samples}]; was it trained on another montage \
+                     or window?): {e}"
+                ))
+            })?;
         if model.outputs.len() != 2 {
             return Err(DecoderError::Model(format!(
                 "expected 2 outputs (logits, hidden), the model has {}",
@@ -136,7 +155,10 @@ impl EegNetRunner {
     ) -> Result<EegNetRunner, DecoderError> {
         let bytes = std::fs::read(path)
             .map_err(|e| DecoderError::Io(format!("{}: {e}", path.display())))?;
-        Self::from_bytes(&bytes, batch, channels, samples)
+        Self::from_bytes(&bytes, batch, channels, samples).map_err(|e| match e {
+            DecoderError::Model(m) => DecoderError::Model(format!("{}: {m}", path.display())),
+            other => other,
+        })
     }
 
     /// Like [`EegNetRunner::load`] from the bytes of an ONNX file.
@@ -214,5 +236,39 @@ impl EegNetRunner {
             out.extend(got);
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> std::path::PathBuf {
+        let dir = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
+            || env!("CARGO_MANIFEST_DIR").into(),
+            std::path::PathBuf::from,
+        );
+        dir.join("../../tests/fixtures/decoder/model.onnx")
+    }
+
+    #[test]
+    fn a_model_for_another_window_is_refused_naming_the_file_and_the_shape() {
+        let runner = EegNetRunner::load(&fixture(), 1, 58, 100).unwrap();
+        assert_eq!(runner.n_logits(), 4);
+        let e = EegNetRunner::load(&fixture(), 1, 64, 100)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("model.onnx")
+                && e.contains("does not take windows of 64 channels x 100 samples"),
+            "{e}"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("model.onnx");
+        std::fs::write(&png, b"\x89PNG\r\n\x1a\n not a model").unwrap();
+        let e = EegNetRunner::load(&png, 1, 58, 100)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.onnx"), "{e}");
     }
 }

@@ -110,6 +110,15 @@ fn model_err(path: &Path) -> impl Fn(TractError) -> VisionError + '_ {
 impl OnnxDetector {
     /// Loads the model of `cfg`; checks it against the contract.
     pub fn load(cfg: &OnnxDetectorConfig) -> Result<OnnxDetector, VisionError> {
+        aibmi_proto::files::without_panic(|| Self::load_unguarded(cfg)).unwrap_or_else(|panic| {
+            Err(VisionError::File {
+                path: cfg.path.clone(),
+                message: format!("ONNX detector: a malformed model (tract failed on it: {panic})"),
+            })
+        })
+    }
+
+    fn load_unguarded(cfg: &OnnxDetectorConfig) -> Result<OnnxDetector, VisionError> {
         let path = cfg.path.as_path();
         let err = model_err(path);
         let contract = |message: String| VisionError::File {

@@ -162,9 +162,40 @@ impl Profile {
             }
             merged.insert(key, value);
         }
-        merged
+        let profile: Profile = merged
             .try_into()
-            .map_err(|e: toml::de::Error| toml_error(&e))
+            .map_err(|e: toml::de::Error| toml_error(&e))?;
+        profile.validate()?;
+        Ok(profile)
+    }
+
+    /// Checks that every number can drive a simulation: all finite; amplitudes, rates and times not
+    /// negative; fractions within [0, 1]. The daily changes and the cap shift may have either sign.
+    pub fn validate(&self) -> Result<(), ProfileError> {
+        let table = toml::Table::try_from(self).map_err(|e| ProfileError::Toml(e.to_string()))?;
+        for (key, value) in &table {
+            let Some(v) = value.as_float().or(value.as_integer().map(|i| i as f64)) else {
+                continue;
+            };
+            let signed = key.ends_with("_per_day") || key == "offset_uv";
+            let fraction = matches!(key.as_str(), "erd_depth" | "error_rate" | "rest_fraction");
+            let ok = v.is_finite() && (signed || v >= 0.0) && (!fraction || v <= 1.0);
+            if !ok {
+                let want = if fraction {
+                    "a fraction within [0, 1]"
+                } else if signed {
+                    "a finite number"
+                } else {
+                    "a finite number, not negative"
+                };
+                return Err(ProfileError::OutOfRange {
+                    field: key.clone(),
+                    value: v,
+                    want,
+                });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -202,6 +233,16 @@ pub enum ProfileError {
     /// A key that is no field of a profile.
     #[error("unknown profile field {0:?}")]
     UnknownField(String),
+    /// A field whose value no simulation can use.
+    #[error("profile field {field} = {value}: it must be {want}")]
+    OutOfRange {
+        /// The field.
+        field: String,
+        /// Its value.
+        value: f64,
+        /// What it must be, in words.
+        want: &'static str,
+    },
 }
 
 #[cfg(test)]
@@ -221,6 +262,19 @@ mod tests {
             .to_string();
         assert!(e.contains("erd_dept"), "{e}");
         assert!(Profile::from_overrides("erd_depth = \"deep\"").is_err());
+        for bad in [
+            "erd_depth = nan",
+            "erd_depth = 1.5",
+            "reaction_ms = -10.0",
+            "blink_uv = inf",
+        ] {
+            let e = Profile::from_overrides(bad).unwrap_err().to_string();
+            let field = bad.split(' ').next().unwrap();
+            assert!(e.contains(field) && e.contains("must be"), "{bad}: {e}");
+        }
+        assert!(Profile::from_overrides("gain_change_per_day = -0.02").is_ok());
+        Profile::healthy().validate().unwrap();
+        Profile::low_snr().validate().unwrap();
         assert!(
             Profile::from_overrides("base = \"tired\"")
                 .unwrap_err()
