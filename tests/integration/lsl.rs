@@ -1,5 +1,6 @@
 //! The LSL inlet against a real pylsl outlet, inside a network namespace made for the test (only its
-//! own loopback exists there, so LSL's discovery traffic reaches nothing else).
+//! own loopback exists there, so LSL's discovery traffic reaches nothing else). One channel is declared in
+//! mV, and arrives in µV.
 
 use crate::support::run_ok;
 use std::process::Command;
@@ -8,8 +9,8 @@ const OUTLET: &str = r#"
 import time, pylsl
 info = pylsl.StreamInfo("AibmiTestAmp", "EEG", 3, 500, "float32", "aibmi-test")
 chs = info.desc().append_child("channels")
-for label in ["C3", "Cz", "C4"]:
-    c = chs.append_child("channel"); c.append_child_value("label", label); c.append_child_value("unit", "microvolts")
+for label, unit in [("C3", "microvolts"), ("Cz", "microvolts"), ("C4", "mV")]:
+    c = chs.append_child("channel"); c.append_child_value("label", label); c.append_child_value("unit", unit)
 out = pylsl.StreamOutlet(info)
 i, t0 = 0, time.time()
 while time.time() - t0 < 15:
@@ -68,7 +69,8 @@ fn lsl_inlet_reads_a_pylsl_outlet_in_a_private_network_namespace() {
         "frames missing or repeated between {a} and {b}"
     );
     assert_eq!(first[1].as_f64().unwrap(), -a);
-    assert_eq!(last[2].as_f64().unwrap(), 7.0);
+    // C4 is declared in mV: its 7 mV arrive as 7000 µV
+    assert_eq!(last[2].as_f64().unwrap(), 7000.0);
 }
 
 /// The whole path from a live LSL amplifier: LSL -> amplifier actor -> DSP -> recorder, stopped with

@@ -265,6 +265,15 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
     }
     let per_record = signals[data_signals[0]].samples_count;
     let c = data_signals.len();
+    // voltage channels are published in µV whatever the file's unit (an EDF in mV is common)
+    let scales = data_signals
+        .iter()
+        .map(|&i| {
+            let label = signals[i].label.trim();
+            crate::units::scale_of(label, kind_of_label(label), &signals[i].physical_dimension)
+                .map_err(|e| SourceError::Open(format!("{name}: signal {}: {e}", i + 1)))
+        })
+        .collect::<Result<Vec<f64>, _>>()?;
     let mut data = Vec::new();
     let mut annotations = Vec::new();
     let (header_bytes, record_bytes) = (
@@ -299,7 +308,7 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
                 Samples::Values24Bit(v) => v.clone(),
             };
             for (t, d) in values.into_iter().take(per_record).enumerate() {
-                data[start + t * c + k] = digital_to_physical(d, s);
+                data[start + t * c + k] = digital_to_physical(d, s) * scales[k];
             }
         }
         for tals in &record.annotations {
@@ -323,9 +332,14 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
         .iter()
         .map(|&i| {
             let label = signals[i].label.trim().to_owned();
+            let kind = kind_of_label(&label);
             ChannelInfo {
-                kind: kind_of_label(&label),
-                unit: signals[i].physical_dimension.trim().to_owned(),
+                kind,
+                unit: if crate::units::is_voltage(kind) {
+                    crate::units::MICROVOLTS.to_owned()
+                } else {
+                    signals[i].physical_dimension.trim().to_owned()
+                },
                 label,
             }
         })
@@ -494,6 +508,39 @@ mod tests {
         let e = error("annotation.edf", &std::fs::read(crash).unwrap());
         assert!(
             e.contains("a malformed EDF/BDF file (the EDF reader failed on it"),
+            "{e}"
+        );
+        // the same file in mV: its values a thousandth, its samples the same in µV
+        let mut in_mv = good.clone();
+        for i in 0..64 {
+            let at = 256 + 96 * ns + 8 * i;
+            in_mv[at..at + 8].copy_from_slice(b"mV      ");
+            for (field, scale) in [(104, 1e-3), (112, 1e-3)] {
+                let at = 256 + field * ns + 8 * i;
+                let v: f64 = String::from_utf8_lossy(&good[at..at + 8])
+                    .trim()
+                    .parse()
+                    .unwrap();
+                let text = format!("{:<8}", format!("{}", v * scale));
+                in_mv[at..at + 8].copy_from_slice(&text.as_bytes()[..8]);
+            }
+        }
+        let p = dir.path().join("mv.edf");
+        std::fs::write(&p, &in_mv).unwrap();
+        let mv = read_edf(&p).unwrap();
+        assert!(mv.info.channels.iter().all(|c| c.unit == "uV"));
+        let worst = mv
+            .data
+            .iter()
+            .zip(&rec.data)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "µV from a file in mV differ by {worst}");
+        let mut in_degrees = good.clone();
+        in_degrees[256 + 96 * ns + 8 * 9..256 + 96 * ns + 8 * 10].copy_from_slice(b"degC    ");
+        let e = error("degrees.edf", &in_degrees);
+        assert!(
+            e.contains("signal 10: channel C1..: its unit \"degC\" is not a voltage"),
             "{e}"
         );
         let e = error("noise.edf", &[0x89; 600]);

@@ -18,6 +18,7 @@ pub mod lsl_meta;
 pub mod sim;
 pub mod sim_source;
 pub mod source;
+pub mod units;
 
 pub use actor::{AmplifierNode, open_source};
 pub use config::{AmplifierConfig, SourceConfig, Speed};

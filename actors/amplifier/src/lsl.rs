@@ -119,6 +119,8 @@ pub struct LslSource {
     api: Api,
     inlet: InletPtr,
     info: StreamInfo,
+    /// Each channel's factor to the published unit (µV for voltages).
+    scales: Vec<f32>,
     timestamps: Vec<f64>,
 }
 
@@ -180,8 +182,8 @@ impl LslSource {
         }
         let meta = unsafe { Self::describe(&api, full) };
         unsafe { (api.destroy_streaminfo)(full) };
-        let info = match meta.stream_info() {
-            Ok(info) => info,
+        let (info, scales) = match meta.stream_info() {
+            Ok(stream) => stream,
             Err(e) => {
                 unsafe { (api.destroy_inlet)(inlet) };
                 return Err(e);
@@ -191,6 +193,7 @@ impl LslSource {
             api,
             inlet,
             info,
+            scales,
             timestamps: Vec::new(),
         })
     }
@@ -270,6 +273,13 @@ impl Source for LslSource {
         }
         let frames = got / c.max(1);
         out.truncate(start + frames * c);
+        if self.scales.iter().any(|&f| f != 1.0) {
+            for frame in out[start..].chunks_exact_mut(c) {
+                for (v, f) in frame.iter_mut().zip(&self.scales) {
+                    *v *= f;
+                }
+            }
+        }
         Ok(if frames == 0 {
             ReadOutcome::Pending
         } else {

@@ -35,7 +35,9 @@ fn meta_of(bytes: &[u8]) -> LslMeta {
 }
 
 fn promise(door: &Door, input: &[u8]) {
-    if let Ok(info) = door.open(input, |b| meta_of(b).stream_info()) {
+    if let Ok((info, scales)) = door.open(input, |b| meta_of(b).stream_info()) {
+        assert_eq!(scales.len(), info.channels.len());
+        assert!(scales.iter().all(|f| f.is_finite() && *f > 0.0));
         assert!(
             info.rate_hz.is_finite() && info.rate_hz > 0.0,
             "{}",
