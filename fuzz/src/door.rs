@@ -97,8 +97,9 @@ impl Door {
             .lock()
             .map(|t| t.get(self.name).copied().unwrap_or_default())
             .unwrap_or_default();
+        // on a line of its own: bolero's status line of a parallel target may be half printed
         println!(
-            "door {}: {} inputs, {opened} opened, {refused} refused",
+            "\ndoor {}: {} inputs, {opened} opened, {refused} refused",
             self.name,
             opened + refused
         );
