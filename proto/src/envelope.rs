@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the wire schema. Bump it whenever a message's fields or the header layout change; receivers
 /// reject any other version with [`crate::DecodeError::WrongVersion`].
-pub const PROTOCOL_VERSION: u16 = 5;
+pub const PROTOCOL_VERSION: u16 = 6;
 
 /// Magic bytes that start every encoded message, so that stray bytes are told apart from a message of a
 /// different version.

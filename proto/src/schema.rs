@@ -18,6 +18,7 @@ pub fn describe(kind: Kind) -> String {
         .and_then(|_| tracer.trace_simple_type::<GapReason>())
         .and_then(|_| tracer.trace_simple_type::<ActorEventKind>())
         .and_then(|_| tracer.trace_simple_type::<ArmAction>())
+        .and_then(|_| tracer.trace_simple_type::<FaultKind>())
         .map(|_| ());
     let traced = enums.and_then(|()| match kind {
         Kind::StreamInfo => tracer.trace_simple_type::<StreamInfo>().map(|_| ()),

@@ -64,7 +64,8 @@ proptest! {
         roundtrip(header(s, 1), Artefacts { first_sample: s, n_frames: n, non_finite: a, flat: b, over_threshold: d });
         roundtrip(header(s, 1), StreamGap { stream: name.clone(), from_sample: s / 2, to_sample: s, reason: GapReason::Restart });
         roundtrip(header(s, 1), EndOfStream { end_sample: s, source: name.clone() });
-        roundtrip(header(s, 1), FaultInjection { actor: name.clone(), at_sample: s });
+        roundtrip(header(s, 1), FaultInjection { actor: name.clone(), at_sample: s, kind: FaultKind::Panic });
+        roundtrip(header(s, 1), FaultInjection { actor: name.clone(), at_sample: s, kind: FaultKind::Slow(w as u32) });
         roundtrip(header(s, 1), RejectionReport { actor: name.clone(), counts: vec![(name.clone(), "garbage".into(), w)] });
         roundtrip(header(s, 1), DspInfo { channels: vec![name.clone()], rate_hz: 100.0, window_samples: 100, raw_rate_hz: 1000.0, delay_ms: 40.0 });
         for event in [ActorEventKind::Started, ActorEventKind::Failed(name.clone()), ActorEventKind::Restarted { downtime_us: w }, ActorEventKind::GaveUp, ActorEventKind::Stopped] {
@@ -135,7 +136,7 @@ fn golden_bytes_of_a_raw_chunk_do_not_drift() {
     let bytes = encode(&h, &body).unwrap();
     let expected: Vec<u8> = [
         b"AIBM".as_slice(),
-        &[5, 0],                  // version 5
+        &[6, 0],                  // version 6
         &[2],                     // kind RawChunk
         &1000u64.to_le_bytes(),   // sample index
         &0x0102u64.to_le_bytes(), // wall time
@@ -366,6 +367,7 @@ fn golden_bytes_of_every_kind_do_not_drift() {
                 &FaultInjection {
                     actor: "dsp".into(),
                     at_sample: 5,
+                    kind: FaultKind::Slow(300),
                 },
             )
             .unwrap(),
@@ -600,7 +602,7 @@ const GOLDEN: [(Kind, &str); 20] = [
     (Kind::Artefacts, "0732010101020103"),
     (Kind::StreamGap, "0a6473702f77696e646f77010200"),
     (Kind::EndOfStream, "090161"),
-    (Kind::FaultInjection, "0364737005"),
+    (Kind::FaultInjection, "036473700502fb2c01"),
     (Kind::RejectionReport, "0364737001016b076761726261676502"),
     (Kind::ActorEvent, "036473700102fb2c01"),
     (

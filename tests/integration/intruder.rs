@@ -138,6 +138,7 @@ async fn attack(session: &aibmi_runtime::Session, prefix: &str, how_long: Durati
         let fault = FaultInjection {
             actor: "arm".into(),
             at_sample: 0,
+            kind: aibmi_proto::FaultKind::Panic,
         };
         let messages = [
             (

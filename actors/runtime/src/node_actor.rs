@@ -8,7 +8,7 @@ use crate::rejections::Rejections;
 use aibmi_proto::keys::{
     CONTROL_FAULT, CONTROL_RESUME, CONTROL_STOP, STATUS_REJECTIONS, topic_by_suffix,
 };
-use aibmi_proto::{AnyMessage, SessionKeys, Topic, decode_any};
+use aibmi_proto::{AnyMessage, FaultKind, SessionKeys, Topic, decode_any};
 use ractor::{Actor, ActorProcessingErr, ActorRef, RpcReplyPort};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -38,7 +38,7 @@ pub(crate) struct Inbox {
 #[derive(Default)]
 pub(crate) struct ChildShared {
     pub checkpoint: Option<Checkpoint>,
-    pub fault_at: Option<u64>,
+    pub fault_at: Option<(u64, FaultKind)>,
     pub hang_at: Option<u64>,
     pub inbox: Option<Inbox>,
     /// The sample index of the last input message a life began to handle.
@@ -214,10 +214,10 @@ impl NodeState {
 
     /// Notes that an input message of `sample` is about to be handled (for the next life, should this
     /// one fail on it), then injects an armed fault as [`NodeState::check_fault`] does.
-    fn begin(&mut self, sample: u64) {
+    fn begin(&mut self, sample: u64) -> Result<(), ActorProcessingErr> {
         let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
         shared.last_sample = Some(sample);
-        self.fault_if_due(shared, sample);
+        self.fault_if_due(shared, sample)
     }
 
     /// True, once, when a message stamped at or past the sample the actor is to freeze at arrives.
@@ -234,23 +234,36 @@ impl NodeState {
         due
     }
 
-    /// Panics (on purpose) when an armed fault's sample index has been reached. A fault fires once: the
-    /// next life of the actor does not inherit it.
-    fn check_fault(&mut self, sample: u64) {
+    /// Fails (on purpose) when an armed fault's sample index has been reached: a panic, an error, or a
+    /// handler that takes its time. A fault fires once: the next life of the actor does not inherit it.
+    fn check_fault(&mut self, sample: u64) -> Result<(), ActorProcessingErr> {
         let shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
-        self.fault_if_due(shared, sample);
+        self.fault_if_due(shared, sample)
     }
 
-    fn fault_if_due(&self, mut shared: std::sync::MutexGuard<'_, ChildShared>, sample: u64) {
-        if let Some(at) = shared.fault_at
-            && sample >= at
-        {
-            shared.fault_at = None;
-            drop(shared);
-            panic!(
-                "fault injected into {} at sample {sample} (asked for {at})",
-                self.name
-            );
+    fn fault_if_due(
+        &self,
+        mut shared: std::sync::MutexGuard<'_, ChildShared>,
+        sample: u64,
+    ) -> Result<(), ActorProcessingErr> {
+        let Some((at, kind)) = shared.fault_at.filter(|(at, _)| sample >= *at) else {
+            return Ok(());
+        };
+        shared.fault_at = None;
+        drop(shared);
+        let what = format!(
+            "fault injected into {} at sample {sample} (asked for {at})",
+            self.name
+        );
+        match kind {
+            FaultKind::Panic => panic!("{what}"),
+            FaultKind::Error => Err(what.into()),
+            FaultKind::Slow(ms) => {
+                tracing::warn!(actor = %self.name, ms, "{what}: a slow handler");
+                // blocks its worker thread, as a handler stuck in a computation would
+                std::thread::sleep(std::time::Duration::from_millis(u64::from(ms)));
+                Ok(())
+            }
         }
     }
 
@@ -527,7 +540,7 @@ impl Actor for NodeActor {
                 let flow = merge(flow, state.flush(out)?);
                 state.save_checkpoint();
                 if let Some(position) = state.node.position() {
-                    state.check_fault(position);
+                    state.check_fault(position)?;
                 }
                 state.schedule(&myself, flow)?;
             }
@@ -573,12 +586,12 @@ impl NodeActor {
             && f.actor == state.name
         {
             if state.remote_faults {
-                tracing::warn!(actor = %state.name, at = f.at_sample, "fault injection armed");
+                tracing::warn!(actor = %state.name, at = f.at_sample, kind = ?f.kind, "fault injection armed");
                 state
                     .shared
                     .lock()
                     .unwrap_or_else(|p| p.into_inner())
-                    .fault_at = Some(f.at_sample);
+                    .fault_at = Some((f.at_sample, f.kind));
             } else {
                 state.reject(
                     key,
@@ -609,7 +622,7 @@ impl NodeActor {
             return Ok(control_flow);
         }
         if !is_control {
-            state.begin(message.header.sample_index);
+            state.begin(message.header.sample_index)?;
         }
         let mut out = Outbox::default();
         let received = Received {

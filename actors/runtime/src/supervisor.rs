@@ -5,7 +5,9 @@ use crate::RuntimeError;
 use crate::node::NodeSpec;
 use crate::node_actor::{ChildShared, NodeActor, NodeArgs};
 use aibmi_proto::keys::STATUS_ACTORS;
-use aibmi_proto::{ActorEvent, ActorEventKind, Clock, Header, Kind, SessionKeys, encode};
+use aibmi_proto::{
+    ActorEvent, ActorEventKind, Clock, FaultKind, Header, Kind, SessionKeys, encode,
+};
 use ractor::{Actor, ActorId, ActorProcessingErr, ActorRef, SupervisionEvent};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, VecDeque};
@@ -175,7 +177,7 @@ impl Actor for Supervisor {
         for spec in &args.specs {
             let shared = Arc::new(Mutex::new(ChildShared {
                 checkpoint: None,
-                fault_at: spec.fault_at_sample,
+                fault_at: spec.fault_at_sample.map(|at| (at, FaultKind::Panic)),
                 hang_at: spec.hang_at_sample,
                 inbox: None,
                 last_sample: None,

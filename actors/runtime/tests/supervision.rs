@@ -3,8 +3,8 @@
 
 use aibmi_proto::keys::{CONTROL_FAULT, EEG_END, EEG_RAW};
 use aibmi_proto::{
-    AnyMessage, Clock, EndOfStream, FaultInjection, Header, Message, RawChunk, SessionKeys, Topic,
-    encode,
+    AnyMessage, Clock, EndOfStream, FaultInjection, FaultKind, Header, Message, RawChunk,
+    SessionKeys, Topic, encode,
 };
 use aibmi_runtime::{
     Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, NodeSpec, Outbox, Ports, Received,
@@ -154,16 +154,44 @@ async fn a_restarted_node_gets_the_checkpoint_of_its_previous_life() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_fault_requested_on_the_control_topic_fires_once_at_its_sample() {
     assert_eq!(
-        fault_on_the_control_topic("ctl", true).await,
+        fault_on_the_control_topic("ctl", true, FaultKind::Panic)
+            .await
+            .0,
         vec![(0, None), (1, Some(6))],
         "chunks 0..=5 handled; the one stamped 6 made it panic before it was counted"
     );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn an_injected_error_restarts_the_actor_as_a_panic_does() {
+    let (lives, report) = fault_on_the_control_topic("ctl-err", true, FaultKind::Error).await;
+    assert_eq!(lives, vec![(0, None), (1, Some(6))]);
+    assert_eq!(report.restarts, vec![("counter".to_string(), 1)]);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn an_injected_slow_handler_delays_the_actor_and_restarts_nothing() {
+    let started = std::time::Instant::now();
+    let (lives, report) = fault_on_the_control_topic("ctl-slow", true, FaultKind::Slow(400)).await;
+    assert_eq!(lives, vec![(0, None)], "one life");
+    assert!(
+        report.restarts.iter().all(|(_, n)| *n == 0),
+        "{:?}",
+        report.restarts
+    );
+    assert!(
+        started.elapsed() >= Duration::from_millis(400),
+        "{:?}",
+        started.elapsed()
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_fault_on_the_control_topic_is_refused_where_faults_are_not_enabled() {
     assert_eq!(
-        fault_on_the_control_topic("ctl-off", false).await,
+        fault_on_the_control_topic("ctl-off", false, FaultKind::Panic)
+            .await
+            .0,
         vec![(0, None)],
         "one life that handled every chunk"
     );
@@ -171,7 +199,11 @@ async fn a_fault_on_the_control_topic_is_refused_where_faults_are_not_enabled() 
 
 /// Runs the counter with `remote_faults`, asks `control/fault` for a fault at sample 6, feeds it, and
 /// returns its lives (epoch, first message seen).
-async fn fault_on_the_control_topic(session: &str, remote_faults: bool) -> Vec<(u32, Option<u64>)> {
+async fn fault_on_the_control_topic(
+    session: &str,
+    remote_faults: bool,
+    kind: FaultKind,
+) -> (Vec<(u32, Option<u64>)>, RunReport) {
     let (factory, lives) = counter(None, None, 20);
     let (session, keys, run) = start(
         session,
@@ -184,19 +216,25 @@ async fn fault_on_the_control_topic(session: &str, remote_faults: bool) -> Vec<(
     let fault = FaultInjection {
         actor: "counter".into(),
         at_sample: 6,
+        kind,
     };
     publish_raw(&session, &keys.topic(&CONTROL_FAULT), bytes(0, &fault))
         .await
         .unwrap();
     let report = feed(&session, &keys, run).await;
-    let restarts = if remote_faults { 1 } else { 0 };
+    let restarts = if remote_faults && !matches!(kind, FaultKind::Slow(_)) {
+        1
+    } else {
+        0
+    };
     assert_eq!(
         report.restarts.iter().map(|(_, n)| *n).sum::<u32>(),
         restarts,
         "{:?}",
         report.restarts
     );
-    lives.lock().unwrap().clone()
+    let lives = lives.lock().unwrap().clone();
+    (lives, report)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]

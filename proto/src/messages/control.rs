@@ -16,13 +16,27 @@ impl Message for EndOfStream {
     const KIND: Kind = Kind::EndOfStream;
 }
 
-/// Asks the named actor to panic when it first handles input at or past `at_sample` (fault-injection tests).
+/// Asks the named actor to fail when it first handles input at or past `at_sample` (fault-injection
+/// tests, `aibmi chaos`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FaultInjection {
     /// Actor name as in the manifest.
     pub actor: String,
-    /// Sample index at which to panic.
+    /// Sample index at which to fail.
     pub at_sample: u64,
+    /// How.
+    pub kind: FaultKind,
+}
+
+/// How an injected fault fails the actor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FaultKind {
+    /// The handler panics: the supervisor restarts the actor.
+    Panic,
+    /// The handler returns an error: the supervisor restarts the actor.
+    Error,
+    /// The handler takes this long (ms) before it goes on: nothing restarts, the loop is late.
+    Slow(u32),
 }
 
 impl Message for FaultInjection {

@@ -9,7 +9,7 @@ mod robot;
 mod task;
 
 pub use control::{
-    ActorEvent, ActorEventKind, EndOfStream, FaultInjection, RejectionReport, Resume,
+    ActorEvent, ActorEventKind, EndOfStream, FaultInjection, FaultKind, RejectionReport, Resume,
 };
 pub use copilot::CopilotOutput;
 pub use decoder::{DecoderOutput, DecoderParams};
