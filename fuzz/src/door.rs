@@ -6,10 +6,10 @@
 //! error in words. A file door also promises that its error names the file.
 
 use crate::{alloc_bound, saved, watchdog};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Display;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// One door and its bounds.
@@ -42,8 +42,10 @@ impl Door {
         input: &[u8],
         open: impl FnOnce(&[u8]) -> Result<T, E>,
     ) -> Result<T, String> {
-        let _watched = watchdog::watch(self.name, input, self.time_bound * 10);
-        saved::set_current(self.name, input);
+        // one copy of the input, for the watchdog and the allocator's refusal to save
+        let copy: Arc<[u8]> = input.into();
+        let _watched = watchdog::watch(self.name, copy.clone(), self.time_bound * 10);
+        saved::set_current(self.name, copy);
         let start = Instant::now();
         let result = {
             let _bound = alloc_bound::armed(self.alloc_bound, saved::save_refused);
@@ -121,14 +123,14 @@ fn show(name: &'static str, error: &str) {
     if !*SHOW.get_or_init(|| std::env::var_os("AIBMI_FUZZ_SHOW_ERRORS").is_some()) {
         return;
     }
-    static SEEN: Mutex<BTreeMap<(&'static str, String), ()>> = Mutex::new(BTreeMap::new());
+    static SEEN: Mutex<BTreeSet<(&'static str, String)>> = Mutex::new(BTreeSet::new());
     let shape: String = error
         .chars()
         .filter(|c| !c.is_ascii_digit())
         .take(48)
         .collect();
     if let Ok(mut seen) = SEEN.lock()
-        && seen.insert((name, shape), ()).is_none()
+        && seen.insert((name, shape))
     {
         println!("door {name} refused: {error}");
     }

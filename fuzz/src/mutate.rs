@@ -75,11 +75,6 @@ impl Seeds {
         Seeds { files, words }
     }
 
-    /// How many seed files there are.
-    pub fn len(&self) -> usize {
-        self.files.len()
-    }
-
     /// True when the door has no seed file.
     pub fn is_empty(&self) -> bool {
         self.files.is_empty()

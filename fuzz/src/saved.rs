@@ -3,18 +3,18 @@
 
 use std::cell::RefCell;
 use std::path::PathBuf;
+use std::sync::Arc;
+
+/// A door's name and the input it is opening.
+type Current = Option<(&'static str, Arc<[u8]>)>;
 
 thread_local! {
-    static CURRENT: RefCell<(&'static str, Vec<u8>)> = const { RefCell::new(("", Vec::new())) };
+    static CURRENT: RefCell<Current> = const { RefCell::new(None) };
 }
 
-/// Remembers the input this thread is about to open.
-pub fn set_current(door: &'static str, input: &[u8]) {
-    CURRENT.with_borrow_mut(|(d, bytes)| {
-        *d = door;
-        bytes.clear();
-        bytes.extend_from_slice(input);
-    });
+/// Remembers the input this thread is about to open (the copy the watchdog holds too).
+pub fn set_current(door: &'static str, input: Arc<[u8]>) {
+    CURRENT.set(Some((door, input)));
 }
 
 /// Where a crashing input of `door` is written: `$AIBMI_FUZZ_CRASHES` or the temporary directory.
@@ -53,10 +53,12 @@ pub fn save(door: &str, input: &[u8], why: &str) {
 /// The allocator's refusal hook: saves this thread's input before the process aborts.
 pub fn save_refused(live: usize) {
     let _ = CURRENT.try_with(|c| {
-        if let Ok(c) = c.try_borrow() {
+        if let Ok(c) = c.try_borrow()
+            && let Some((door, input)) = c.as_ref()
+        {
             save(
-                c.0,
-                &c.1,
+                door,
+                input,
                 &format!("an input held {live} bytes, past its allocation bound"),
             );
         }

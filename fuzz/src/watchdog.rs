@@ -16,7 +16,7 @@ static WATCHED: Mutex<Vec<Watched>> = Mutex::new(Vec::new());
 static STARTED: OnceLock<()> = OnceLock::new();
 
 /// Watches one input until the guard drops.
-pub fn watch(door: &'static str, input: &[u8], limit: Duration) -> Guard {
+pub fn watch(door: &'static str, input: Arc<[u8]>, limit: Duration) -> Guard {
     STARTED.get_or_init(|| {
         std::thread::Builder::new()
             .name("fuzz-watchdog".into())
@@ -29,7 +29,7 @@ pub fn watch(door: &'static str, input: &[u8], limit: Duration) -> Guard {
         w.push(Watched {
             id,
             door,
-            input: input.into(),
+            input,
             since: Instant::now(),
             limit,
         });

@@ -100,6 +100,13 @@ fn in_words(e: &EDFError) -> String {
     }
 }
 
+/// The byte offset of signal `i`'s field in an EDF header of `ns` signals: the fixed 256 bytes, then
+/// each field for every signal in turn (`offset` is the field's offset per signal: 96 the unit, 104 the
+/// physical minimum, 216 the samples per record, ...), 8 bytes per signal for the numeric fields.
+fn signal_field(ns: usize, offset: usize, i: usize) -> usize {
+    256 + offset * ns + 8 * i
+}
+
 /// The header's promises a reader relies on, each refusal naming the field and its byte offset in
 /// the header: a positive record duration, data signals with samples and a range to scale them by,
 /// and a file as long as the records it declares.
@@ -132,7 +139,7 @@ fn check_header(
     }
     let signals = h.get_signals();
     let ns = signals.len();
-    let field = |offset: usize, i: usize| 256 + offset * ns + 8 * i;
+    let field = |offset: usize, i: usize| signal_field(ns, offset, i);
     let mut data = 0;
     for (i, s) in signals
         .iter()
@@ -207,7 +214,7 @@ pub fn first_records(edf: &[u8], records: usize) -> Option<Vec<u8>> {
     let ns = field(252, 4)?;
     let width = if edf.first() == Some(&0xff) { 3 } else { 2 };
     let per_record: usize = (0..ns)
-        .map(|i| field(256 + 216 * ns + 8 * i, 8))
+        .map(|i| field(signal_field(ns, 216, i), 8))
         .sum::<Option<usize>>()?;
     let mut out = edf
         .get(..256 * (ns + 1) + records * per_record * width)?
@@ -281,22 +288,16 @@ pub fn read_edf(path: &Path) -> Result<EdfRecording, SourceError> {
         edf.header.data_record_bytes(),
     );
     let mut records = 0usize;
+    let place = |records: usize| {
+        format!(
+            "data record {} (byte {})",
+            records + 1,
+            header_bytes + records * record_bytes
+        )
+    };
     while let Some(record) = aibmi_proto::files::without_panic(|| edf.read_record())
-        .map_err(|panic| {
-            malformed(format!(
-                "data record {} (byte {}): {panic}",
-                records + 1,
-                header_bytes + records * record_bytes
-            ))
-        })?
-        .map_err(|e| {
-            SourceError::Read(format!(
-                "{name}: data record {} (byte {}): {}",
-                records + 1,
-                header_bytes + records * record_bytes,
-                in_words(&e)
-            ))
-        })?
+        .map_err(|panic| malformed(format!("{}: {panic}", place(records))))?
+        .map_err(|e| SourceError::Read(format!("{name}: {}: {}", place(records), in_words(&e))))?
     {
         records += 1;
         let start = data.len();
@@ -552,13 +553,7 @@ mod tests {
 
     #[test]
     fn reads_a_real_eegmmidb_run() {
-        // the directory cargo runs the test in, not the one it was compiled in: a target directory
-        // shared between clones may hold a binary built from another clone's path
-        let dir = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
-            || env!("CARGO_MANIFEST_DIR").into(),
-            std::path::PathBuf::from,
-        );
-        let path = dir.join("../../data/eegmmidb-s001/S001R04.edf");
+        let path = repo_data().join("S001R04.edf");
         if !path.exists() {
             panic!("the repository's EEG data is missing at {}", path.display());
         }

@@ -119,8 +119,8 @@ pub struct LslSource {
     api: Api,
     inlet: InletPtr,
     info: StreamInfo,
-    /// Each channel's factor to the published unit (µV for voltages).
-    scales: Vec<f32>,
+    /// Each channel's factor to the published unit (µV for voltages); `None` when all are 1.
+    scales: Option<Vec<f32>>,
     timestamps: Vec<f64>,
 }
 
@@ -189,6 +189,7 @@ impl LslSource {
                 return Err(e);
             }
         };
+        let scales = scales.iter().any(|&f| f != 1.0).then_some(scales);
         Ok(LslSource {
             api,
             inlet,
@@ -273,9 +274,9 @@ impl Source for LslSource {
         }
         let frames = got / c.max(1);
         out.truncate(start + frames * c);
-        if self.scales.iter().any(|&f| f != 1.0) {
+        if let Some(scales) = &self.scales {
             for frame in out[start..].chunks_exact_mut(c) {
-                for (v, f) in frame.iter_mut().zip(&self.scales) {
+                for (v, f) in frame.iter_mut().zip(scales) {
                     *v *= f;
                 }
             }
