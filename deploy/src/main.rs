@@ -47,6 +47,9 @@ enum Command {
     /// A simulated study day (or days) in lock-step: open loop, decoder training, decorrelated block,
     /// center-out blocks with CLDA and evaluation blocks; prints and writes metrics.json.
     Session(commands::session::SessionArgs),
+    /// A simulated robot session in real time with random faults injected into its actors and onto its
+    /// topics; checks recovery, loss, the arm's envelope and the recording as it runs.
+    Chaos(commands::chaos::ChaosArgs),
     /// Run one host's share of a multi-host manifest.
     Node {
         /// The manifest.
@@ -481,6 +484,7 @@ async fn main() -> std::process::ExitCode {
                 },
         } => commands::record::export_edf(&recording, &out, bdf),
         Command::Session(args) => commands::session::run(&args).await,
+        Command::Chaos(args) => commands::chaos::run(&args).await,
         Command::Viz {
             command: VizCommand::Inspect { file },
         } => commands::viz::inspect(&file),

@@ -10,7 +10,9 @@ use aibmi_decoder::CldaConfig;
 use aibmi_decoder::actor::DecoderConfig;
 use aibmi_decoder::trainer_actor::TrainerConfig;
 use aibmi_dsp::DspConfig;
-use aibmi_proto::keys::{DSP_END, DSP_WINDOW, EEG_END, VISION_FRAME};
+use aibmi_proto::keys::{
+    CONTROL_RESUME, DSP_END, DSP_WINDOW, EEG_END, STATUS_ACTORS, VISION_FRAME,
+};
 use aibmi_proto::{Clock, SessionKeys};
 use aibmi_recorder::RecorderConfig;
 use aibmi_referee::robot::RobotTrial;
@@ -50,6 +52,31 @@ pub struct SessionContext {
     pub vision: VisionConfig,
     /// The clock every block runs on.
     pub clock: Clock,
+}
+
+impl SessionContext {
+    /// The context of a session of `plan` for `profile` and `seed`, paced at `speed`, its files in
+    /// `out`, on the default clock and without a live view.
+    pub fn of_plan(
+        plan: &crate::plan::SessionPlan,
+        profile: &str,
+        seed: u64,
+        speed: Speed,
+        out: &Path,
+    ) -> SessionContext {
+        SessionContext {
+            profile: profile.to_owned(),
+            seed,
+            speed,
+            out: out.to_path_buf(),
+            clda: plan.clda.clone(),
+            rerun: None,
+            dsp: plan.dsp.clone(),
+            arm: plan.arm.clone(),
+            vision: plan.vision.clone(),
+            clock: Clock::default(),
+        }
+    }
 }
 
 /// The folder of a block's files, relative to the session's output directory.
@@ -327,6 +354,7 @@ pub async fn run_in_process(session: &Session, manifest: &Manifest, what: &str) 
     let names: Vec<String> = manifest.actors.keys().cloned().collect();
     let specs = manifest.specs(&names);
     let clock = manifest.file.clock;
+    let _resumes = resume_after_restarts(session, &keys, manifest).await?;
     let report = run_nodes(session, &keys, clock, specs, RestartPolicy::default()).await?;
     match report.gave_up {
         Some(actor) => Err(StudyError::Block(format!(
@@ -334,6 +362,54 @@ pub async fn run_in_process(session: &Session, manifest: &Manifest, what: &str) 
         ))),
         None => Ok(()),
     }
+}
+
+/// Watches the supervisor's restarts and lets the loop go on past a restarted actor that starts on an
+/// empty window (a DSP): a `control/resume` with the stream it needs, as a lab's coordinator sends for a
+/// lost host's share. Without it a closed loop would wait for screens that need that very stream. The
+/// watch ends when the returned guard is dropped.
+async fn resume_after_restarts(
+    session: &Session,
+    keys: &SessionKeys,
+    manifest: &Manifest,
+) -> Result<aibmi_runtime::AbortOnDrop> {
+    let (sub, events) = aibmi_runtime::subscribe_raw(session, &keys.topic(&STATUS_ACTORS)).await?;
+    let ahead: std::collections::HashMap<String, u64> = manifest
+        .actors
+        .keys()
+        .map(|n| (n.clone(), crate::resume::after_restart_samples(manifest, n)))
+        .filter(|(_, a)| *a > 0)
+        .collect();
+    let (session, key) = (session.clone(), keys.topic(&CONTROL_RESUME));
+    let task = tokio::spawn(async move {
+        let _sub = sub;
+        while let Ok((_, bytes)) = events.recv_async().await {
+            let Ok(m) = aibmi_proto::decode_any(&bytes) else {
+                continue;
+            };
+            let aibmi_proto::AnyMessage::ActorEvent(e) = &m.body else {
+                continue;
+            };
+            let (aibmi_proto::ActorEventKind::Restarted { .. }, Some(&ahead_samples)) =
+                (&e.event, ahead.get(&e.actor))
+            else {
+                continue;
+            };
+            tracing::warn!(actor = %e.actor, ahead_samples, "restarted on an empty window: the loop resumes past it");
+            let resume = aibmi_proto::Resume {
+                host: format!("this process ({} restarted)", e.actor),
+                ahead_samples,
+            };
+            if let Ok(bytes) = aibmi_proto::encode(
+                &aibmi_proto::Header::new(aibmi_proto::Kind::Resume, 0),
+                &resume,
+            ) && let Err(err) = aibmi_runtime::publish_raw(&session, &key, bytes).await
+            {
+                tracing::error!("cannot resume the loop after {} restarted: {err}", e.actor);
+            }
+        }
+    });
+    Ok(aibmi_runtime::AbortOnDrop(task))
 }
 
 /// Runs `spec` to its end from its manifest, in this process or on the lab's hosts.

@@ -9,6 +9,7 @@ pub mod agent;
 pub mod block;
 pub mod block_watch;
 pub mod certs;
+pub mod chaos;
 pub mod coordinator;
 pub mod error;
 pub mod job;

@@ -57,6 +57,17 @@ pub fn ahead_samples(manifest: &Manifest, names: &[String]) -> u64 {
     }
 }
 
+/// Raw samples the amplifier may run ahead of the last screen when actor `name` of `manifest` was
+/// restarted by its supervisor in the same process. Its queued input survived, so only a DSP, which
+/// starts again on an empty window, needs stream the loop cannot give it: one window and a few ticks.
+/// Everything else is 0.
+pub fn after_restart_samples(manifest: &Manifest, name: &str) -> u64 {
+    match manifest.actors.get(name) {
+        Some(ActorConfig::Dsp(_)) => ahead_samples(manifest, &[name.to_owned()]),
+        _ => 0,
+    }
+}
+
 /// Gives every arm of `manifest` without one a state file, `SESSION.NAME.arm-state.json` (an output:
 /// placed in the agent's run folder), so that a share started again mid-block goes on where its arm
 /// stood.
@@ -163,6 +174,9 @@ host = "a"
         );
         assert_eq!(ahead_samples(&m, &names(&["decoder"])), 4 * 50);
         assert_eq!(ahead_samples(&m, &names(&["referee"])), 0);
+        assert_eq!(after_restart_samples(&m, "dsp"), 1000 + 4 * 50);
+        assert_eq!(after_restart_samples(&m, "decoder"), 0);
+        assert_eq!(after_restart_samples(&m, "nobody"), 0);
     }
 
     #[test]

@@ -433,16 +433,9 @@ pub async fn run(opts: &SessionOptions) -> Result<()> {
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let started = std::time::Instant::now();
     let ctx = SessionContext {
-        profile: opts.profile.clone(),
-        seed: opts.seed,
-        speed: opts.speed,
-        out: out.clone(),
-        clda: plan.clda.clone(),
         rerun: rerun.clone(),
-        dsp: plan.dsp.clone(),
-        arm: plan.arm.clone(),
-        vision: plan.vision.clone(),
         clock,
+        ..SessionContext::of_plan(&plan, &opts.profile, opts.seed, opts.speed, &out)
     };
     let place = match &opts.lab {
         None => Place::Local(open_session(&ZenohConfig::default()).await?),
@@ -595,18 +588,7 @@ pub async fn copilot_blocks(
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let ctx = SessionContext {
-        profile: profile.to_owned(),
-        seed,
-        speed: Speed::Fast,
-        out: out.to_path_buf(),
-        clda: plan.clda.clone(),
-        rerun: None,
-        dsp: plan.dsp.clone(),
-        arm: plan.arm.clone(),
-        vision: plan.vision.clone(),
-        clock: Clock::default(),
-    };
+    let ctx = SessionContext::of_plan(&plan, profile, seed, Speed::Fast, out);
     let mut r = Runner::new(place, ctx, plan.clone(), bar);
     let adapted = r.decoder_dir("d1-b03-center_out-day1");
     if adapted.join("decoder.toml").is_file() {

@@ -1,10 +1,11 @@
 //! The DSP panics at a chosen sample: it is back within 100 ms, the recording keeps every raw sample,
-//! DSP output resumes and the gap is marked.
+//! and the windows go on without a gap (the new life continues its last life's chain and handles the
+//! chunk it failed on again).
 
 use crate::support::{aibmi, inspect, manifest, run_ok};
 
 #[test]
-fn dsp_panic_is_restarted_fast_and_the_gap_is_marked() {
+fn dsp_panic_is_restarted_fast_and_no_window_is_lost() {
     let dir = tempfile::tempdir().unwrap();
     let fault_at = 30_000u64;
     let path = manifest(
@@ -65,29 +66,20 @@ config = {{ path = "fault.mcap" }}
     println!("DSP restarted after {downtime_us} us");
     assert!(downtime_us < 100_000, "restart took {downtime_us} us");
     assert_eq!(restarted["epoch"], 1);
-    // the gap is marked, never silent, and windows resume after it
+    // the new life went on from the chain its last life left and handled again the chunk that life
+    // failed on: no gap, every window, in order
     let gaps = ins["gaps"].as_array().unwrap();
-    assert_eq!(gaps.len(), 1, "{gaps:?}");
-    assert_eq!(gaps[0]["reason"], "Restart");
-    let from = gaps[0]["from_sample"].as_u64().unwrap();
-    let to = gaps[0]["to_sample"].as_u64().unwrap();
-    assert!(
-        from <= fault_at && fault_at <= to,
-        "gap {from}..{to} does not cover the fault at {fault_at}"
-    );
+    assert!(gaps.is_empty(), "{gaps:?}");
     let w = &ins["windows"];
     assert!(
         w["unmarked_gaps"].as_array().unwrap().is_empty(),
         "an unmarked gap: {w}"
     );
     assert_eq!(w["in_order"], true);
-    let expected_without_gap = (60_000 - 1000) / 50 + 1;
-    let lost = expected_without_gap - w["count"].as_u64().unwrap();
-    // windows lost: those overlapping the gap plus one second of refill, no more
-    assert!(
-        lost <= (to - from) / 50 + 21,
-        "lost {lost} windows for a gap of {} samples",
-        to - from
+    assert_eq!(
+        w["count"].as_u64().unwrap(),
+        (60_000 - 1000) / 50 + 1,
+        "{w}"
     );
     assert!(
         ins["topics"].as_array().unwrap().iter().any(|t| t["key"]

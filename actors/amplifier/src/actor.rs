@@ -61,6 +61,13 @@ pub struct AmplifierNode {
     buffer: Vec<f32>,
 }
 
+/// What a life of the amplifier leaves the next: where the stream stands and, for a source that can be
+/// copied, the source itself.
+struct Saved {
+    next_sample: u64,
+    source: Option<std::sync::Mutex<Box<dyn Source>>>,
+}
+
 impl AmplifierNode {
     /// A node for `config`. After a restart (`resume_at` from the checkpoint) a replayable source is
     /// fast-forwarded (regenerated or re-read, which takes time proportional to the position) to the sample
@@ -71,10 +78,37 @@ impl AmplifierNode {
         config: AmplifierConfig,
         resume_at: Option<u64>,
     ) -> Result<AmplifierNode, SourceError> {
+        Self::resumed(ctx, config, resume_at, None)
+    }
+
+    /// A node for `config` that goes on from `saved`, the previous life's source as it stood at
+    /// `resume_at` ([`Source::snapshot`]); without one, as [`AmplifierNode::new`].
+    fn resumed(
+        ctx: &NodeContext,
+        config: AmplifierConfig,
+        resume_at: Option<u64>,
+        saved: Option<Box<dyn Source>>,
+    ) -> Result<AmplifierNode, SourceError> {
+        let chunk_of = |source: &dyn Source| {
+            let chunk_ms = config.chunk_ms.unwrap_or_else(|| ctx.clock.tick_ms());
+            ((chunk_ms * source.info().rate_hz / 1000.0).round() as usize).max(1)
+        };
+        if let (Some(source), Some(at)) = (saved, resume_at) {
+            // a copy of the last life's source: the stream goes on bit for bit, at once
+            tracing::warn!(actor = %ctx.name, resumed_at = at, "amplifier restarted on its source's saved state");
+            return Ok(AmplifierNode {
+                name: ctx.name.clone(),
+                chunk_frames: chunk_of(source.as_ref()),
+                config,
+                source,
+                next_sample: at,
+                next_info: at,
+                started: None,
+                buffer: Vec::new(),
+            });
+        }
         let mut source = open_source(&config.source)?;
-        let rate = source.info().rate_hz;
-        let chunk_ms = config.chunk_ms.unwrap_or_else(|| ctx.clock.tick_ms());
-        let chunk_frames = ((chunk_ms * rate / 1000.0).round() as usize).max(1);
+        let chunk_frames = chunk_of(source.as_ref());
         let mut next_sample = 0;
         if let Some(at) = resume_at {
             if source.is_live() {
@@ -107,8 +141,14 @@ impl AmplifierNode {
     /// Factory for the runtime.
     pub fn factory(config: AmplifierConfig) -> aibmi_runtime::NodeFactory {
         Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
-            let resume = cp.and_then(|c| c.downcast_ref::<u64>().copied());
-            let node = AmplifierNode::new(ctx, config.clone(), resume)
+            let saved = cp.as_ref().and_then(|c| c.downcast_ref::<Saved>());
+            let resume = saved.map(|s| s.next_sample);
+            let source = saved.and_then(|s| {
+                s.source
+                    .as_ref()
+                    .and_then(|m| m.lock().unwrap_or_else(|p| p.into_inner()).snapshot())
+            });
+            let node = AmplifierNode::resumed(ctx, config.clone(), resume, source)
                 .map_err(|e| BuildError(e.to_string()))?;
             Ok(Box::new(node) as Box<dyn Node>)
         })
@@ -208,7 +248,10 @@ impl Node for AmplifierNode {
     }
 
     fn checkpoint(&self) -> Option<Checkpoint> {
-        Some(Arc::new(self.next_sample))
+        Some(Arc::new(Saved {
+            next_sample: self.next_sample,
+            source: self.source.snapshot().map(std::sync::Mutex::new),
+        }))
     }
 
     fn position(&self) -> Option<u64> {

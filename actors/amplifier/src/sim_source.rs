@@ -15,6 +15,7 @@ const TICK_SAMPLES: u64 = 50;
 const FIXATION_SAMPLES: u64 = 500;
 
 /// The simulated participant streaming for `duration_s`, imagining the open-loop prompts.
+#[derive(Clone)]
 pub struct SimSource {
     sim: SimParticipant,
     schedule: OpenLoopSchedule,
@@ -95,6 +96,10 @@ impl SimSource {
 impl Source for SimSource {
     fn info(&self) -> &StreamInfo {
         self.sim.info()
+    }
+
+    fn snapshot(&self) -> Option<Box<dyn Source>> {
+        Some(Box::new(self.clone()))
     }
 
     fn read(&mut self, max_frames: usize, out: &mut Vec<f32>) -> Result<ReadOutcome, SourceError> {

@@ -55,4 +55,11 @@ pub trait Source: Send {
     /// the task may deliver `samples` more samples on the newest screen it has, so that the restarted
     /// actors get a window's worth. Others ignore it.
     fn release(&mut self, _samples: u64) {}
+
+    /// A copy of the source in its present state, which goes on exactly as this one would: what a
+    /// restarted amplifier continues from. `None` (the default) for a source that cannot be copied (a
+    /// device, a file): a restarted amplifier then re-reads a replayable source up to where it stood.
+    fn snapshot(&self) -> Option<Box<dyn Source>> {
+        None
+    }
 }

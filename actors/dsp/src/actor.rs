@@ -8,12 +8,12 @@ use aibmi_runtime::{
 };
 use std::sync::Arc;
 
-/// What a restarted DSP needs: the stream it was processing and where it had got to.
+/// What a restarted DSP goes on from: the stream it was processing and its chain as it stood after the
+/// last chunk (filters, normaliser, window), so that the windows go on as if it had not failed.
 #[derive(Debug, Clone)]
 struct DspCheckpoint {
     info: Arc<StreamInfo>,
-    next_sample: Option<u64>,
-    normalizer: Option<crate::normalize::RunningRms>,
+    chain: Chain,
 }
 
 /// The DSP node.
@@ -22,7 +22,6 @@ pub struct DspNode {
     config: DspConfig,
     info: Option<Arc<StreamInfo>>,
     chain: Option<Chain>,
-    resume_at: Option<u64>,
     /// A share a lab's coordinator restarted ([`NodeContext::resumed_share`]): its first chunk is
     /// marked as a gap caused by a restart, whatever sample it starts at.
     restarted_share: bool,
@@ -37,35 +36,27 @@ impl DspNode {
                 config: config.clone(),
                 info: None,
                 chain: None,
-                resume_at: None,
                 restarted_share: ctx.resumed_share,
             };
             if let Some(cp) = cp.and_then(|c| c.downcast_ref::<DspCheckpoint>().cloned()) {
-                node.resume_at = cp.next_sample;
-                node.build(cp.info).map_err(|e| e.to_string())?;
-                if let (Some(chain), Some(rms)) = (node.chain.as_mut(), cp.normalizer) {
-                    chain.restore_normalizer(rms);
-                }
-                tracing::warn!(actor = %ctx.name, resume_at = ?cp.next_sample, "DSP restarted from its checkpoint");
+                tracing::warn!(actor = %ctx.name, resume_at = ?cp.chain.expected_next(), "DSP restarted from its checkpoint");
+                node.chain = Some(cp.chain);
+                node.info = Some(cp.info);
             }
             Ok(Box::new(node) as Box<dyn Node>)
         })
     }
 
     fn build(&mut self, info: Arc<StreamInfo>) -> Result<(), NodeError> {
-        let mut chain =
-            Chain::new(&self.config, &info.channels, info.rate_hz, true).map_err(|e| {
-                NodeError::Rejected(format!("stream {} cannot be processed: {e}", info.source))
-            })?;
+        let chain = Chain::new(&self.config, &info.channels, info.rate_hz, true).map_err(|e| {
+            NodeError::Rejected(format!("stream {} cannot be processed: {e}", info.source))
+        })?;
         for skipped in &chain.design().skipped {
             tracing::warn!(actor = %self.name, "{skipped}");
         }
         let unplaced = chain.unplaced_channels();
         if !unplaced.is_empty() {
             tracing::warn!(actor = %self.name, "no 10-10 position (Laplacian leaves them as they are): {unplaced:?}");
-        }
-        if let Some(at) = self.resume_at.take() {
-            chain.resume_after_restart(at);
         }
         self.chain = Some(chain);
         self.info = Some(info);
@@ -133,11 +124,9 @@ impl Node for DspNode {
     }
 
     fn checkpoint(&self) -> Option<Checkpoint> {
-        let info = self.info.clone()?;
         Some(Arc::new(DspCheckpoint {
-            info,
-            next_sample: self.chain.as_ref().and_then(|c| c.expected_next()),
-            normalizer: self.chain.as_ref().and_then(|c| c.normalizer().cloned()),
+            info: self.info.clone()?,
+            chain: self.chain.clone()?,
         }))
     }
 }

@@ -184,18 +184,6 @@ impl Chain {
         }
     }
 
-    /// The normalisation statistics (for a checkpoint), if normalisation is on.
-    pub fn normalizer(&self) -> Option<&RunningRms> {
-        self.rms.as_ref()
-    }
-
-    /// Puts back normalisation statistics from a previous life of the chain.
-    pub fn restore_normalizer(&mut self, rms: RunningRms) {
-        if self.rms.is_some() {
-            self.rms = Some(rms);
-        }
-    }
-
     /// Sample index the next chunk is expected to start at, once anything was pushed.
     pub fn expected_next(&self) -> Option<u64> {
         self.expected_next

@@ -13,6 +13,7 @@ pub mod export_edf;
 pub mod inspect;
 pub mod kind;
 pub mod reader;
+pub mod tail;
 pub mod writer;
 
 pub use config::RecorderConfig;
@@ -20,4 +21,5 @@ pub use error::RecorderError;
 pub use inspect::{Inspection, TopicSummary, inspect};
 pub use kind::RecorderKind;
 pub use reader::{RecordedMessage, read_messages, read_recording, recording_parts};
+pub use tail::LiveTail;
 pub use writer::McapSink;

@@ -114,30 +114,36 @@ pub fn read_recording(
     Ok(tails)
 }
 
+/// Writes message `n` of a test recording: a small message, its sequence and sample `n`.
+#[cfg(test)]
+pub(crate) fn write_test_message(sink: &mut crate::McapSink, n: u64) {
+    use aibmi_proto::{Header, Kind, PROTOCOL_VERSION, Resume};
+    let header = Header {
+        version: PROTOCOL_VERSION,
+        kind: Kind::Resume,
+        sample_index: n,
+        wall_time_ns: 1000 + n,
+        seq: n,
+        epoch: 0,
+    };
+    let body = Resume {
+        host: "display-pc".into(),
+        ahead_samples: n,
+    };
+    let bytes = aibmi_proto::encode(&header, &body).unwrap();
+    sink.write("aibmi/s/control/resume", &header, &bytes)
+        .unwrap();
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use aibmi_proto::{Header, Kind, PROTOCOL_VERSION, Resume};
 
     fn recording(dir: &Path, messages: u64) -> std::path::PathBuf {
         let path = dir.join("block.mcap");
         let mut sink = crate::McapSink::create(&path).unwrap();
         for n in 0..messages {
-            let header = Header {
-                version: PROTOCOL_VERSION,
-                kind: Kind::Resume,
-                sample_index: n,
-                wall_time_ns: 1000 + n,
-                seq: n,
-                epoch: 0,
-            };
-            let body = Resume {
-                host: "display-pc".into(),
-                ahead_samples: n,
-            };
-            let bytes = aibmi_proto::encode(&header, &body).unwrap();
-            sink.write("aibmi/s/control/resume", &header, &bytes)
-                .unwrap();
+            write_test_message(&mut sink, n);
         }
         sink.finish().unwrap();
         path

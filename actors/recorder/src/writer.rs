@@ -38,6 +38,9 @@ impl McapSink {
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
             .chunk_size(Some(4 << 20))
+            // append only: a chunk is compressed in memory and written whole, so that the file never
+            // holds a placeholder header to be rewritten, for a crash or for a reader following it
+            .disable_seeking(true)
             .profile("aibmi")
             .create(BufWriter::with_capacity(1 << 20, file))?;
         Ok(McapSink {

@@ -43,6 +43,10 @@ pub(crate) struct ChildShared {
     pub inbox: Option<Inbox>,
     /// The sample index of the last input message a life began to handle.
     pub last_sample: Option<u64>,
+    /// The input message a life is handling (key, bytes), and whether it is already the second try:
+    /// a life that fails on it leaves it to the next, which handles it once more before anything
+    /// else. A message that fails its actor twice is dropped and counted (`failed_twice`).
+    pub in_flight: Option<(String, Vec<u8>, bool)>,
 }
 
 pub(crate) struct NodeArgs {
@@ -99,7 +103,8 @@ impl Drop for AbortOnDrop {
 
 pub(crate) struct NodeActor;
 
-fn now_ns() -> u64 {
+/// Now, ns since the Unix epoch.
+pub(crate) fn now_ns() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
@@ -218,6 +223,22 @@ impl NodeState {
         let mut shared = self.shared.lock().unwrap_or_else(|p| p.into_inner());
         shared.last_sample = Some(sample);
         self.fault_if_due(shared, sample)
+    }
+
+    /// Notes the input message about to be handled, for the next life should this one fail on it.
+    fn hold(&mut self, key: &str, bytes: &[u8], retry: bool) {
+        self.shared
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .in_flight = Some((key.to_owned(), bytes.to_vec(), retry));
+    }
+
+    /// The held message was handled.
+    fn release_held(&mut self) {
+        self.shared
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .in_flight = None;
     }
 
     /// True, once, when a message stamped at or past the sample the actor is to freeze at arrives.
@@ -490,7 +511,28 @@ impl Actor for NodeActor {
             .node
             .start(&mut out)
             .map_err(|e| format!("{}: {e}", state.name))?;
-        let flow = merge(flow, state.flush(out)?);
+        let mut flow = merge(flow, state.flush(out)?);
+        let held = state
+            .shared
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .in_flight
+            .take();
+        match held {
+            Some((key, _, true)) => {
+                tracing::error!(actor = %state.name, %key, "a message that failed this actor twice: dropped");
+                state.reject(&key, "failed_twice", "it failed the actor twice");
+                state.maybe_report_now()?;
+            }
+            Some((key, bytes, false)) => {
+                // the last life failed on it: handled once more, before anything queued after it
+                tracing::warn!(actor = %state.name, %key, "handling again the message the last life failed on");
+                state.hold(&key, &bytes, true);
+                flow = merge(flow, self.on_input(state, &key, &bytes)?);
+                state.release_held();
+            }
+            None => {}
+        }
         state.schedule(&myself, flow)
     }
 
@@ -525,7 +567,9 @@ impl Actor for NodeActor {
                     tracing::warn!(actor = %state.name, "frozen on purpose (hang_at_sample): it handles nothing more");
                     std::future::pending::<()>().await;
                 }
+                state.hold(&key, &bytes, false);
                 let flow = self.on_input(state, &key, &bytes)?;
+                state.release_held();
                 let _ = done.send(());
                 state.maybe_report(&myself)?;
                 state.schedule(&myself, flow)?;

@@ -96,8 +96,10 @@ impl SupervisorState {
             epoch,
             event,
         };
+        // stamped with the time of the event, so that a watcher can time a recovery from it
         let header = Header {
             epoch,
+            wall_time_ns: crate::node_actor::now_ns(),
             ..Header::new(Kind::ActorEvent, 0)
         };
         let Ok(bytes) = encode(&header, &body) else {
@@ -181,6 +183,7 @@ impl Actor for Supervisor {
                 hang_at: spec.hang_at_sample,
                 inbox: None,
                 last_sample: None,
+                in_flight: None,
             }));
             let child = Child {
                 spec: spec.clone(),

@@ -327,3 +327,79 @@ async fn a_node_may_publish_only_what_its_kind_declares() {
     assert_eq!(stray.gave_up.as_deref(), Some("ender"), "{stray:?}");
     assert_eq!(stray.restarts, vec![("ender".to_string(), 2)]);
 }
+
+/// Records the sample of every chunk it handled to its end; fails (fatally) on the chunk stamped
+/// `poison` in its first `poisoned_lives` lives; finishes at sample `done_at`.
+struct Handled {
+    handled: Arc<Mutex<Vec<u64>>>,
+    poison: u64,
+    poisoned: bool,
+    done_at: u64,
+}
+
+impl Node for Handled {
+    fn on_message(&mut self, input: &Received<'_>, _out: &mut Outbox) -> Result<Flow, NodeError> {
+        let sample = input.message.header.sample_index;
+        if self.poisoned && sample == self.poison {
+            return Err(NodeError::Fatal(format!("cannot handle sample {sample}")));
+        }
+        self.handled.lock().unwrap().push(sample);
+        Ok(if sample >= self.done_at {
+            Flow::Done
+        } else {
+            Flow::Wait
+        })
+    }
+}
+
+/// Runs a [`Handled`] node poisoned on sample 4 in its first `poisoned_lives` lives; returns the
+/// samples handled, in order, and the rejections it reported.
+async fn run_handled(session_name: &str, poisoned_lives: u32) -> (Vec<u64>, Vec<(String, u64)>) {
+    let handled: Arc<Mutex<Vec<u64>>> = Arc::default();
+    let seen = handled.clone();
+    let factory: NodeFactory = Arc::new(move |ctx: &NodeContext, _| {
+        Ok(Box::new(Handled {
+            handled: seen.clone(),
+            poison: 4,
+            poisoned: ctx.epoch < poisoned_lives,
+            done_at: 10,
+        }) as Box<dyn Node>)
+    });
+    let (session, keys, run) = start(
+        session_name,
+        "handled",
+        factory,
+        RestartPolicy::default(),
+        false,
+    )
+    .await;
+    let (_sub, reports) = aibmi_runtime::subscribe_raw(
+        &session,
+        &keys.topic_of(&aibmi_proto::keys::STATUS_REJECTIONS, "handled"),
+    )
+    .await
+    .unwrap();
+    feed(&session, &keys, run).await;
+    let mut rejected = Vec::new();
+    while let Ok((_, bytes)) = reports.try_recv() {
+        if let Ok(m) = aibmi_proto::decode_any(&bytes)
+            && let AnyMessage::RejectionReport(r) = m.body
+        {
+            rejected.extend(r.counts.into_iter().map(|(_, reason, n)| (reason, n)));
+        }
+    }
+    let handled = handled.lock().unwrap().clone();
+    (handled, rejected)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_message_a_life_failed_on_is_handled_by_the_next_and_one_that_fails_twice_is_dropped() {
+    // one poisoned life: its successor handles sample 4 first, and nothing is lost or repeated
+    let (handled, rejected) = run_handled("retry-once", 1).await;
+    assert_eq!(handled, (0..=10).collect::<Vec<_>>());
+    assert!(rejected.is_empty(), "{rejected:?}");
+    // two: the second try fails too, and the third life drops it, counted
+    let (handled, rejected) = run_handled("retry-twice", 2).await;
+    assert_eq!(handled, [0, 1, 2, 3, 5, 6, 7, 8, 9, 10]);
+    assert_eq!(rejected, vec![("failed_twice".to_string(), 1)]);
+}

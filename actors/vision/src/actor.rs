@@ -17,7 +17,7 @@ use aibmi_proto::{
     TrackedObject,
 };
 use aibmi_runtime::{
-    BuildError, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
+    BuildError, Checkpoint, Flow, Node, NodeContext, NodeError, NodeFactory, Outbox, Received,
 };
 use aibmi_table::Polygon;
 
@@ -89,14 +89,20 @@ impl VisionNode {
         })
     }
 
-    /// Factory for the runtime. A restarted vision actor calibrates again and tracks from its next
-    /// frame.
+    /// Factory for the runtime. A restarted vision actor goes on from its last life's calibration,
+    /// tracks and table ([`Saved`]): the same identities, and detections from its first tick.
     pub fn factory(cfg: VisionConfig) -> NodeFactory {
-        Arc::new(move |ctx: &NodeContext, _| {
-            Ok(
-                Box::new(VisionNode::new(&ctx.name, &cfg, ctx.clock.tick_samples)?)
-                    as Box<dyn Node>,
-            )
+        Arc::new(move |ctx: &NodeContext, cp: Option<Checkpoint>| {
+            let mut node = VisionNode::new(&ctx.name, &cfg, ctx.clock.tick_samples)?;
+            if let Some(saved) = cp.as_ref().and_then(|c| c.downcast_ref::<Saved>()) {
+                tracing::warn!(actor = %ctx.name, tracks = saved.tracker.tracks().len(), "vision restarted on its calibration and tracks");
+                node.homography = saved.homography;
+                node.tracker = saved.tracker.clone();
+                node.truth = saved.truth.clone();
+                node.last = saved.last.clone();
+                node.frames = saved.frames;
+            }
+            Ok(Box::new(node) as Box<dyn Node>)
         })
     }
 
@@ -245,7 +251,26 @@ pub fn scene_of(w: &SimWorld) -> Scene {
     }
 }
 
+/// What a life of the vision actor leaves the next.
+struct Saved {
+    homography: Option<Homography>,
+    tracker: Tracker,
+    truth: Option<Scene>,
+    last: Option<Detections>,
+    frames: u64,
+}
+
 impl Node for VisionNode {
+    fn checkpoint(&self) -> Option<Checkpoint> {
+        Some(Arc::new(Saved {
+            homography: self.homography,
+            tracker: self.tracker.clone(),
+            truth: self.truth.clone(),
+            last: self.last.clone(),
+            frames: self.frames,
+        }))
+    }
+
     fn on_message(&mut self, input: &Received<'_>, out: &mut Outbox) -> Result<Flow, NodeError> {
         match &input.message.body {
             AnyMessage::SimWorld(w) => {

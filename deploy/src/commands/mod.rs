@@ -6,6 +6,7 @@ pub mod bench_copilot;
 pub mod bench_decoder;
 pub mod bench_latency;
 pub mod bench_loop;
+pub mod chaos;
 pub mod dsp;
 pub mod eval;
 pub mod eval_copilot;

@@ -23,6 +23,7 @@ const PINK_GAIN: f64 = 1.0 / 0.745;
 /// Spatial extent of a motor site's ERD.
 const SITE_SIGMA: f64 = 0.25;
 
+#[derive(Clone)]
 struct CorticalSource {
     pink: Pink,
     alpha: Resonator,
@@ -40,6 +41,8 @@ struct CorticalSource {
 const SLOW_STEP: u64 = 10;
 
 /// Generator of the simulated participant's raw EEG, 63 scalp channels + EOG + trigger at 1000 Hz.
+/// A clone goes on exactly as the original would (a restarted amplifier's participant).
+#[derive(Clone)]
 pub struct SimParticipant {
     profile: Profile,
     info: StreamInfo,
