@@ -2,7 +2,6 @@
 //! runtime in-process) over Zenoh on this machine only: loopback sockets, or an in-process session.
 
 mod bad_input;
-mod chaos;
 mod clock;
 mod copilot;
 mod copilot_actor;

@@ -2,7 +2,14 @@
 //! one recovered or refused (the median within 100 ms, none past 250 ms), nothing lost, the arm inside
 //! its envelope, the recording readable as it is written.
 
-use crate::support::aibmi;
+// A binary of its own: cargo runs test binaries one after another, so the real-time run does not
+// share the two cores with the other integration tests (their load made its timings meaningless and
+// slowed theirs past their timeouts).
+#[path = "../integration/support.rs"]
+#[allow(dead_code)]
+mod support;
+
+use support::aibmi;
 
 /// The figures of a row of the chaos table: injected, recovered, and the median time (ms).
 fn row(stdout: &str, label: &str) -> (u64, u64, f64) {
