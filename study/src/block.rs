@@ -339,6 +339,14 @@ pub fn block_manifest_loaded(ctx: &SessionContext, spec: &BlockSpec) -> Result<M
     Ok(manifest)
 }
 
+/// Where the recorder of `manifest` writes, if it has one.
+pub(crate) fn recording_of(manifest: &Manifest) -> Option<PathBuf> {
+    manifest.actors.values().find_map(|c| match c {
+        ActorConfig::Recorder(r) => Some(r.path.clone()),
+        _ => None,
+    })
+}
+
 /// Where a session's blocks run.
 pub enum Place {
     /// Every actor in this process, on this Zenoh session.
@@ -442,14 +450,7 @@ pub async fn run_block(
         .expect("the referee writes its trials");
     // a restarted referee ran the block over in a file of its own: the newest holds the whole block
     let trials_path = aibmi_runtime::newest_part(&trials_path);
-    let recording = manifest
-        .actors
-        .values()
-        .find_map(|c| match c {
-            ActorConfig::Recorder(r) => Some(r.path.clone()),
-            _ => None,
-        })
-        .expect("a recorder");
+    let recording = recording_of(&manifest).expect("a recorder");
     let (records, robot): (Vec<TrialRecord>, Vec<RobotTrial>) = if spec.task.is_robot() {
         (Vec::new(), read_trials(&trials_path)?)
     } else {

@@ -20,7 +20,7 @@ use indicatif::ProgressBar;
 use super::checks::{EnvelopeCheck, LoopLag, SeqCheck};
 use super::plan::{Fault, FaultPlan, Garbage, LABELS, truncate, with_version};
 use super::{ChaosOptions, ChaosReport, RECOVERY_LIMIT_MS};
-use crate::block::{BlockSpec, SessionContext, block_actors, run_in_process};
+use crate::block::{BlockSpec, SessionContext, block_actors, recording_of, run_in_process};
 use crate::error::{Result, StudyError};
 use crate::manifest::{ActorConfig, Manifest, ManifestFile};
 use crate::plan::SessionPlan;
@@ -458,17 +458,12 @@ pub async fn run(opts: &ChaosOptions, bar: &ProgressBar) -> Result<ChaosReport> 
             takers.entry(t.suffix).or_default().insert(name.clone());
         }
     }
-    let garbage_topics: Vec<Topic> = data_topics()
+    // the data topics some actor takes (not the large windows and previews): garbage goes to these
+    // and to control/fault, a wrong version only to these (it replays a message heard on them)
+    let attacked: Vec<Topic> = data_topics()
         .filter(|t| takers.contains_key(t.suffix) && ![DSP_WINDOW, VISION_FRAME].contains(t))
-        .chain([CONTROL_FAULT])
         .collect();
-    let recorder_path = manifest
-        .actors
-        .values()
-        .find_map(|c| match c {
-            ActorConfig::Recorder(r) => Some(r.path.clone()),
-            _ => None,
-        })
+    let recorder_path = recording_of(&manifest)
         .ok_or_else(|| StudyError::Block("the chaos block has no recorder".into()))?;
     let mut w = Watch {
         keys: keys.clone(),
@@ -489,7 +484,7 @@ pub async fn run(opts: &ChaosOptions, bar: &ProgressBar) -> Result<ChaosReport> 
             })
             .collect(),
         first_of_life: HashMap::new(),
-        recorder_path: recorder_path.clone(),
+        recorder_path,
         heard: SeqCheck::default(),
         recorded: SeqCheck::default(),
         lag: LoopLag::new(opts.in_step_ms),
@@ -519,10 +514,8 @@ pub async fn run(opts: &ChaosOptions, bar: &ProgressBar) -> Result<ChaosReport> 
     let mut faults = FaultPlan::new(
         opts.seed,
         names,
-        garbage_topics,
-        data_topics()
-            .filter(|t| w.takers.contains_key(t.suffix) && ![DSP_WINDOW, VISION_FRAME].contains(t))
-            .collect(),
+        attacked.iter().copied().chain([CONTROL_FAULT]).collect(),
+        attacked,
         opts.every_s,
     );
     let mut tail = LiveTail::new(&w.recorder_path);
@@ -575,13 +568,13 @@ pub async fn run(opts: &ChaosOptions, bar: &ProgressBar) -> Result<ChaosReport> 
             .unresolved
             .push(format!("the block ended in error: {e}"));
     }
+    // the tail reads a part only as far as it goes; whether each ends inside a record is the reader's
     let tails = aibmi_recorder::read_recording(&w.recorder_path, |_| {})
         .map_err(|e| StudyError::Format(e.to_string()))?;
     let mut report = w.report;
     report.damaged.extend(
         tails
             .into_iter()
-            .filter(|t| !t.is_empty())
             .map(|t| format!("an unfinished recording: {t}")),
     );
     report.lost_in_transport = w.heard.lost();
